@@ -1,0 +1,271 @@
+//! The model's input — one genome in its JSON form (`model-spec.md` §2) — and its validation.
+//!
+//! [`Genome`] is the raw, user-facing form; [`super::Leg::new`] turns it into a validated,
+//! precomputed leg or a [`GenomeError`] naming the field.
+
+use serde::{Deserialize, Serialize};
+
+use super::params::{Motor, Plant, T_MAX};
+
+/// Which reading of the paper's actuator equations to simulate (`model-spec.md` §5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Variant {
+    /// Sign-symmetric voltage limit, efficiency from the effective motor torque.
+    #[default]
+    Default,
+    /// Eq. 1/3/4 exactly as printed: the voltage limit only above +θ̇*.
+    AsPrinted,
+}
+
+impl Variant {
+    /// The name used on the command line and in JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Variant::Default => "default",
+            Variant::AsPrinted => "as_printed",
+        }
+    }
+}
+
+impl std::str::FromStr for Variant {
+    type Err = String;
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        match text {
+            "default" => Ok(Variant::Default),
+            "as_printed" => Ok(Variant::AsPrinted),
+            other => Err(format!(
+                "unknown model variant {other:?}: expected default or as_printed"
+            )),
+        }
+    }
+}
+
+/// One vector of evolvable parameters in the JSON form of `model-spec.md` §2.
+///
+/// Missing `i_h`/`i_k` mean full extending current from t = 0; missing `t_h`/`t_k` mean no
+/// steps. Unknown fields are rejected.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Genome {
+    /// Initial hip height, m.
+    pub y_b0: f64,
+    /// Foot position relative to the hip, m (0 = under the hip).
+    #[serde(default)]
+    pub x_f0: f64,
+    /// Hip current profile, A: `i_h[0]` from t = 0, `i_h[j]` from `t_h[j−1]` on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub i_h: Option<Vec<f64>>,
+    /// Hip time stamps, s.
+    #[serde(default)]
+    pub t_h: Vec<f64>,
+    /// Knee current profile, A.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub i_k: Option<Vec<f64>>,
+    /// Knee time stamps, s.
+    #[serde(default)]
+    pub t_k: Vec<f64>,
+    /// 1 = SEA at the hip (EC 40 motor, 12 A amplifier), 0 = rigid hip (EC 32).
+    #[serde(default)]
+    pub rho: u8,
+    /// Hip gear ratio.
+    #[serde(default = "default_n_h")]
+    pub n_h: f64,
+    /// Knee gear ratio.
+    #[serde(default = "default_n_k")]
+    pub n_k: f64,
+    /// Hip SEA spring stiffness, N·m/rad (used when ρ = 1).
+    #[serde(default, rename = "K_t")]
+    pub k_t: f64,
+    /// Knee SEA spring stiffness, N·m/rad.
+    #[serde(default = "default_k_s", rename = "K_s")]
+    pub k_s: f64,
+}
+
+fn default_n_h() -> f64 {
+    super::params::N_H_PROTOTYPE
+}
+fn default_n_k() -> f64 {
+    super::params::N_K_PROTOTYPE
+}
+fn default_k_s() -> f64 {
+    super::params::K_S_PROTOTYPE
+}
+
+impl Genome {
+    /// The prototype leg at `y_b0` with full current from t = 0.
+    pub fn prototype(y_b0: f64) -> Genome {
+        Genome {
+            y_b0,
+            x_f0: 0.0,
+            i_h: None,
+            t_h: Vec::new(),
+            i_k: None,
+            t_k: Vec::new(),
+            rho: 0,
+            n_h: default_n_h(),
+            n_k: default_n_k(),
+            k_t: 0.0,
+            k_s: default_k_s(),
+        }
+    }
+}
+
+/// Why a genome cannot be simulated. `field` names the offending JSON field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct GenomeError {
+    /// The JSON field (e.g. `y_b0`, `t_h[1]`).
+    pub field: String,
+    /// What rule it breaks, with the value.
+    pub message: String,
+}
+
+impl GenomeError {
+    pub(crate) fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        GenomeError {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+fn finite(field: &str, value: f64) -> Result<f64, GenomeError> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(GenomeError::new(
+            field,
+            format!("must be a finite number, got {value}"),
+        ))
+    }
+}
+
+fn positive(field: &str, value: f64) -> Result<f64, GenomeError> {
+    finite(field, value)?;
+    if value > 0.0 {
+        Ok(value)
+    } else {
+        Err(GenomeError::new(
+            field,
+            format!("must be greater than 0, got {value}"),
+        ))
+    }
+}
+
+/// A current profile sorted by time stamp, currents clipped to the amplifier limit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Profile {
+    /// Step times, s, ascending; `currents[j + 1]` applies from `times[j]` on.
+    pub times: Vec<f64>,
+    /// Commanded currents, A, already clipped to ±I_max; one more than `times`.
+    pub currents: Vec<f64>,
+}
+
+impl Profile {
+    /// Validate and sort one motor's profile. `name` is `h` or `k`.
+    pub(crate) fn parse(
+        name: &str,
+        currents: Option<&[f64]>,
+        times: &[f64],
+        default_current: f64,
+        i_max: f64,
+    ) -> Result<Profile, GenomeError> {
+        let i_field = format!("i_{name}");
+        let t_field = format!("t_{name}");
+        let default = [default_current];
+        let currents = currents.unwrap_or(&default);
+        if currents.len() != times.len() + 1 {
+            return Err(GenomeError::new(
+                &i_field,
+                format!(
+                    "needs exactly one more entry than {t_field}: got {} currents and {} time stamps",
+                    currents.len(),
+                    times.len()
+                ),
+            ));
+        }
+        for (j, &current) in currents.iter().enumerate() {
+            finite(&format!("{i_field}[{j}]"), current)?;
+        }
+        for (j, &time) in times.iter().enumerate() {
+            let field = format!("{t_field}[{j}]");
+            finite(&field, time)?;
+            if !(0.0..=T_MAX).contains(&time) {
+                return Err(GenomeError::new(
+                    field,
+                    format!("must lie in [0, {T_MAX}] s, got {time}"),
+                ));
+            }
+        }
+        // Sort the (stamp, current) pairs by stamp; each current moves with its stamp and
+        // the sort is stable, so ties keep their order. i[0] always applies from t = 0.
+        let mut steps: Vec<(f64, f64)> = times
+            .iter()
+            .copied()
+            .zip(currents[1..].iter().copied())
+            .collect();
+        steps.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let clip = |i: f64| i.clamp(-i_max, i_max);
+        let mut sorted_currents = Vec::with_capacity(currents.len());
+        sorted_currents.push(clip(currents[0]));
+        sorted_currents.extend(steps.iter().map(|&(_, i)| clip(i)));
+        Ok(Profile {
+            times: steps.iter().map(|&(t, _)| t).collect(),
+            currents: sorted_currents,
+        })
+    }
+}
+
+/// Validated scalar parameters of a genome.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Checked {
+    pub y_b0: f64,
+    pub x_f0: f64,
+    pub rho: u8,
+    pub n_h: f64,
+    pub n_k: f64,
+    pub k_t: f64,
+    pub k_s: f64,
+    pub hip: Motor,
+}
+
+impl Genome {
+    /// Check every scalar field; kinematic validity of `y_b0` is checked by the leg.
+    pub(crate) fn check_scalars(&self, plant: &Plant) -> Result<Checked, GenomeError> {
+        let y_b0 = finite("y_b0", self.y_b0)?;
+        let x_f0 = finite("x_f0", self.x_f0)?;
+        if self.rho > 1 {
+            return Err(GenomeError::new(
+                "rho",
+                format!("must be 0 (rigid hip) or 1 (hip SEA), got {}", self.rho),
+            ));
+        }
+        let n_h = positive("n_h", self.n_h)?;
+        let n_k = positive("n_k", self.n_k)?;
+        let k_s = positive("K_s", self.k_s)?;
+        let k_t = finite("K_t", self.k_t)?;
+        if self.rho == 1 && k_t <= 0.0 {
+            return Err(GenomeError::new(
+                "K_t",
+                format!("must be greater than 0 when rho = 1 (hip SEA), got {k_t}"),
+            ));
+        }
+        if k_t < 0.0 {
+            return Err(GenomeError::new(
+                "K_t",
+                format!("must not be negative, got {k_t}"),
+            ));
+        }
+        Ok(Checked {
+            y_b0,
+            x_f0,
+            rho: self.rho,
+            n_h,
+            n_k,
+            k_t,
+            k_s,
+            hip: plant.hip(self.rho),
+        })
+    }
+}

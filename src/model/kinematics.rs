@@ -1,0 +1,113 @@
+//! Stance kinematics of the two-link leg (`model-spec.md` §3): foot fixed at (x_f, 0), hip at
+//! (0, y), angles from the vertical, the knee bent so that θ_t > θ_s.
+
+use super::params::{C_COLLAPSE, C_EXTENDED, L};
+
+/// Why a state is outside the leg's valid configuration space.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Invalid {
+    /// c ≥ 1 − 10⁻⁴: the leg is fully extended.
+    Extended,
+    /// c ≤ 10⁻³ or y ≤ 0 (or a non-finite state): the leg has collapsed.
+    Collapsed,
+}
+
+/// The leg's configuration at one hip height, with the inverse-Jacobian-transpose terms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose {
+    /// Thigh angle θ_t, rad.
+    pub theta_t: f64,
+    /// Shank angle θ_s, rad.
+    pub theta_s: f64,
+    /// Interior knee angle Ψ = π − (θ_t − θ_s), rad.
+    pub psi: f64,
+    /// α = ∂θ_t/∂y (Eq. 6), 1/m.
+    pub alpha: f64,
+    /// β = ∂θ_s/∂y (Eq. 7), 1/m.
+    pub beta: f64,
+    /// α' = dα/dy, 1/m².
+    pub alpha_prime: f64,
+    /// f_x = fx_t·τ_t + fx_s·τ_s: the horizontal row of J⁻ᵀ, 1/m.
+    pub fx_t: f64,
+    /// See `fx_t`.
+    pub fx_s: f64,
+}
+
+impl Pose {
+    /// Vertical ground force of joint torques τ_t, τ_s (Eq. 5), N.
+    #[inline(always)]
+    pub fn f_y(&self, tau_t: f64, tau_s: f64) -> f64 {
+        self.alpha * tau_t + self.beta * tau_s
+    }
+
+    /// Horizontal ground force of joint torques τ_t, τ_s, N.
+    #[inline(always)]
+    pub fn f_x(&self, tau_t: f64, tau_s: f64) -> f64 {
+        self.fx_t * tau_t + self.fx_s * tau_s
+    }
+}
+
+#[inline(always)]
+fn classify(y: f64, c: f64) -> Result<(), Invalid> {
+    // Written so that a NaN state counts as collapsed.
+    if !(y > 0.0 && c > C_COLLAPSE) {
+        Err(Invalid::Collapsed)
+    } else if c >= C_EXTENDED {
+        Err(Invalid::Extended)
+    } else {
+        Ok(())
+    }
+}
+
+/// The pose for any foot position `x_f` (m) and hip height `y` (m).
+#[inline(always)]
+pub fn pose(x_f: f64, y: f64) -> Result<Pose, Invalid> {
+    let d = x_f.hypot(y);
+    let c = d / (2.0 * L);
+    classify(y, c)?;
+    let gamma = c.acos();
+    let phi = (-x_f).atan2(y);
+    let theta_t = phi + gamma;
+    let theta_s = phi - gamma;
+    let (sin_t, cos_t) = theta_t.sin_cos();
+    let (sin_s, cos_s) = theta_s.sin_cos();
+    let (sin_d, cos_d) = (theta_t - theta_s).sin_cos();
+    let l_s = L * sin_d;
+    let alpha = -cos_s / l_s;
+    let beta = cos_t / l_s;
+    Ok(Pose {
+        theta_t,
+        theta_s,
+        psi: std::f64::consts::PI - (theta_t - theta_s),
+        alpha,
+        beta,
+        alpha_prime: -(alpha * alpha * cos_d + beta * beta) / sin_d,
+        fx_t: -sin_s / l_s,
+        fx_s: sin_t / l_s,
+    })
+}
+
+/// The pose with the foot under the hip (x_f = 0): algebraic in c = y/2l, one `acos`, no
+/// other transcendental function. Equal to [`pose`]`(0, y)` to rounding.
+#[inline(always)]
+pub fn pose_centred(y: f64) -> Result<Pose, Invalid> {
+    let c = y * (0.5 / L);
+    classify(y, c)?;
+    let gamma = c.acos();
+    // θ_s = −θ_t, cos θ_t = c, sin θ_t = s, S = 2cs, C_d = 2c² − 1.
+    let s = (1.0 - c * c).sqrt();
+    let alpha = -0.5 / (L * s);
+    let inv_c = 1.0 / c;
+    Ok(Pose {
+        theta_t: gamma,
+        theta_s: -gamma,
+        psi: std::f64::consts::PI - 2.0 * gamma,
+        alpha,
+        beta: -alpha,
+        // −(α²·C_d + β²)/S with β² = α²: −α²·2c²/(2cs) = −α²·c/s.
+        alpha_prime: -alpha * alpha * c / s,
+        // (s·τ_t + s·τ_s)/(l·2cs) = (τ_t + τ_s)/(2lc).
+        fx_t: 0.5 / L * inv_c,
+        fx_s: 0.5 / L * inv_c,
+    })
+}

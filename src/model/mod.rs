@@ -1,0 +1,19 @@
+//! PHYSICS: the two-link leg with series-elastic actuators (`model-spec.md`), exactly.
+//!
+//! Pure and total: no I/O, no allocation in the step loop, no panic. A [`Genome`] becomes a
+//! [`Leg`] through [`Leg::new`], which rejects anything that cannot be simulated with a
+//! [`GenomeError`] naming the field; [`Leg::simulate`] then always returns a [`Jump`].
+
+mod genome;
+pub mod kinematics;
+pub mod params;
+mod sim;
+
+pub use genome::{Genome, GenomeError, Profile, Variant};
+pub use params::{Motor, Plant};
+pub use sim::{EndReason, Jump, Leg, Penalties, Recorder, Sample, Trajectory};
+
+/// Validate and simulate one genome: the convenience form of [`Leg::new`] + [`Leg::simulate`].
+pub fn simulate(genome: &Genome, variant: Variant) -> Result<Jump, GenomeError> {
+    Ok(Leg::new(genome, variant)?.simulate())
+}

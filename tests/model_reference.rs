@@ -1,0 +1,118 @@
+//! The published genomes reproduce `model-spec.md` §8 under both variants.
+
+use evojump::model::{EndReason, Genome, Leg, Variant, params};
+
+fn crouch() -> Genome {
+    Genome {
+        i_h: Some(vec![-7.5]),
+        i_k: Some(vec![12.0]),
+        ..Genome::prototype(0.119)
+    }
+}
+
+fn cmj() -> Genome {
+    Genome {
+        i_h: Some(vec![-0.06, -7.5]),
+        t_h: vec![0.165],
+        i_k: Some(vec![-0.04, 12.0]),
+        t_k: vec![0.175],
+        ..Genome::prototype(0.267)
+    }
+}
+
+fn catapult() -> Genome {
+    Genome {
+        i_h: Some(vec![1.47, -7.5]),
+        t_h: vec![0.099],
+        i_k: Some(vec![9.77, 12.0]),
+        t_k: vec![0.103],
+        ..Genome::prototype(0.127)
+    }
+}
+
+fn sea() -> Genome {
+    Genome {
+        rho: 1,
+        n_h: 77.62,
+        n_k: 77.51,
+        k_t: 54.54,
+        k_s: 54.74,
+        ..Genome::prototype(0.120)
+    }
+}
+
+/// (genome, default height, as_printed height, default slip fraction, default energy J)
+fn check(genome: Genome, default_h: f64, printed_h: f64, slip: f64, energy: f64) {
+    let jump = Leg::new(&genome, Variant::Default).unwrap().simulate();
+    assert_eq!(jump.end_reason, EndReason::Liftoff);
+    assert!(
+        (jump.height_m - default_h).abs() <= 0.0005,
+        "default height {} vs {default_h}",
+        jump.height_m
+    );
+    assert!(
+        (jump.slip_fraction() - slip).abs() <= 0.0005,
+        "slip {} vs {slip}",
+        jump.slip_fraction()
+    );
+    assert!(
+        (jump.energy_j - energy).abs() <= 0.005,
+        "energy {} vs {energy}",
+        jump.energy_j
+    );
+    let printed = Leg::new(&genome, Variant::AsPrinted).unwrap().simulate();
+    assert_eq!(printed.end_reason, EndReason::Liftoff);
+    assert!(
+        (printed.height_m - printed_h).abs() <= 0.0005,
+        "as_printed height {} vs {printed_h}",
+        printed.height_m
+    );
+}
+
+#[test]
+fn crouch_jump_matches_table_iii_reference() {
+    check(crouch(), 0.6711, 0.6921, 0.675, 33.24);
+}
+
+#[test]
+fn countermovement_jump_matches_reference() {
+    check(cmj(), 0.5414, 0.4431, 0.139, 20.59);
+}
+
+#[test]
+fn catapult_jump_matches_reference() {
+    check(catapult(), 0.7442, 0.7687, 0.979, 36.85);
+}
+
+#[test]
+fn sea_jump_matches_table_vi_reference() {
+    check(sea(), 1.1525, 1.1525, 0.0, 40.17);
+}
+
+#[test]
+fn crouch_details_match_reference() {
+    let jump = Leg::new(&crouch(), Variant::Default).unwrap().simulate();
+    assert!(
+        (jump.end_time_s - 0.1641).abs() < 0.5e-4,
+        "t_lo {}",
+        jump.end_time_s
+    );
+    assert!(
+        (jump.end_velocity_mps - 2.798).abs() < 0.0005,
+        "v_lo {}",
+        jump.end_velocity_mps
+    );
+    assert!(
+        (jump.y_min_m - 0.119).abs() < 0.0005,
+        "y_min {}",
+        jump.y_min_m
+    );
+    let f2 = jump.penalties().knee_stop;
+    assert!((f2 - 0.9177).abs() < 0.00005, "f2 {f2}");
+    assert!(
+        (jump.fitness(false) - 0.6159).abs() < 0.00005,
+        "fitness {}",
+        jump.fitness(false)
+    );
+    assert!((params::knee_stop_height() - 0.11918).abs() < 0.000005);
+}
