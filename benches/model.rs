@@ -1,1 +1,150 @@
-fn main() {}
+//! Cost of one simulated jump (the GA's unit of work) and of a batch of jumps on 1 and 2
+//! threads.
+//!
+//! Run: `cargo bench --bench model -- --warm-up-time 1 --measurement-time 3`.
+//! `jump/<preset>` reports the time of one `model::simulate` (validation + stance) and, as its
+//! throughput, integration steps per second; `batch/threads/<n>` reports jumps per second.
+
+use std::hint::black_box;
+
+use criterion::{
+    BenchmarkId, Criterion, SamplingMode, Throughput, criterion_group, criterion_main,
+};
+use evojump::model::params::DT;
+use evojump::model::{Genome, Variant, simulate};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+/// The four published genomes of `model-spec.md` §8.
+fn presets() -> [(&'static str, Genome); 4] {
+    [
+        (
+            "crouch",
+            Genome {
+                i_h: Some(vec![-7.5]),
+                i_k: Some(vec![12.0]),
+                ..Genome::prototype(0.119)
+            },
+        ),
+        (
+            "cmj",
+            Genome {
+                i_h: Some(vec![-0.06, -7.5]),
+                t_h: vec![0.165],
+                i_k: Some(vec![-0.04, 12.0]),
+                t_k: vec![0.175],
+                ..Genome::prototype(0.267)
+            },
+        ),
+        (
+            "catapult",
+            Genome {
+                i_h: Some(vec![1.47, -7.5]),
+                t_h: vec![0.099],
+                i_k: Some(vec![9.77, 12.0]),
+                t_k: vec![0.103],
+                ..Genome::prototype(0.127)
+            },
+        ),
+        (
+            "sea",
+            Genome {
+                rho: 1,
+                n_h: 77.62,
+                n_k: 77.51,
+                k_t: 54.54,
+                k_s: 54.74,
+                ..Genome::prototype(0.120)
+            },
+        ),
+    ]
+}
+
+/// Number of Euler steps a jump visits: k = 0 … t_end/Δt.
+fn steps_of(genome: &Genome) -> u64 {
+    let jump = simulate(genome, Variant::Default).expect("preset genomes are valid");
+    (jump.end_time_s / DT).round() as u64 + 1
+}
+
+fn bench_jump(c: &mut Criterion) {
+    let mut group = c.benchmark_group("jump");
+    for (name, genome) in presets() {
+        let steps = steps_of(&genome);
+        eprintln!("jump/{name}: {steps} integration steps");
+        group.throughput(Throughput::Elements(steps));
+        group.bench_function(name, |b| {
+            b.iter(|| simulate(black_box(&genome), Variant::Default))
+        });
+    }
+    group.finish();
+}
+
+/// A GA-like batch: random genomes from Table II/V's ranges (y_b0 only where the leg is
+/// valid), both hip types, 0–4 steps per motor, interleaved with the presets. Deterministic.
+fn mixed_genomes(count: usize) -> Vec<Genome> {
+    let mut rng = ChaCha8Rng::seed_from_u64(20_240_611);
+    let presets = presets();
+    (0..count)
+        .map(|index| {
+            if index % 10 == 0 {
+                return presets[(index / 10) % presets.len()].1.clone();
+            }
+            let mut profile = |lo: f64, hi: f64| {
+                let steps = rng.random_range(0..=4usize);
+                let currents = (0..=steps).map(|_| rng.random_range(lo..=hi)).collect();
+                let times = (0..steps).map(|_| rng.random_range(0.01..=0.75)).collect();
+                (currents, times)
+            };
+            let (i_h, t_h) = profile(-7.5, 2.0);
+            let (i_k, t_k) = profile(-2.0, 12.0);
+            Genome {
+                y_b0: rng.random_range(0.01..=0.27),
+                x_f0: 0.0,
+                i_h: Some(i_h),
+                t_h,
+                i_k: Some(i_k),
+                t_k,
+                rho: rng.random_range(0..=1u8),
+                n_h: rng.random_range(5.0..=1000.0),
+                n_k: rng.random_range(5.0..=1000.0),
+                k_t: rng.random_range(1.0..=500.0),
+                k_s: rng.random_range(1.0..=500.0),
+            }
+        })
+        .collect()
+}
+
+fn fitness_of(genome: &Genome) -> f64 {
+    simulate(genome, Variant::Default).map_or(0.0, |jump| jump.fitness(false))
+}
+
+fn bench_batch(c: &mut Criterion) {
+    const BATCH: usize = 2000;
+    let genomes = mixed_genomes(BATCH);
+    let total_steps: u64 = genomes.iter().map(steps_of).sum();
+    eprintln!(
+        "batch: {BATCH} genomes, {total_steps} integration steps ({:.0} per jump)",
+        total_steps as f64 / BATCH as f64
+    );
+    let mut group = c.benchmark_group("batch");
+    group.sample_size(10).sampling_mode(SamplingMode::Flat);
+    group.throughput(Throughput::Elements(BATCH as u64));
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("a thread pool");
+        group.bench_with_input(
+            BenchmarkId::new("threads", threads),
+            &genomes,
+            |b, genomes| {
+                b.iter(|| pool.install(|| genomes.par_iter().map(fitness_of).collect::<Vec<f64>>()))
+            },
+        );
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_jump, bench_batch);
+criterion_main!(benches);

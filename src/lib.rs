@@ -4,3 +4,18 @@
 
 /// PHYSICS: the leg, its actuators and one simulated jump.
 pub mod model;
+
+/// OPTIMISER: the adaptive GA, generic over a fitness function.
+pub mod ga;
+
+/// PROBLEMS: search spaces, fitness, presets, the job spec.
+pub mod problem;
+
+/// Summary statistics over trials (quantiles, Mann–Whitney).
+pub mod stats;
+
+/// The command line definition.
+pub mod config;
+
+/// The local subcommands `simulate` and `run`.
+pub mod cli;

@@ -1,0 +1,76 @@
+//! The local subcommands (`simulate`, `run`): no database, no HTTP.
+
+pub mod run;
+pub mod simulate;
+
+use std::path::Path;
+
+use crate::model::Sample;
+
+/// Bad input on the command line: exit code 2 and one line on stderr naming the field.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UsageError {
+    /// The offending field, when one can be named.
+    pub field: Option<String>,
+    /// The JSONL line, for batch input.
+    pub line: Option<usize>,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl UsageError {
+    /// An error about `field` (or the input as a whole).
+    pub fn field(field: Option<String>, message: String) -> Self {
+        UsageError {
+            field,
+            line: None,
+            message,
+        }
+    }
+
+    /// The same error, located on JSONL line `line` (1-based).
+    pub fn at_line(mut self, line: usize) -> Self {
+        self.line = Some(line);
+        self
+    }
+}
+
+impl std::fmt::Display for UsageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if let Some(line) = self.line {
+            write!(f, "line {line}: ")?;
+        }
+        if let Some(field) = &self.field {
+            write!(f, "field `{field}`: ")?;
+        }
+        // One line, whatever serde put in the message.
+        write!(f, "{}", self.message.replace('\n', " "))
+    }
+}
+
+impl std::error::Error for UsageError {}
+
+/// The column names of a trajectory CSV, in order.
+pub const TRAJECTORY_COLUMNS: [&str; 15] = [
+    "t", "y", "y_dot", "theta_t", "theta_s", "theta_k", "theta_h", "tau_t", "tau_s", "f_x", "f_y",
+    "i_h_cmd", "i_h", "i_k_cmd", "i_k",
+];
+
+/// One sample as a CSV row, in [`TRAJECTORY_COLUMNS`] order.
+pub fn trajectory_row(s: &Sample) -> [f64; 15] {
+    [
+        s.t, s.y, s.y_dot, s.theta_t, s.theta_s, s.theta_k, s.theta_h, s.tau_t, s.tau_s, s.f_x,
+        s.f_y, s.i_h_cmd, s.i_h, s.i_k_cmd, s.i_k,
+    ]
+}
+
+/// Write a trajectory as CSV with a header row.
+pub fn write_trajectory_csv(path: &Path, samples: &[Sample]) -> Result<(), csv::Error> {
+    let mut writer = csv::Writer::from_path(path)?;
+    writer.write_record(TRAJECTORY_COLUMNS)?;
+    for sample in samples {
+        writer.write_record(trajectory_row(sample).iter().map(|v| v.to_string()))?;
+    }
+    writer.flush()?;
+    Ok(())
+}

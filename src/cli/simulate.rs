@@ -1,0 +1,144 @@
+//! `evojump simulate`: one genome (or a JSONL batch) → the jump as JSON.
+
+use std::io::{BufWriter, Read, Write};
+
+use rayon::prelude::*;
+
+use super::UsageError;
+use crate::config::SimulateArgs;
+use crate::model::{Genome, Leg, Trajectory, Variant};
+use crate::problem::{Evaluation, published};
+
+/// Parse one genome from JSON; the error names the field (serde's path to the failure).
+pub fn parse_genome(text: &str) -> Result<Genome, UsageError> {
+    let mut deserializer = serde_json::Deserializer::from_str(text);
+    let genome: Genome = serde_path_to_error::deserialize(&mut deserializer).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let field = if path == "." {
+            field_in_message(&inner.to_string())
+        } else {
+            Some(path)
+        };
+        UsageError::field(field, format!("invalid genome JSON: {inner}"))
+    })?;
+    deserializer
+        .end()
+        .map_err(|e| UsageError::field(None, format!("invalid genome JSON: {e}")))?;
+    Ok(genome)
+}
+
+/// serde reports missing and unknown fields at the enclosing object: pull the name out.
+fn field_in_message(message: &str) -> Option<String> {
+    let start = message.find('`')? + 1;
+    let end = start + message[start..].find('`')?;
+    Some(message[start..end].to_string())
+}
+
+fn read_argument(value: &str) -> Result<String, UsageError> {
+    if value == "-" {
+        let mut text = String::new();
+        std::io::stdin()
+            .read_to_string(&mut text)
+            .map_err(|e| UsageError::field(None, format!("cannot read stdin: {e}")))?;
+        Ok(text)
+    } else if let Some(path) = value.strip_prefix('@') {
+        std::fs::read_to_string(path)
+            .map_err(|e| UsageError::field(None, format!("cannot read {path}: {e}")))
+    } else {
+        Ok(value.to_string())
+    }
+}
+
+fn leg(genome: &Genome, variant: Variant) -> Result<Leg, UsageError> {
+    Leg::new(genome, variant).map_err(|e| {
+        UsageError::field(
+            Some(e.field.clone()),
+            format!("invalid genome: {}", e.message),
+        )
+    })
+}
+
+/// Run the subcommand; a `UsageError` becomes exit code 2.
+pub fn run(args: &SimulateArgs) -> Result<(), UsageError> {
+    if let Some(path) = &args.genomes {
+        if args.trajectory.is_some() {
+            return Err(UsageError::field(
+                Some("trajectory".into()),
+                "--trajectory needs a single genome (--genome or --preset)".into(),
+            ));
+        }
+        return run_batch(path, args);
+    }
+    let genome = match (&args.genome, &args.preset) {
+        (Some(value), _) => parse_genome(&read_argument(value)?)?,
+        (None, Some(name)) => published::genome(name).ok_or_else(|| {
+            UsageError::field(
+                Some("preset".into()),
+                format!(
+                    "unknown preset {name:?}: expected one of {}",
+                    published::NAMES.join(", ")
+                ),
+            )
+        })?,
+        (None, None) => unreachable!("clap requires one input"),
+    };
+    let leg = leg(&genome, args.model)?;
+    let jump = match &args.trajectory {
+        None => leg.simulate(),
+        Some(path) => {
+            let mut trajectory = Trajectory::every(args.stride);
+            let jump = leg.simulate_with(&mut trajectory);
+            super::write_trajectory_csv(path, &trajectory.samples).map_err(|e| {
+                UsageError::field(
+                    Some("trajectory".into()),
+                    format!("cannot write {}: {e}", path.display()),
+                )
+            })?;
+            jump
+        }
+    };
+    print_json_line(&Evaluation::of(&jump, args.enforce_slip))
+}
+
+fn run_batch(path: &str, args: &SimulateArgs) -> Result<(), UsageError> {
+    let text = if path == "-" {
+        read_argument("-")?
+    } else {
+        read_argument(&format!("@{path}"))?
+    };
+    // Validate every line first: bad input prints nothing on stdout.
+    let mut legs = Vec::new();
+    for (index, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let at_line = |e: UsageError| e.at_line(index + 1);
+        let genome = parse_genome(line).map_err(at_line)?;
+        legs.push(leg(&genome, args.model).map_err(at_line)?);
+    }
+    let results: Vec<Evaluation> = legs
+        .par_iter()
+        .map(|leg| Evaluation::of(&leg.simulate(), args.enforce_slip))
+        .collect();
+    let stdout = std::io::stdout();
+    let mut out = BufWriter::new(stdout.lock());
+    for result in &results {
+        write_json_line(&mut out, result)?;
+    }
+    out.flush()
+        .map_err(|e| UsageError::field(None, format!("cannot write stdout: {e}")))
+}
+
+fn write_json_line(out: &mut impl Write, value: &Evaluation) -> Result<(), UsageError> {
+    serde_json::to_writer(&mut *out, value)
+        .map_err(|e| UsageError::field(None, format!("cannot write stdout: {e}")))?;
+    out.write_all(b"\n")
+        .map_err(|e| UsageError::field(None, format!("cannot write stdout: {e}")))
+}
+
+fn print_json_line(value: &Evaluation) -> Result<(), UsageError> {
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    write_json_line(&mut out, value)
+}

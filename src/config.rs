@@ -1,0 +1,92 @@
+//! The command line: one clap definition for every subcommand, with `EVOJUMP_…` env vars.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+use crate::model::Variant;
+
+/// evojump: evolve the highest jump of a two-link leg with series-elastic actuators.
+#[derive(Debug, Parser)]
+#[command(name = "evojump", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Simulate one jump (or a JSONL batch) and print the result as JSON.
+    Simulate(SimulateArgs),
+    /// Run a GA search locally (no database) with a progress bar and a result table.
+    Run(RunArgs),
+}
+
+/// `evojump simulate`.
+#[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("input").required(true).args(["genome", "genomes", "preset"])))]
+pub struct SimulateArgs {
+    /// Genome JSON (model-spec §2): inline, `@file.json`, or `-` for stdin.
+    #[arg(long)]
+    pub genome: Option<String>,
+    /// A JSONL file with one genome per line (`-` for stdin); prints one result per line.
+    #[arg(long)]
+    pub genomes: Option<String>,
+    /// A published genome: crouch, cmj, catapult or sea.
+    #[arg(long)]
+    pub preset: Option<String>,
+    /// Model variant: default or as_printed.
+    #[arg(long, default_value = "default")]
+    pub model: Variant,
+    /// Multiply the fitness by the slip factor f1.
+    #[arg(long)]
+    pub enforce_slip: bool,
+    /// Write the jump's time series to this CSV file (single genome only).
+    #[arg(long)]
+    pub trajectory: Option<PathBuf>,
+    /// Integration steps between trajectory rows (1 = every 0.1 ms).
+    #[arg(long, default_value_t = 10)]
+    pub stride: u32,
+}
+
+/// `evojump run`.
+#[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("what").required(true).multiple(true).args(["preset", "spec"])))]
+pub struct RunArgs {
+    /// A preset: crouch, profile1, profile1-noslip, profile4-noslip, actuator.
+    #[arg(long)]
+    pub preset: Option<String>,
+    /// A job spec JSON file (the body of `POST /jobs`); `--preset` and the flags below
+    /// override its fields.
+    #[arg(long)]
+    pub spec: Option<PathBuf>,
+    /// Independent trials (default 30).
+    #[arg(long)]
+    pub trials: Option<u32>,
+    /// Generations per trial (default 200).
+    #[arg(long)]
+    pub generations: Option<u32>,
+    /// Population size (default 150).
+    #[arg(long)]
+    pub population: Option<u32>,
+    /// Job seed (default 1 when the spec has none).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Model variant: default or as_printed.
+    #[arg(long)]
+    pub model: Option<Variant>,
+    /// Enforce the no-slip condition (f1).
+    #[arg(long)]
+    pub enforce_slip: bool,
+    /// Write every generation record and the best genomes as JSON here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long, env = "EVOJUMP_THREADS")]
+    pub threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}

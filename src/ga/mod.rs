@@ -1,0 +1,450 @@
+//! OPTIMISER: the adaptive genetic algorithm of the paper (Section III), MATLAB GA toolbox
+//! conventions where the paper is silent. Knows nothing of legs, SQL or HTTP.
+//!
+//! The roles follow argmin: a fitness function `Fn(&[f64]) -> f64` (maximised), the solver
+//! [`Ga`] that moves a [`TrialState`] forward one generation per [`Ga::step`], and an
+//! executor (the worker or `evojump run`) that owns the loop, the records and checkpoints.
+//!
+//! Determinism: every random number of a trial comes from one ChaCha8 stream keyed by
+//! (job seed, trial index); evaluation is pure and its results are gathered in index order,
+//! so a trial is bit-identical with one thread or many, and a [`TrialState`] that was
+//! serialised after a generation resumes bit-identically.
+
+mod operators;
+mod settings;
+
+use std::collections::HashMap;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+pub use settings::{GaSettings, SettingsError};
+
+/// One gene of the search box: a closed range, optionally integer-valued (e.g. ρ ∈ {0, 1}).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GeneBounds {
+    /// Lower end of the range.
+    pub lo: f64,
+    /// Upper end of the range (≥ `lo`).
+    pub hi: f64,
+    /// Integer gene: values are rounded, uniform draws are over the integers.
+    pub integer: bool,
+}
+
+impl GeneBounds {
+    /// A continuous gene in [lo, hi].
+    pub fn real(lo: f64, hi: f64) -> Self {
+        GeneBounds {
+            lo,
+            hi,
+            integer: false,
+        }
+    }
+
+    /// An integer gene in [lo, hi].
+    pub fn integer(lo: f64, hi: f64) -> Self {
+        GeneBounds {
+            lo,
+            hi,
+            integer: true,
+        }
+    }
+
+    /// Width of the range (0 for a degenerate range).
+    pub fn width(&self) -> f64 {
+        self.hi - self.lo
+    }
+
+    /// Clamp into the range; integer genes are rounded first.
+    pub fn clamp(&self, value: f64) -> f64 {
+        let value = if self.integer { value.round() } else { value };
+        if value.is_nan() {
+            return self.lo;
+        }
+        value.max(self.lo).min(self.hi)
+    }
+}
+
+/// Which half of the adaptive rule bred the next population.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// γ(k) < γ_min and k < N/2: p_c1 and uniform mutation at per-gene rate p_m1.
+    Explore,
+    /// Otherwise: p_c2 and Gaussian mutation at per-gene rate p_m2.
+    Exploit,
+}
+
+impl Mode {
+    /// The name used in JSON and CSV.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Mode::Explore => "explore",
+            Mode::Exploit => "exploit",
+        }
+    }
+}
+
+/// One record per generation of a trial.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GenerationRecord {
+    /// Generation index k, from 0.
+    pub generation: u32,
+    /// Best fitness in the population.
+    pub best_fitness: f64,
+    /// Mean fitness of the population.
+    pub mean_fitness: f64,
+    /// Worst fitness of the population.
+    pub worst_fitness: f64,
+    /// Diversity γ(k): mean pairwise distance of range-normalised genomes.
+    pub diversity: f64,
+    /// The mode the adaptive rule chose at generation k (to breed generation k + 1).
+    pub mode: Mode,
+    /// Crossover fraction used to breed generation k + 1.
+    pub p_c: f64,
+    /// Per-gene mutation rate used to breed generation k + 1.
+    pub p_m: f64,
+    /// Gaussian σ_k as a fraction of each gene's range (used in exploitation).
+    pub sigma: f64,
+    /// The best genome of the population.
+    pub best_genome: Vec<f64>,
+    /// Simulations run in this trial so far (cached genomes are not counted).
+    pub evaluations: u64,
+}
+
+/// An individual with its fitness, once known.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Individual {
+    /// The genome, one value per gene.
+    pub genome: Vec<f64>,
+    /// Fitness, known for elites and cached clones before evaluation.
+    pub fitness: Option<f64>,
+}
+
+/// The best genome a trial has found.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Best {
+    /// The genome.
+    pub genome: Vec<f64>,
+    /// Its fitness.
+    pub fitness: f64,
+    /// The generation that first evaluated it.
+    pub generation: u32,
+}
+
+/// Everything a trial needs to continue: serialise it after a generation to resume exactly.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrialState {
+    /// The generation `population` is (the next to be evaluated).
+    pub generation: u32,
+    /// The population W(k).
+    pub population: Vec<Individual>,
+    /// The trial's random stream, positioned after the last generation's draws.
+    pub rng: ChaCha8Rng,
+    /// Simulations run so far.
+    pub evaluations: u64,
+    /// Best so far.
+    pub best: Option<Best>,
+    /// The mode chosen at the last generation (informational).
+    pub mode: Option<Mode>,
+    /// The Gaussian σ_k of the last generation (informational).
+    pub sigma: f64,
+}
+
+impl TrialState {
+    /// True once all N generations are done.
+    pub fn is_finished(&self, settings: &GaSettings) -> bool {
+        self.generation >= settings.generations
+    }
+}
+
+/// What one generation produced: its record and the individuals evaluated in it.
+#[derive(Debug, Clone)]
+pub struct StepOutput {
+    /// The generation's summary.
+    pub record: GenerationRecord,
+    /// The generation's population with every fitness, in population order.
+    pub evaluated: Vec<(Vec<f64>, f64)>,
+}
+
+/// The adaptive GA over a box of genes.
+#[derive(Debug, Clone)]
+pub struct Ga {
+    settings: GaSettings,
+    genes: Vec<GeneBounds>,
+}
+
+/// The random stream of trial `trial` of a job seeded `seed`.
+pub fn trial_rng(seed: u64, trial: u32) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(u64::from(trial));
+    rng
+}
+
+impl Ga {
+    /// A GA with validated `settings` over `genes` (at least one gene, lo ≤ hi, finite).
+    pub fn new(settings: GaSettings, genes: Vec<GeneBounds>) -> Result<Ga, SettingsError> {
+        settings.validate()?;
+        if genes.is_empty() {
+            return Err(SettingsError::new(
+                "genes",
+                "at least one free gene is needed",
+            ));
+        }
+        for (index, gene) in genes.iter().enumerate() {
+            if !(gene.lo.is_finite() && gene.hi.is_finite() && gene.lo <= gene.hi) {
+                return Err(SettingsError::new(
+                    format!("genes[{index}]"),
+                    format!("needs finite lo <= hi, got [{}, {}]", gene.lo, gene.hi),
+                ));
+            }
+        }
+        Ok(Ga { settings, genes })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &GaSettings {
+        &self.settings
+    }
+
+    /// The gene box.
+    pub fn genes(&self) -> &[GeneBounds] {
+        &self.genes
+    }
+
+    /// The initial state of trial `trial`: a uniform random population W(0).
+    pub fn start(&self, seed: u64, trial: u32) -> TrialState {
+        let mut rng = trial_rng(seed, trial);
+        let population = (0..self.settings.population)
+            .map(|_| Individual {
+                genome: self
+                    .genes
+                    .iter()
+                    .map(|gene| operators::uniform(gene, &mut rng))
+                    .collect(),
+                fitness: None,
+            })
+            .collect();
+        TrialState {
+            generation: 0,
+            population,
+            rng,
+            evaluations: 0,
+            best: None,
+            mode: None,
+            sigma: self.settings.sigma_scale,
+        }
+    }
+
+    /// Evaluate W(k) (in parallel, skipping genomes whose fitness is known), record it, and
+    /// breed W(k + 1) into `state`. Call only while `!state.is_finished(..)`.
+    pub fn step<F>(&self, state: &mut TrialState, fitness: &F) -> StepOutput
+    where
+        F: Fn(&[f64]) -> f64 + Sync,
+    {
+        let k = state.generation;
+        let settings = &self.settings;
+
+        // Evaluate. Results are collected in index order: thread count cannot change them.
+        let pending: Vec<usize> = (0..state.population.len())
+            .filter(|&i| state.population[i].fitness.is_none())
+            .collect();
+        let scores: Vec<f64> = pending
+            .par_iter()
+            .map(|&i| sanitise(fitness(&state.population[i].genome)))
+            .collect();
+        for (&i, score) in pending.iter().zip(scores) {
+            state.population[i].fitness = Some(score);
+        }
+        state.evaluations += pending.len() as u64;
+
+        let population = std::mem::take(&mut state.population);
+        let fitnesses: Vec<f64> = population
+            .iter()
+            .map(|individual| individual.fitness.unwrap_or(f64::NEG_INFINITY))
+            .collect();
+        // Rank order: best first; ties keep population order (stable sort).
+        let mut order: Vec<usize> = (0..population.len()).collect();
+        order.sort_by(|&a, &b| fitnesses[b].total_cmp(&fitnesses[a]));
+        let best_index = order[0];
+        let best_fitness = fitnesses[best_index];
+        let improved = state
+            .best
+            .as_ref()
+            .is_none_or(|best| best_fitness > best.fitness);
+        if improved {
+            state.best = Some(Best {
+                genome: population[best_index].genome.clone(),
+                fitness: best_fitness,
+                generation: k,
+            });
+        }
+
+        let diversity = operators::diversity(&population, &self.genes);
+        let mode = if diversity < settings.gamma_min && 2 * k < settings.generations {
+            Mode::Explore
+        } else {
+            Mode::Exploit
+        };
+        let (p_c, p_m) = match mode {
+            Mode::Explore => (settings.p_c1, settings.p_m1),
+            Mode::Exploit => (settings.p_c2, settings.p_m2),
+        };
+        // MATLAB mutationgaussian: σ_k = Scale·(1 − Shrink·k/N), as a fraction of the range.
+        let sigma = settings.sigma_scale
+            * (1.0 - settings.sigma_shrink * f64::from(k) / f64::from(settings.generations));
+        let finite: Vec<f64> = fitnesses
+            .iter()
+            .copied()
+            .filter(|f| f.is_finite())
+            .collect();
+        let mean_fitness = if finite.is_empty() {
+            f64::NEG_INFINITY
+        } else {
+            finite.iter().sum::<f64>() / finite.len() as f64
+        };
+        let record = GenerationRecord {
+            generation: k,
+            best_fitness,
+            mean_fitness,
+            worst_fitness: fitnesses[order[order.len() - 1]],
+            diversity,
+            mode,
+            p_c,
+            p_m,
+            sigma,
+            best_genome: population[best_index].genome.clone(),
+            evaluations: state.evaluations,
+        };
+
+        state.population = if k + 1 < settings.generations {
+            self.breed(
+                &population,
+                &fitnesses,
+                &order,
+                mode,
+                p_c,
+                p_m,
+                sigma,
+                &mut state.rng,
+            )
+        } else {
+            // The last generation: nothing more to breed; keep the evaluated population.
+            population.clone()
+        };
+        state.generation = k + 1;
+        state.mode = Some(mode);
+        state.sigma = sigma;
+
+        StepOutput {
+            record,
+            evaluated: population
+                .into_iter()
+                .zip(fitnesses)
+                .map(|(individual, fitness)| (individual.genome, fitness))
+                .collect(),
+        }
+    }
+
+    /// W(k + 1): χ elites, round((S − χ)·p_c) crossover children, the rest mutants.
+    #[allow(clippy::too_many_arguments)]
+    fn breed(
+        &self,
+        population: &[Individual],
+        fitnesses: &[f64],
+        order: &[usize],
+        mode: Mode,
+        p_c: f64,
+        p_m: f64,
+        sigma: f64,
+        rng: &mut ChaCha8Rng,
+    ) -> Vec<Individual> {
+        let size = self.settings.population as usize;
+        let elite = self.settings.elite as usize;
+        let children = size - elite;
+        let crossover_children = ((children as f64) * p_c).round() as usize;
+        let mutation_children = children - crossover_children;
+
+        let expectation = operators::rank_scaling(order);
+        let mut parents = operators::stochastic_uniform(
+            &expectation,
+            2 * crossover_children + mutation_children,
+            rng,
+        );
+        operators::shuffle(&mut parents, rng);
+
+        let mut next = Vec::with_capacity(size);
+        next.extend(order[..elite].iter().map(|&i| population[i].clone()));
+        for pair in parents[..2 * crossover_children].chunks_exact(2) {
+            let genome = operators::scattered(
+                &population[pair[0]].genome,
+                &population[pair[1]].genome,
+                rng,
+            );
+            next.push(Individual {
+                genome,
+                fitness: None,
+            });
+        }
+        for &parent in &parents[2 * crossover_children..] {
+            let genome = match mode {
+                Mode::Explore => {
+                    operators::mutate_uniform(&population[parent].genome, &self.genes, p_m, rng)
+                }
+                Mode::Exploit => operators::mutate_gaussian(
+                    &population[parent].genome,
+                    &self.genes,
+                    p_m,
+                    sigma,
+                    rng,
+                ),
+            };
+            next.push(Individual {
+                genome,
+                fitness: None,
+            });
+        }
+
+        // A child identical to a genome of this generation inherits its fitness: no
+        // re-simulation of elites and clones.
+        let known: HashMap<Vec<u64>, f64> = population
+            .iter()
+            .zip(fitnesses)
+            .map(|(individual, &fitness)| (bits(&individual.genome), fitness))
+            .collect();
+        for child in next.iter_mut().skip(elite) {
+            child.fitness = known.get(&bits(&child.genome)).copied();
+        }
+        next
+    }
+
+    /// Run a whole trial, calling `observe` after each generation. For tests and scripts;
+    /// the worker drives [`Ga::step`] itself to checkpoint between generations.
+    pub fn run_trial<F, O>(&self, seed: u64, trial: u32, fitness: &F, mut observe: O) -> TrialState
+    where
+        F: Fn(&[f64]) -> f64 + Sync,
+        O: FnMut(&StepOutput, &TrialState),
+    {
+        let mut state = self.start(seed, trial);
+        while !state.is_finished(&self.settings) {
+            let output = self.step(&mut state, fitness);
+            observe(&output, &state);
+        }
+        state
+    }
+}
+
+/// NaN counts as the worst possible fitness.
+fn sanitise(fitness: f64) -> f64 {
+    if fitness.is_nan() {
+        f64::NEG_INFINITY
+    } else {
+        fitness
+    }
+}
+
+fn bits(genome: &[f64]) -> Vec<u64> {
+    genome.iter().map(|x| x.to_bits()).collect()
+}

@@ -1,0 +1,158 @@
+//! Selection, crossover, mutation and diversity — the GA's operators, MATLAB-style.
+
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use super::{GeneBounds, Individual};
+
+/// A uniform draw in the gene's range (over the integers for an integer gene).
+pub fn uniform(gene: &GeneBounds, rng: &mut ChaCha8Rng) -> f64 {
+    if gene.integer {
+        let (lo, hi) = (gene.lo.ceil() as i64, gene.hi.floor() as i64);
+        if lo >= hi {
+            return gene.clamp(lo as f64);
+        }
+        rng.random_range(lo..=hi) as f64
+    } else if gene.width() > 0.0 {
+        gene.lo + rng.random::<f64>() * gene.width()
+    } else {
+        gene.lo
+    }
+}
+
+/// MATLAB `fitscalingrank`: expectation ∝ 1/√rank, ranks from the best (`order[0]`).
+/// Returns the expectation of each individual, indexed by individual.
+pub fn rank_scaling(order: &[usize]) -> Vec<f64> {
+    let mut expectation = vec![0.0; order.len()];
+    for (rank, &index) in order.iter().enumerate() {
+        expectation[index] = 1.0 / ((rank + 1) as f64).sqrt();
+    }
+    expectation
+}
+
+/// MATLAB `selectionstochunif`: one wheel of `expectation`, `count` equally spaced pointers
+/// from one random offset. Returns parent indices in wheel order.
+pub fn stochastic_uniform(expectation: &[f64], count: usize, rng: &mut ChaCha8Rng) -> Vec<usize> {
+    if count == 0 {
+        return Vec::new();
+    }
+    let total: f64 = expectation.iter().sum();
+    let step = total / count as f64;
+    let mut position = rng.random::<f64>() * step;
+    let mut parents = Vec::with_capacity(count);
+    let mut index = 0;
+    let mut cumulative = expectation[0];
+    for _ in 0..count {
+        while cumulative < position && index + 1 < expectation.len() {
+            index += 1;
+            cumulative += expectation[index];
+        }
+        parents.push(index);
+        position += step;
+    }
+    parents
+}
+
+/// Fisher–Yates shuffle with the trial's stream (MATLAB shuffles the selected parents).
+pub fn shuffle(items: &mut [usize], rng: &mut ChaCha8Rng) {
+    for i in (1..items.len()).rev() {
+        let j = rng.random_range(0..=i);
+        items.swap(i, j);
+    }
+}
+
+/// MATLAB `crossoverscattered`: each gene from either parent with probability ½.
+pub fn scattered(first: &[f64], second: &[f64], rng: &mut ChaCha8Rng) -> Vec<f64> {
+    first
+        .iter()
+        .zip(second)
+        .map(|(&a, &b)| if rng.random::<bool>() { a } else { b })
+        .collect()
+}
+
+/// The genes to mutate: each with probability `rate`; at least one, so that a mutant
+/// always differs from its parent in some gene.
+fn mutation_mask(genes: usize, rate: f64, rng: &mut ChaCha8Rng) -> Vec<bool> {
+    let mut mask: Vec<bool> = (0..genes).map(|_| rng.random::<f64>() < rate).collect();
+    if !mask.iter().any(|&m| m) {
+        let forced = rng.random_range(0..genes);
+        mask[forced] = true;
+    }
+    mask
+}
+
+/// Exploration: each selected gene redrawn uniformly in its range.
+pub fn mutate_uniform(
+    parent: &[f64],
+    genes: &[GeneBounds],
+    rate: f64,
+    rng: &mut ChaCha8Rng,
+) -> Vec<f64> {
+    let mask = mutation_mask(parent.len(), rate, rng);
+    parent
+        .iter()
+        .zip(genes)
+        .zip(mask)
+        .map(|((&value, gene), hit)| if hit { uniform(gene, rng) } else { value })
+        .collect()
+}
+
+/// Exploitation: each selected gene perturbed by N(0, σ·range), clamped (and rounded).
+pub fn mutate_gaussian(
+    parent: &[f64],
+    genes: &[GeneBounds],
+    rate: f64,
+    sigma: f64,
+    rng: &mut ChaCha8Rng,
+) -> Vec<f64> {
+    let mask = mutation_mask(parent.len(), rate, rng);
+    parent
+        .iter()
+        .zip(genes)
+        .zip(mask)
+        .map(|((&value, gene), hit)| {
+            if hit {
+                let noise: f64 = StandardNormal.sample(rng);
+                gene.clamp(value + noise * sigma * gene.width())
+            } else {
+                value
+            }
+        })
+        .collect()
+}
+
+/// γ(k): mean pairwise Euclidean distance of genomes with every gene scaled to [0, 1] by
+/// its range (degenerate ranges contribute 0), so 0 ≤ γ ≤ √d.
+pub fn diversity(population: &[Individual], genes: &[GeneBounds]) -> f64 {
+    let size = population.len();
+    if size < 2 {
+        return 0.0;
+    }
+    let scale: Vec<f64> = genes
+        .iter()
+        .map(|g| {
+            if g.width() > 0.0 {
+                1.0 / g.width()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let normalised: Vec<Vec<f64>> = population
+        .iter()
+        .map(|ind| ind.genome.iter().zip(&scale).map(|(x, s)| x * s).collect())
+        .collect();
+    let mut total = 0.0;
+    for i in 0..size {
+        for j in (i + 1)..size {
+            let squared: f64 = normalised[i]
+                .iter()
+                .zip(&normalised[j])
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum();
+            total += squared.sqrt();
+        }
+    }
+    total / (size * (size - 1) / 2) as f64
+}

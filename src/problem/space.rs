@@ -1,0 +1,328 @@
+//! The search space: an ordered list of named model parameters, each free in a range or
+//! fixed, and the decoding of a GA genome (the free values, in order) into a model genome.
+
+use serde::{Deserialize, Serialize};
+
+use crate::ga::GeneBounds;
+use crate::model::{self, EndReason, Genome, Variant};
+
+/// A model parameter that a search can evolve or fix.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Param {
+    /// Initial hip height y_b0.
+    YB0,
+    /// Foot offset x_f0.
+    XF0,
+    /// Hip current i_h{j} (j = 0 from t = 0).
+    HipCurrent(u8),
+    /// Hip time stamp t_h{j} (j ≥ 1).
+    HipTime(u8),
+    /// Knee current i_k{j}.
+    KneeCurrent(u8),
+    /// Knee time stamp t_k{j} (j ≥ 1).
+    KneeTime(u8),
+    /// ρ: 1 = hip SEA, 0 = rigid hip.
+    Rho,
+    /// Hip gear ratio n_h.
+    NH,
+    /// Knee gear ratio n_k.
+    NK,
+    /// Hip SEA stiffness K_t.
+    KT,
+    /// Knee SEA stiffness K_s.
+    KS,
+}
+
+impl Param {
+    /// The gene's name in specs, results and the dashboard (the paper's notation).
+    pub fn name(&self) -> String {
+        match self {
+            Param::YB0 => "y_b0".into(),
+            Param::XF0 => "x_f0".into(),
+            Param::HipCurrent(j) => format!("i_h{j}"),
+            Param::HipTime(j) => format!("t_h{j}"),
+            Param::KneeCurrent(j) => format!("i_k{j}"),
+            Param::KneeTime(j) => format!("t_k{j}"),
+            Param::Rho => "rho".into(),
+            Param::NH => "n_h".into(),
+            Param::NK => "n_k".into(),
+            Param::KT => "K_t".into(),
+            Param::KS => "K_s".into(),
+        }
+    }
+
+    /// SI unit of the value.
+    pub fn unit(&self) -> &'static str {
+        match self {
+            Param::YB0 | Param::XF0 => "m",
+            Param::HipCurrent(_) | Param::KneeCurrent(_) => "A",
+            Param::HipTime(_) | Param::KneeTime(_) => "s",
+            Param::Rho | Param::NH | Param::NK => "",
+            Param::KT | Param::KS => "N·m/rad",
+        }
+    }
+
+    /// The family a group key (`i_h`, `t_h`, `i_k`, `t_k`) sets for every step at once.
+    pub fn group(&self) -> Option<&'static str> {
+        match self {
+            Param::HipCurrent(_) => Some("i_h"),
+            Param::HipTime(_) => Some("t_h"),
+            Param::KneeCurrent(_) => Some("i_k"),
+            Param::KneeTime(_) => Some("t_k"),
+            _ => None,
+        }
+    }
+
+    /// True for integer-valued parameters (ρ).
+    pub fn is_integer(&self) -> bool {
+        matches!(self, Param::Rho)
+    }
+
+    /// Every parameter of a problem with these profile sizes, in canonical (paper) order:
+    /// y_b0, x_f0, i_h0, t_h1, i_h1, …, i_k0, t_k1, i_k1, …, ρ, n_h, n_k, K_t, K_s.
+    pub fn all(hip_steps: u8, knee_steps: u8, full_current: bool) -> Vec<Param> {
+        let mut params = vec![Param::YB0, Param::XF0];
+        if !full_current {
+            params.push(Param::HipCurrent(0));
+            for j in 1..=hip_steps {
+                params.extend([Param::HipTime(j), Param::HipCurrent(j)]);
+            }
+            params.push(Param::KneeCurrent(0));
+            for j in 1..=knee_steps {
+                params.extend([Param::KneeTime(j), Param::KneeCurrent(j)]);
+            }
+        }
+        params.extend([Param::Rho, Param::NH, Param::NK, Param::KT, Param::KS]);
+        params
+    }
+}
+
+/// How a parameter enters the search.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Setting {
+    /// Evolved in [lo, hi].
+    Free {
+        /// Lower end.
+        lo: f64,
+        /// Upper end.
+        hi: f64,
+    },
+    /// Held at this value.
+    Fixed(f64),
+}
+
+/// One parameter of a problem with its setting.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gene {
+    /// Which parameter.
+    pub param: Param,
+    /// Free or fixed.
+    pub setting: Setting,
+}
+
+/// A search problem: the search space, the fixed model parameters and the fitness rules.
+/// Built only by [`super::spec`] validation, so it is always consistent.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    /// Current steps per motor on the hip (0–8).
+    pub hip_steps: u8,
+    /// Current steps per motor on the knee (0–8).
+    pub knee_steps: u8,
+    /// No profile at all: full extending current from t = 0 (the actuator search).
+    pub full_current: bool,
+    /// Every parameter, in canonical order.
+    pub genes: Vec<Gene>,
+    /// Multiply the fitness by the slip factor f1.
+    pub enforce_slip: bool,
+    /// Model variant.
+    pub model: Variant,
+}
+
+/// One decoded gene of a result, with its unit and how it was searched.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct GeneValue {
+    /// Gene name (`y_b0`, `i_h1`, …).
+    pub name: String,
+    /// Value in SI units.
+    pub value: f64,
+    /// Unit (empty for dimensionless).
+    pub unit: String,
+    /// The searched range, or null for a fixed parameter.
+    pub range: Option<[f64; 2]>,
+}
+
+/// Penalty factors f1..f4 (Eq. 12), each in [0, 1].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct PenaltyReport {
+    /// f1: foot slip.
+    pub slip: f64,
+    /// f2: knee hard stop.
+    pub knee_stop: f64,
+    /// f3: thigh beyond θ_max.
+    pub thigh_max: f64,
+    /// f4: shank beyond θ_min.
+    pub shank_min: f64,
+}
+
+/// Everything one simulated jump tells, in SI units — the output of `evojump simulate` and
+/// `POST /simulate`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct Evaluation {
+    /// Body height at the top of flight, m.
+    pub height: f64,
+    /// Foot height above the ground at the top of flight (height − 2l), m.
+    pub foot_clearance: f64,
+    /// Fitness F of Eq. 11 (0 unless the leg lifted off).
+    pub fitness: f64,
+    /// Liftoff time, s (null without liftoff).
+    pub liftoff_time: Option<f64>,
+    /// Hip height at liftoff, m (null without liftoff).
+    pub liftoff_height: Option<f64>,
+    /// Vertical hip velocity at liftoff, m/s (null without liftoff).
+    pub liftoff_velocity: Option<f64>,
+    /// Lowest hip height during stance, m.
+    pub y_min: f64,
+    /// Fraction of the stance with the foot force outside the friction cone.
+    pub slip_fraction: f64,
+    /// Work done by the joints during stance, J.
+    pub energy_used: f64,
+    /// `liftoff`, `extension`, `collapse` or `timeout`.
+    pub end_reason: String,
+    /// Penalty factors.
+    pub penalties: PenaltyReport,
+}
+
+impl Evaluation {
+    /// The report of one jump; `enforce_slip` selects the fitness rule.
+    pub fn of(jump: &model::Jump, enforce_slip: bool) -> Evaluation {
+        let penalties = jump.penalties();
+        let lifted = jump.end_reason == EndReason::Liftoff;
+        let when_lifted = |value: f64| lifted.then_some(value);
+        Evaluation {
+            height: jump.height_m,
+            foot_clearance: jump.foot_clearance_m(),
+            fitness: jump.fitness(enforce_slip),
+            liftoff_time: when_lifted(jump.end_time_s),
+            liftoff_height: when_lifted(jump.end_height_m),
+            liftoff_velocity: when_lifted(jump.end_velocity_mps),
+            y_min: jump.y_min_m,
+            slip_fraction: jump.slip_fraction(),
+            energy_used: jump.energy_j,
+            end_reason: jump.end_reason.as_str().to_string(),
+            penalties: PenaltyReport {
+                slip: penalties.slip,
+                knee_stop: penalties.knee_stop,
+                thigh_max: penalties.thigh_max,
+                shank_min: penalties.shank_min,
+            },
+        }
+    }
+}
+
+impl Problem {
+    /// The free genes' ranges in genome order, for the GA.
+    pub fn bounds(&self) -> Vec<GeneBounds> {
+        self.free_genes()
+            .map(|(gene, lo, hi)| {
+                if gene.param.is_integer() {
+                    GeneBounds::integer(lo, hi)
+                } else {
+                    GeneBounds::real(lo, hi)
+                }
+            })
+            .collect()
+    }
+
+    /// Names of the free genes, in genome order.
+    pub fn free_names(&self) -> Vec<String> {
+        self.free_genes()
+            .map(|(gene, _, _)| gene.param.name())
+            .collect()
+    }
+
+    fn free_genes(&self) -> impl Iterator<Item = (&Gene, f64, f64)> {
+        self.genes.iter().filter_map(|gene| match gene.setting {
+            Setting::Free { lo, hi } => Some((gene, lo, hi)),
+            Setting::Fixed(_) => None,
+        })
+    }
+
+    /// Every parameter's value for a GA genome (free values in order, fixed ones inserted).
+    /// A short genome leaves the remaining free genes at their lower bound.
+    fn values<'a>(&'a self, genome: &'a [f64]) -> impl Iterator<Item = (&'a Gene, f64)> + 'a {
+        let mut free = genome.iter().copied();
+        self.genes.iter().map(move |gene| match gene.setting {
+            Setting::Fixed(value) => (gene, value),
+            Setting::Free { lo, .. } => (gene, free.next().unwrap_or(lo)),
+        })
+    }
+
+    /// The model genome of a GA genome. Time stamps are sorted per motor by the model.
+    pub fn decode(&self, genome: &[f64]) -> Genome {
+        let mut out = Genome::prototype(0.0);
+        let mut i_h = vec![0.0; usize::from(self.hip_steps) + 1];
+        let mut t_h = vec![0.0; usize::from(self.hip_steps)];
+        let mut i_k = vec![0.0; usize::from(self.knee_steps) + 1];
+        let mut t_k = vec![0.0; usize::from(self.knee_steps)];
+        for (gene, value) in self.values(genome) {
+            match gene.param {
+                Param::YB0 => out.y_b0 = value,
+                Param::XF0 => out.x_f0 = value,
+                Param::HipCurrent(j) => i_h[usize::from(j)] = value,
+                Param::HipTime(j) => t_h[usize::from(j) - 1] = value,
+                Param::KneeCurrent(j) => i_k[usize::from(j)] = value,
+                Param::KneeTime(j) => t_k[usize::from(j) - 1] = value,
+                // ρ is an integer gene; the GA rounds it, decoding makes sure.
+                Param::Rho => out.rho = if value.round() >= 1.0 { 1 } else { 0 },
+                Param::NH => out.n_h = value,
+                Param::NK => out.n_k = value,
+                Param::KT => out.k_t = value,
+                Param::KS => out.k_s = value,
+            }
+        }
+        if !self.full_current {
+            out.i_h = Some(i_h);
+            out.t_h = t_h;
+            out.i_k = Some(i_k);
+            out.t_k = t_k;
+        }
+        out
+    }
+
+    /// Simulate a GA genome and report the jump.
+    pub fn evaluate(&self, genome: &[f64]) -> Result<Evaluation, model::GenomeError> {
+        let jump = model::simulate(&self.decode(genome), self.model)?;
+        Ok(Evaluation::of(&jump, self.enforce_slip))
+    }
+
+    /// The GA's fitness: Eq. 11 of the simulated jump, 0 for a genome the model rejects
+    /// (e.g. a start height at which the leg is already fully extended).
+    pub fn fitness(&self, genome: &[f64]) -> f64 {
+        match model::simulate(&self.decode(genome), self.model) {
+            Ok(jump) => jump.fitness(self.enforce_slip),
+            Err(_) => 0.0,
+        }
+    }
+
+    /// Every parameter of a GA genome with its unit and range, for results.
+    pub fn describe(&self, genome: &[f64]) -> Vec<GeneValue> {
+        self.values(genome)
+            .filter(|(gene, _)| !(gene.param == Param::KT && self.rho_is_fixed_zero()))
+            .map(|(gene, value)| GeneValue {
+                name: gene.param.name(),
+                value,
+                unit: gene.param.unit().to_string(),
+                range: match gene.setting {
+                    Setting::Free { lo, hi } => Some([lo, hi]),
+                    Setting::Fixed(_) => None,
+                },
+            })
+            .collect()
+    }
+
+    fn rho_is_fixed_zero(&self) -> bool {
+        self.genes
+            .iter()
+            .any(|g| g.param == Param::Rho && g.setting == Setting::Fixed(0.0))
+    }
+}

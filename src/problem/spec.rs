@@ -1,0 +1,667 @@
+//! The job spec: the one serde type that `POST /jobs`, `evojump run --spec` and the stored
+//! jobs share ([`JobRequest`]), and its validation into a [`JobSpec`] that cannot be invalid.
+//!
+//! A preset is only a filled-in request: its fields are the base and everything the user
+//! writes overrides them. The stored form of a job is [`JobSpec::to_request`]: fully explicit,
+//! so re-validating it gives the same job even if a preset's definition changes later.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use super::space::{Gene, Param, Problem, Setting};
+use crate::ga::GaSettings;
+use crate::model::{Variant, params};
+
+/// Largest seed: 2⁵³ − 1, so that seeds survive JSON numbers in every client.
+pub const MAX_SEED: u64 = (1 << 53) - 1;
+/// Most current steps per motor in a profile.
+pub const MAX_STEPS: u8 = 8;
+
+/// Table II's y_b0 range ends at 0.28 m, beyond the fully extended leg (2l = 0.2794 m); the
+/// presets stop at 0.2793 m, the highest start at which the leg is not yet fully extended.
+pub const Y_B0_RANGE: [f64; 2] = [0.01, 0.2793];
+/// Table II: time stamps, s.
+pub const TIME_RANGE: [f64; 2] = [0.01, 0.75];
+/// Table II: hip current, A.
+pub const HIP_CURRENT_RANGE: [f64; 2] = [-7.5, 2.0];
+/// Table II: knee current, A.
+pub const KNEE_CURRENT_RANGE: [f64; 2] = [-2.0, 12.0];
+/// Foot offset range of the no-slip presets, m (the paper gives none; ±10 cm keeps most
+/// start heights valid).
+pub const FOOT_RANGE: [f64; 2] = [-0.1, 0.1];
+/// Table V: gear ratios.
+pub const GEAR_RANGE: [f64; 2] = [5.0, 1000.0];
+/// Table V: spring stiffness, N·m/rad.
+pub const STIFFNESS_RANGE: [f64; 2] = [1.0, 500.0];
+/// Largest gear ratio a spec may ask for.
+pub const MAX_GEAR: f64 = 10_000.0;
+/// Largest spring stiffness a spec may ask for, N·m/rad.
+pub const MAX_STIFFNESS: f64 = 100_000.0;
+
+/// A named problem of the paper.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
+pub enum Preset {
+    /// Table III, Eq. 14: [y_b0, i_h0, i_k0], no profile steps, slip ignored.
+    #[serde(rename = "crouch")]
+    Crouch,
+    /// Table IV, Eq. 15: one step per motor, slip ignored.
+    #[serde(rename = "profile1")]
+    Profile1,
+    /// Section IV "Eliminating slip": φ2 + x_f0, slip enforced.
+    #[serde(rename = "profile1-noslip", alias = "profile-noslip")]
+    Profile1NoSlip,
+    /// The same with four steps per motor.
+    #[serde(rename = "profile4-noslip")]
+    Profile4NoSlip,
+    /// Tables V–VI, Eq. 16: [y_b0, ρ, n_h, n_k, K_t, K_s], full current from t = 0.
+    #[serde(rename = "actuator")]
+    Actuator,
+}
+
+impl Preset {
+    /// Every preset, in paper order.
+    pub const ALL: [Preset; 5] = [
+        Preset::Crouch,
+        Preset::Profile1,
+        Preset::Profile1NoSlip,
+        Preset::Profile4NoSlip,
+        Preset::Actuator,
+    ];
+
+    /// The preset's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Crouch => "crouch",
+            Preset::Profile1 => "profile1",
+            Preset::Profile1NoSlip => "profile1-noslip",
+            Preset::Profile4NoSlip => "profile4-noslip",
+            Preset::Actuator => "actuator",
+        }
+    }
+
+    /// Parse a preset name (also the design's alias `profile-noslip`).
+    pub fn parse(name: &str) -> Option<Preset> {
+        match name {
+            "profile-noslip" => Some(Preset::Profile1NoSlip),
+            other => Preset::ALL.into_iter().find(|p| p.name() == other),
+        }
+    }
+
+    /// The preset as a problem request: the base that user fields override.
+    pub fn problem(self) -> ProblemRequest {
+        let range = |r: [f64; 2]| GeneRequest::Range(r);
+        let (steps, genes, enforce_slip, full_current) = match self {
+            Preset::Crouch => (0, vec![], false, false),
+            Preset::Profile1 => (1, vec![], false, false),
+            Preset::Profile1NoSlip => (1, vec![("x_f0", range(FOOT_RANGE))], true, false),
+            Preset::Profile4NoSlip => (4, vec![("x_f0", range(FOOT_RANGE))], true, false),
+            Preset::Actuator => (
+                0,
+                vec![
+                    ("rho", range([0.0, 1.0])),
+                    ("n_h", range(GEAR_RANGE)),
+                    ("n_k", range(GEAR_RANGE)),
+                    ("K_t", range(STIFFNESS_RANGE)),
+                    ("K_s", range(STIFFNESS_RANGE)),
+                ],
+                false,
+                true,
+            ),
+        };
+        ProblemRequest {
+            hip_steps: Some(steps),
+            knee_steps: Some(steps),
+            full_current: Some(full_current),
+            enforce_slip: Some(enforce_slip),
+            model: None,
+            genes: genes
+                .into_iter()
+                .map(|(name, gene)| (name.to_string(), gene))
+                .collect(),
+        }
+    }
+}
+
+/// A parameter's setting in a request: `{"range": [lo, hi]}` or `{"fixed": value}`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum GeneRequest {
+    /// Evolve in [lo, hi].
+    Range([f64; 2]),
+    /// Hold at this value.
+    Fixed(f64),
+}
+
+/// The problem part of a request. Every field is optional; omitted ones come from the preset
+/// or the defaults (Table II ranges for y_b0 and the profile, the prototype otherwise).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ProblemRequest {
+    /// Current steps on the hip motor (0–8).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hip_steps: Option<u8>,
+    /// Current steps on the knee motor (0–8).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub knee_steps: Option<u8>,
+    /// No current profile: full extending current from t = 0 (Section V).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub full_current: Option<bool>,
+    /// Multiply the fitness by the slip factor f1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub enforce_slip: Option<bool>,
+    /// Model variant: `default` or `as_printed`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<String>)]
+    pub model: Option<Variant>,
+    /// Parameter settings by gene name (`y_b0`, `x_f0`, `i_h0`, `t_h1`, …, `rho`, `n_h`,
+    /// `n_k`, `K_t`, `K_s`); the group keys `i_h`, `t_h`, `i_k`, `t_k` set every step of a
+    /// motor at once, a named step overrides its group.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub genes: BTreeMap<String, GeneRequest>,
+}
+
+/// GA settings of a request; omitted ones take the defaults of [`GaSettings::paper`].
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GaRequest {
+    /// Population size S (2–10 000; default 150).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub population: Option<u32>,
+    /// Generations N per trial (1–10 000; default 200).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub generations: Option<u32>,
+    /// Elite count χ (< population; default 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elite: Option<u32>,
+    /// Crossover fraction in exploration (default 0.5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_c1: Option<f64>,
+    /// Crossover fraction in exploitation (default 0.8).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_c2: Option<f64>,
+    /// Per-gene rate of uniform mutation in exploration (default 0.3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_m1: Option<f64>,
+    /// Per-gene rate of Gaussian mutation in exploitation (default 0.2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_m2: Option<f64>,
+    /// Diversity threshold γ_min (default 0.05·√d).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gamma_min: Option<f64>,
+    /// Initial Gaussian σ as a fraction of the range (default 0.5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_scale: Option<f64>,
+    /// Shrink of σ by the last generation (default 1: linearly to 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_shrink: Option<f64>,
+}
+
+/// A search as submitted: a preset and/or an explicit problem, GA settings, trials, seed.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct JobRequest {
+    /// A name to find the job by (default: the preset's name, or `custom`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// `crouch`, `profile1`, `profile1-noslip`, `profile4-noslip` or `actuator`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<String>)]
+    pub preset: Option<String>,
+    /// Problem settings (override the preset's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub problem: Option<ProblemRequest>,
+    /// GA settings.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ga: Option<GaRequest>,
+    /// Independent GA runs (1–1000; default 30).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trials: Option<u32>,
+    /// Random seed (0 – 2⁵³−1; default: drawn at submission and stored).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// Store every evaluated individual (default false).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub record_evaluations: Option<bool>,
+}
+
+/// A validated job: everything concrete, nothing left to check.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JobSpec {
+    /// Display name.
+    pub name: String,
+    /// The preset it started from, if any.
+    pub preset: Option<Preset>,
+    /// The search problem.
+    pub problem: Problem,
+    /// The GA settings.
+    pub ga: GaSettings,
+    /// Independent trials.
+    pub trials: u32,
+    /// Job seed.
+    pub seed: u64,
+    /// Store every evaluated individual.
+    pub record_evaluations: bool,
+}
+
+/// Why a request is not a valid job: the field (a dotted path) and the rule.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct SpecError {
+    /// Dotted path of the field, e.g. `ga.population` or `problem.genes.y_b0`.
+    pub field: String,
+    /// The rule broken, with the value.
+    pub message: String,
+}
+
+impl SpecError {
+    fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        SpecError {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+impl JobRequest {
+    /// Validate into a job. `seed_if_missing` supplies the seed when the request has none
+    /// (the API draws one; the CLI uses 1).
+    pub fn validate(&self, seed_if_missing: u64) -> Result<JobSpec, SpecError> {
+        let preset = match &self.preset {
+            None => None,
+            Some(name) => Some(Preset::parse(name).ok_or_else(|| {
+                SpecError::new(
+                    "preset",
+                    format!(
+                        "unknown preset {name:?}: expected one of {}",
+                        Preset::ALL.map(Preset::name).join(", ")
+                    ),
+                )
+            })?),
+        };
+        let name = match &self.name {
+            Some(name) => {
+                let trimmed = name.trim();
+                if trimmed.is_empty() || trimmed.chars().count() > 200 {
+                    return Err(SpecError::new(
+                        "name",
+                        "must be 1 to 200 characters (not only spaces)",
+                    ));
+                }
+                if trimmed.chars().any(char::is_control) {
+                    return Err(SpecError::new(
+                        "name",
+                        "must not contain control characters",
+                    ));
+                }
+                trimmed.to_string()
+            }
+            None => preset.map_or("custom", Preset::name).to_string(),
+        };
+        let base = preset.map(Preset::problem).unwrap_or_default();
+        let problem = resolve_problem(&base, self.problem.as_ref().unwrap_or(&Default::default()))?;
+        let ga = resolve_ga(self.ga.as_ref().unwrap_or(&Default::default()), &problem)?;
+        let trials = self.trials.unwrap_or(30);
+        if !(1..=1000).contains(&trials) {
+            return Err(SpecError::new(
+                "trials",
+                format!("must be between 1 and 1000, got {trials}"),
+            ));
+        }
+        let seed = self.seed.unwrap_or(seed_if_missing);
+        if seed > MAX_SEED {
+            return Err(SpecError::new(
+                "seed",
+                format!("must be between 0 and {MAX_SEED}, got {seed}"),
+            ));
+        }
+        Ok(JobSpec {
+            name,
+            preset,
+            problem,
+            ga,
+            trials,
+            seed,
+            record_evaluations: self.record_evaluations.unwrap_or(false),
+        })
+    }
+}
+
+fn resolve_ga(request: &GaRequest, problem: &Problem) -> Result<GaSettings, SpecError> {
+    let defaults = GaSettings::paper(problem.bounds().len());
+    let settings = GaSettings {
+        population: request.population.unwrap_or(defaults.population),
+        generations: request.generations.unwrap_or(defaults.generations),
+        elite: request.elite.unwrap_or(defaults.elite),
+        p_c1: request.p_c1.unwrap_or(defaults.p_c1),
+        p_c2: request.p_c2.unwrap_or(defaults.p_c2),
+        p_m1: request.p_m1.unwrap_or(defaults.p_m1),
+        p_m2: request.p_m2.unwrap_or(defaults.p_m2),
+        gamma_min: request.gamma_min.unwrap_or(defaults.gamma_min),
+        sigma_scale: request.sigma_scale.unwrap_or(defaults.sigma_scale),
+        sigma_shrink: request.sigma_shrink.unwrap_or(defaults.sigma_shrink),
+    };
+    settings
+        .validate()
+        .map_err(|e| SpecError::new(format!("ga.{}", e.field), e.message))?;
+    Ok(settings)
+}
+
+/// The default setting of a parameter in an explicit spec.
+fn default_setting(param: Param) -> Setting {
+    let free = |[lo, hi]: [f64; 2]| Setting::Free { lo, hi };
+    match param {
+        Param::YB0 => free(Y_B0_RANGE),
+        Param::XF0 => Setting::Fixed(0.0),
+        Param::HipCurrent(_) => free(HIP_CURRENT_RANGE),
+        Param::KneeCurrent(_) => free(KNEE_CURRENT_RANGE),
+        Param::HipTime(_) | Param::KneeTime(_) => free(TIME_RANGE),
+        Param::Rho => Setting::Fixed(0.0),
+        Param::NH => Setting::Fixed(params::N_H_PROTOTYPE),
+        Param::NK => Setting::Fixed(params::N_K_PROTOTYPE),
+        Param::KT => Setting::Fixed(0.0),
+        Param::KS => Setting::Fixed(params::K_S_PROTOTYPE),
+    }
+}
+
+fn resolve_problem(base: &ProblemRequest, user: &ProblemRequest) -> Result<Problem, SpecError> {
+    let steps = |field: &str, value: Option<u8>| -> Result<u8, SpecError> {
+        let value = value.unwrap_or(0);
+        if value > MAX_STEPS {
+            return Err(SpecError::new(
+                format!("problem.{field}"),
+                format!("must be between 0 and {MAX_STEPS}, got {value}"),
+            ));
+        }
+        Ok(value)
+    };
+    let hip_steps = steps("hip_steps", user.hip_steps.or(base.hip_steps))?;
+    let knee_steps = steps("knee_steps", user.knee_steps.or(base.knee_steps))?;
+    let full_current = user.full_current.or(base.full_current).unwrap_or(false);
+    if full_current && (hip_steps > 0 || knee_steps > 0) {
+        return Err(SpecError::new(
+            "problem.full_current",
+            "a full-current problem has no profile: hip_steps and knee_steps must be 0",
+        ));
+    }
+    let params = Param::all(hip_steps, knee_steps, full_current);
+
+    // Merge the gene maps (user over preset) and check every key names a parameter.
+    let mut requested = base.genes.clone();
+    requested.extend(user.genes.iter().map(|(k, v)| (k.clone(), *v)));
+    for key in requested.keys() {
+        let known = params
+            .iter()
+            .any(|p| p.name() == *key || p.group() == Some(key.as_str()));
+        if !known {
+            let hint = if full_current && (key.starts_with("i_") || key.starts_with("t_")) {
+                " (a full-current problem has no current profile)".to_string()
+            } else {
+                format!(
+                    " (with hip_steps = {hip_steps} and knee_steps = {knee_steps}, the genes are: {})",
+                    params
+                        .iter()
+                        .map(Param::name)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            };
+            return Err(SpecError::new(
+                format!("problem.genes.{key}"),
+                format!("unknown gene{hint}"),
+            ));
+        }
+    }
+
+    let rho_request = requested.get("rho").copied();
+    let rho_may_be_one = match rho_request {
+        Some(GeneRequest::Fixed(v)) => v == 1.0,
+        Some(GeneRequest::Range(_)) => true,
+        None => false,
+    };
+    let mut genes = Vec::with_capacity(params.len());
+    for param in params {
+        let name = param.name();
+        let request = requested
+            .get(&name)
+            .or_else(|| param.group().and_then(|g| requested.get(g)))
+            .copied();
+        let field = match (requested.contains_key(&name), param.group()) {
+            (false, Some(group)) if requested.contains_key(group) => {
+                format!("problem.genes.{group}")
+            }
+            _ => format!("problem.genes.{name}"),
+        };
+        let setting = match request {
+            None => default_setting(param),
+            Some(GeneRequest::Fixed(value)) => Setting::Fixed(value),
+            Some(GeneRequest::Range([lo, hi])) => Setting::Free { lo, hi },
+        };
+        check_setting(param, setting, rho_may_be_one, &field)?;
+        genes.push(Gene { param, setting });
+    }
+    if rho_may_be_one {
+        let k_t = genes
+            .iter()
+            .find(|g| g.param == Param::KT)
+            .map(|g| g.setting);
+        if let Some(Setting::Fixed(value)) = k_t
+            && value <= 0.0
+        {
+            return Err(SpecError::new(
+                "problem.genes.K_t",
+                "a hip SEA (rho may be 1) needs K_t > 0: give K_t a range or a fixed value > 0",
+            ));
+        }
+    }
+    if !genes
+        .iter()
+        .any(|g| matches!(g.setting, Setting::Free { .. }))
+    {
+        return Err(SpecError::new(
+            "problem.genes",
+            "nothing to search: every gene is fixed",
+        ));
+    }
+    Ok(Problem {
+        hip_steps,
+        knee_steps,
+        full_current,
+        genes,
+        enforce_slip: user.enforce_slip.or(base.enforce_slip).unwrap_or(false),
+        model: user.model.or(base.model).unwrap_or_default(),
+    })
+}
+
+/// The physical limits of each parameter: (lowest, highest, whether the ends are allowed).
+fn limits(param: Param, rho_may_be_one: bool) -> (f64, f64, bool, &'static str) {
+    let two_l = 2.0 * params::L;
+    match param {
+        Param::YB0 => (
+            0.0,
+            two_l,
+            false,
+            "the hip height must lie in (0, 2l = 0.2794) m",
+        ),
+        Param::XF0 => (
+            -two_l,
+            two_l,
+            false,
+            "the foot offset must lie in (−2l, 2l) = (−0.2794, 0.2794) m",
+        ),
+        Param::HipCurrent(_) => {
+            if rho_may_be_one {
+                (
+                    -12.0,
+                    12.0,
+                    true,
+                    "|i_h| must not exceed I_max = 12 A (EC 40 at a hip SEA)",
+                )
+            } else {
+                (
+                    -7.5,
+                    7.5,
+                    true,
+                    "|i_h| must not exceed I_max = 7.5 A (EC 32 at the rigid hip)",
+                )
+            }
+        }
+        Param::KneeCurrent(_) => (-12.0, 12.0, true, "|i_k| must not exceed I_max = 12 A"),
+        Param::HipTime(_) | Param::KneeTime(_) => (
+            0.0,
+            params::T_MAX,
+            true,
+            "time stamps must lie in [0, t_max = 1.5] s",
+        ),
+        Param::Rho => (0.0, 1.0, true, "rho is 0 (rigid hip) or 1 (hip SEA)"),
+        Param::NH | Param::NK => (0.0, MAX_GEAR, false, "gear ratios must lie in (0, 10000]"),
+        Param::KT => (
+            0.0,
+            MAX_STIFFNESS,
+            true,
+            "K_t must lie in [0, 100000] N·m/rad (> 0 when free)",
+        ),
+        Param::KS => (
+            0.0,
+            MAX_STIFFNESS,
+            false,
+            "K_s must lie in (0, 100000] N·m/rad",
+        ),
+    }
+}
+
+fn check_setting(
+    param: Param,
+    setting: Setting,
+    rho_may_be_one: bool,
+    field: &str,
+) -> Result<(), SpecError> {
+    let (low, high, closed, rule) = limits(param, rho_may_be_one);
+    let inside = |v: f64| {
+        if closed {
+            v >= low && v <= high
+        } else {
+            v > low
+                && (v < high || (v == high && matches!(param, Param::NH | Param::NK | Param::KS)))
+        }
+    };
+    match setting {
+        Setting::Fixed(value) => {
+            if !value.is_finite() {
+                return Err(SpecError::new(
+                    field,
+                    format!("must be a finite number, got {value}"),
+                ));
+            }
+            if param == Param::Rho && value != 0.0 && value != 1.0 {
+                return Err(SpecError::new(field, format!("{rule}, got {value}")));
+            }
+            if !inside(value) {
+                return Err(SpecError::new(field, format!("{rule}, got {value}")));
+            }
+        }
+        Setting::Free { lo, hi } => {
+            if !(lo.is_finite() && hi.is_finite()) {
+                return Err(SpecError::new(
+                    field,
+                    format!("range ends must be finite numbers, got [{lo}, {hi}]"),
+                ));
+            }
+            if lo >= hi {
+                return Err(SpecError::new(
+                    field,
+                    format!(
+                        "range [{lo}, {hi}] is empty or inverted: need lo < hi (use {{\"fixed\": value}} to hold a gene)"
+                    ),
+                ));
+            }
+            if param == Param::Rho && (lo != 0.0 || hi != 1.0) {
+                return Err(SpecError::new(
+                    field,
+                    format!("a free rho has the range [0, 1], got [{lo}, {hi}]"),
+                ));
+            }
+            if param == Param::KT && lo <= 0.0 {
+                return Err(SpecError::new(
+                    field,
+                    format!("a free K_t needs lo > 0, got [{lo}, {hi}]"),
+                ));
+            }
+            if !(inside(lo) && inside(hi)) {
+                return Err(SpecError::new(field, format!("{rule}, got [{lo}, {hi}]")));
+            }
+        }
+    }
+    Ok(())
+}
+
+impl JobSpec {
+    /// The fully explicit request of this job: what is stored, and what re-validates to the
+    /// same job.
+    pub fn to_request(&self) -> JobRequest {
+        let genes = self
+            .problem
+            .genes
+            .iter()
+            .map(|gene| {
+                let request = match gene.setting {
+                    Setting::Free { lo, hi } => GeneRequest::Range([lo, hi]),
+                    Setting::Fixed(value) => GeneRequest::Fixed(value),
+                };
+                (gene.param.name(), request)
+            })
+            .collect();
+        let ga = &self.ga;
+        JobRequest {
+            name: Some(self.name.clone()),
+            preset: self.preset.map(|p| p.name().to_string()),
+            problem: Some(ProblemRequest {
+                hip_steps: Some(self.problem.hip_steps),
+                knee_steps: Some(self.problem.knee_steps),
+                full_current: Some(self.problem.full_current),
+                enforce_slip: Some(self.problem.enforce_slip),
+                model: Some(self.problem.model),
+                genes,
+            }),
+            ga: Some(GaRequest {
+                population: Some(ga.population),
+                generations: Some(ga.generations),
+                elite: Some(ga.elite),
+                p_c1: Some(ga.p_c1),
+                p_c2: Some(ga.p_c2),
+                p_m1: Some(ga.p_m1),
+                p_m2: Some(ga.p_m2),
+                gamma_min: Some(ga.gamma_min),
+                sigma_scale: Some(ga.sigma_scale),
+                sigma_shrink: Some(ga.sigma_shrink),
+            }),
+            trials: Some(self.trials),
+            seed: Some(self.seed),
+            record_evaluations: Some(self.record_evaluations),
+        }
+    }
+
+    /// A one-line summary: preset or problem shape, slip rule, model, GA size.
+    pub fn summary(&self) -> String {
+        let shape = match self.preset {
+            Some(p) => p.name().to_string(),
+            None => format!(
+                "custom: {} free genes ({})",
+                self.problem.bounds().len(),
+                self.problem.free_names().join(", ")
+            ),
+        };
+        format!(
+            "{shape}; slip {}; model {}; {} trials × {} generations × {}",
+            if self.problem.enforce_slip {
+                "enforced"
+            } else {
+                "ignored"
+            },
+            self.problem.model.as_str(),
+            self.trials,
+            self.ga.generations,
+            self.ga.population
+        )
+    }
+}

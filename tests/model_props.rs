@@ -1,0 +1,159 @@
+//! Properties of the model over random genomes: across the GA's search ranges (Tables II and V)
+//! every jump is well-formed, and arbitrary numbers give `Ok` or `Err`, never a panic.
+
+use evojump::model::params::{C_COLLAPSE, C_EXTENDED, DT, L, T_MAX};
+use evojump::model::{EndReason, Genome, Jump, Leg, Variant};
+use proptest::collection::vec;
+use proptest::prelude::*;
+
+/// One motor's profile with 0–4 steps: (currents, time stamps), currents in `lo..=hi` A and
+/// stamps in Table II's [0.01, 0.75] s, unsorted.
+fn profile(lo: f64, hi: f64) -> impl Strategy<Value = (Vec<f64>, Vec<f64>)> {
+    (0usize..=4).prop_flat_map(move |steps| (vec(lo..=hi, steps + 1), vec(0.01..=0.75f64, steps)))
+}
+
+fn variant() -> impl Strategy<Value = Variant> {
+    prop_oneof![Just(Variant::Default), Just(Variant::AsPrinted)]
+}
+
+/// Genomes across Table II (y_b0, currents, stamps) and Table V (ρ, n_h, n_k, K_t, K_s), with
+/// the foot under the hip half of the time and otherwise up to 5 cm to either side. Some
+/// (y_b0, x_f0) pairs are kinematically invalid; the property checks that exactly those fail.
+fn search_space_genome() -> impl Strategy<Value = Genome> {
+    (
+        (0.01..=0.28f64, prop_oneof![Just(0.0), -0.05..=0.05f64]),
+        profile(-7.5, 2.0),
+        profile(-2.0, 12.0),
+        (0u8..=1, 5.0..=1000.0f64, 5.0..=1000.0f64),
+        (1.0..=500.0f64, 1.0..=500.0f64),
+    )
+        .prop_map(
+            |((y_b0, x_f0), (i_h, t_h), (i_k, t_k), (rho, n_h, n_k), (k_t, k_s))| Genome {
+                y_b0,
+                x_f0,
+                i_h: Some(i_h),
+                t_h,
+                i_k: Some(i_k),
+                t_k,
+                rho,
+                n_h,
+                n_k,
+                k_t,
+                k_s,
+            },
+        )
+}
+
+/// Every output of a jump is a number and the derived quantities lie in their ranges.
+fn check_jump(genome: &Genome, jump: &Jump) -> Result<(), TestCaseError> {
+    let fields = [
+        jump.height_m,
+        jump.end_time_s,
+        jump.end_height_m,
+        jump.end_velocity_mps,
+        jump.y_min_m,
+        jump.slip_time_s,
+        jump.knee_stop_time_s,
+        jump.thigh_max_time_s,
+        jump.shank_min_time_s,
+        jump.energy_j,
+    ];
+    prop_assert!(fields.iter().all(|v| !v.is_nan()), "NaN in {jump:?}");
+    prop_assert!(
+        jump.height_m.is_finite() && jump.height_m >= 0.0,
+        "{jump:?}"
+    );
+    prop_assert!((0.0..=T_MAX).contains(&jump.end_time_s), "{jump:?}");
+    prop_assert!(jump.y_min_m <= genome.y_b0, "{jump:?}");
+    match jump.end_reason {
+        EndReason::Liftoff => prop_assert!(jump.end_time_s >= DT, "{jump:?}"),
+        EndReason::Extension => {}
+        EndReason::Collapse | EndReason::Timeout => prop_assert_eq!(jump.height_m, 0.0),
+    }
+    let penalties = jump.penalties();
+    for factor in [
+        penalties.slip,
+        penalties.knee_stop,
+        penalties.thigh_max,
+        penalties.shank_min,
+    ] {
+        prop_assert!((0.0..=1.0).contains(&factor), "{penalties:?}");
+    }
+    for enforce_slip in [false, true] {
+        let fitness = jump.fitness(enforce_slip);
+        prop_assert!(
+            (0.0..=jump.height_m).contains(&fitness),
+            "fitness {fitness}, {jump:?}"
+        );
+        if jump.end_reason != EndReason::Liftoff {
+            prop_assert_eq!(fitness, 0.0);
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    #[test]
+    fn every_genome_of_the_search_space_gives_a_well_formed_jump(
+        genome in search_space_genome(),
+        variant in variant(),
+    ) {
+        let c = genome.x_f0.hypot(genome.y_b0) / (2.0 * L);
+        let kinematically_valid = C_COLLAPSE < c && c < C_EXTENDED;
+        match Leg::new(&genome, variant) {
+            Ok(leg) => {
+                prop_assert!(kinematically_valid, "accepted with c = {c}: {genome:?}");
+                check_jump(&genome, &leg.simulate())?;
+            }
+            Err(error) => {
+                prop_assert!(!kinematically_valid, "rejected with c = {c}: {error}");
+                prop_assert_eq!(error.field, "y_b0");
+            }
+        }
+    }
+
+    #[test]
+    fn arbitrary_numbers_give_ok_or_err_and_never_panic(
+        (y_b0, x_f0) in (number(), number()),
+        i_h in proptest::option::of(vec(number(), 0..=4)),
+        t_h in vec(number(), 0..=4),
+        i_k in proptest::option::of(vec(number(), 0..=4)),
+        t_k in vec(number(), 0..=4),
+        rho in prop_oneof![0u8..=1, any::<u8>()],
+        (n_h, n_k, k_t, k_s) in (number(), number(), number(), number()),
+        variant in variant(),
+    ) {
+        let genome = Genome { y_b0, x_f0, i_h, t_h, i_k, t_k, rho, n_h, n_k, k_t, k_s };
+        if let Ok(leg) = Leg::new(&genome, variant) {
+            let jump = leg.simulate();
+            prop_assert!(jump.height_m.is_finite() && jump.height_m >= 0.0, "{jump:?}");
+            let fitness = jump.fitness(true);
+            prop_assert!((0.0..=jump.height_m).contains(&fitness), "{jump:?}");
+        }
+    }
+}
+
+/// Any f64 at all, weighted so that plausible values (which pass validation and run the
+/// stance) are as common as special and extreme ones.
+fn number() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        any::<f64>(),
+        prop_oneof![
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(f64::NEG_INFINITY),
+            Just(0.0),
+            Just(-0.0),
+            Just(f64::MIN_POSITIVE),
+            Just(f64::MAX),
+            Just(1e300),
+            Just(1e-300),
+        ],
+        -1.0e6..=1.0e6f64,
+        0.01..=0.27f64,
+        0.0..=1.5f64,
+        1.0..=1000.0f64,
+    ]
+}
