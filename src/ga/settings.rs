@@ -51,6 +51,11 @@ pub struct GaSettings {
 
 impl GaSettings {
     /// The paper's S = 150, N = 200 with our defaults for the rest; γ_min = 0.05·√d.
+    ///
+    /// The rates were chosen by a sweep on the `crouch`, `profile1` and `actuator` presets
+    /// (4 trials × 60 generations × 60, seeds 1–8): σ = 0.5·range (closer to MATLAB's
+    /// Scale 1) rarely found the actuator optimum next to its cliff; σ = 0.08·range with
+    /// per-gene rates p_m1 = 0.6 > p_m2 = 0.5 found every preset's optimum within 2 %.
     pub fn paper(free_genes: usize) -> GaSettings {
         GaSettings {
             population: 150,
@@ -58,10 +63,10 @@ impl GaSettings {
             elite: 2,
             p_c1: 0.5,
             p_c2: 0.8,
-            p_m1: 0.3,
-            p_m2: 0.2,
+            p_m1: 0.6,
+            p_m2: 0.5,
             gamma_min: Self::default_gamma_min(free_genes),
-            sigma_scale: 0.5,
+            sigma_scale: 0.08,
             sigma_shrink: 1.0,
         }
     }

@@ -180,16 +180,16 @@ pub struct GaRequest {
     /// Crossover fraction in exploitation (default 0.8).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub p_c2: Option<f64>,
-    /// Per-gene rate of uniform mutation in exploration (default 0.3).
+    /// Per-gene rate of uniform mutation in exploration (default 0.6).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub p_m1: Option<f64>,
-    /// Per-gene rate of Gaussian mutation in exploitation (default 0.2).
+    /// Per-gene rate of Gaussian mutation in exploitation (default 0.5).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub p_m2: Option<f64>,
     /// Diversity threshold γ_min (default 0.05·√d).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gamma_min: Option<f64>,
-    /// Initial Gaussian σ as a fraction of the range (default 0.5).
+    /// Initial Gaussian σ as a fraction of the range (default 0.08).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sigma_scale: Option<f64>,
     /// Shrink of σ by the last generation (default 1: linearly to 0).
