@@ -22,6 +22,65 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// Run a GA search locally (no database) with a progress bar and a result table.
     Run(RunArgs),
+    /// Serve the HTTP API and dashboard, with in-process workers.
+    Serve(ServeArgs),
+    /// Run workers only: lease trials from the database and run them.
+    Worker(WorkerArgs),
+    /// Print the OpenAPI document (what openapi/openapi.json holds).
+    Openapi,
+}
+
+/// Where the data lives and how leases behave — shared by `serve` and `worker`.
+#[derive(Debug, Args)]
+pub struct DatabaseArgs {
+    /// Database URL: sqlite://PATH (created if missing).
+    #[arg(long, env = "EVOJUMP_DATABASE", default_value = "sqlite://evojump.db")]
+    pub database: String,
+    /// Lease length: a dead worker's trial is resumed elsewhere this long after its last
+    /// heartbeat (e.g. 30s, 2m).
+    #[arg(long, env = "EVOJUMP_LEASE", default_value = "30s", value_parser = humantime::parse_duration)]
+    pub lease: std::time::Duration,
+    /// Threads for simulations (default: all cores).
+    #[arg(long, env = "EVOJUMP_THREADS")]
+    pub threads: Option<usize>,
+}
+
+/// `evojump serve`.
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    /// Database and lease settings.
+    #[command(flatten)]
+    pub db: DatabaseArgs,
+    /// Address to listen on (port 0 picks a free port; the URL is printed).
+    #[arg(long, env = "EVOJUMP_BIND", default_value = "127.0.0.1:8080")]
+    pub bind: String,
+    /// In-process workers (0 = API only). Default: one per core.
+    #[arg(long, env = "EVOJUMP_WORKERS")]
+    pub workers: Option<usize>,
+    /// Bearer token required for writes (POST); reads stay public.
+    #[arg(long, env = "EVOJUMP_TOKEN", hide_env_values = true)]
+    pub token: Option<String>,
+    /// Allow cross-origin requests from this origin (repeatable); CORS is off by default.
+    #[arg(
+        long = "cors-origin",
+        env = "EVOJUMP_CORS_ORIGINS",
+        value_delimiter = ','
+    )]
+    pub cors_origins: Vec<String>,
+    /// Request timeout.
+    #[arg(long, default_value = "30s", value_parser = humantime::parse_duration)]
+    pub request_timeout: std::time::Duration,
+}
+
+/// `evojump worker`.
+#[derive(Debug, Args)]
+pub struct WorkerArgs {
+    /// Database and lease settings.
+    #[command(flatten)]
+    pub db: DatabaseArgs,
+    /// Workers in this process, each running one trial at a time.
+    #[arg(long, env = "EVOJUMP_WORKERS", default_value_t = 1)]
+    pub workers: usize,
 }
 
 /// `evojump simulate`.

@@ -14,8 +14,20 @@ pub mod problem;
 /// Summary statistics over trials (quantiles, Mann–Whitney).
 pub mod stats;
 
+/// JSON input that names the failing field.
+pub mod json;
+
 /// The command line definition.
 pub mod config;
 
 /// The local subcommands `simulate` and `run`.
 pub mod cli;
+
+/// STORAGE: the only module with SQL.
+pub mod store;
+
+/// WORKERS: lease a trial, run it generation by generation, checkpoint, complete.
+pub mod worker;
+
+/// HTTP: routes, errors, auth, OpenAPI, dashboard.
+pub mod api;

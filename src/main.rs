@@ -6,6 +6,13 @@ use clap::Parser;
 use evojump::cli;
 use evojump::config::{Cli, Command};
 
+fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| anyhow::anyhow!("starting the async runtime: {e}"))
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     tracing_subscriber::fmt()
@@ -18,6 +25,16 @@ fn main() -> ExitCode {
     let outcome = match &cli.command {
         Command::Simulate(args) => Ok(cli::simulate::run(args)),
         Command::Run(args) => cli::run::run(args),
+        Command::Serve(args) => runtime()
+            .and_then(|rt| rt.block_on(cli::serve::serve(args)))
+            .map(Ok),
+        Command::Worker(args) => runtime()
+            .and_then(|rt| rt.block_on(cli::serve::worker(args)))
+            .map(Ok),
+        Command::Openapi => {
+            print!("{}", evojump::api::openapi_json());
+            Ok(Ok(()))
+        }
     };
     match outcome {
         Ok(Ok(())) => ExitCode::SUCCESS,

@@ -1,6 +1,7 @@
-//! The local subcommands (`simulate`, `run`): no database, no HTTP.
+//! The subcommands: `simulate` and `run` (local, no database), `serve` and `worker`.
 
 pub mod run;
+pub mod serve;
 pub mod simulate;
 
 use std::path::Path;

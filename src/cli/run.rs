@@ -55,13 +55,8 @@ pub fn request(args: &RunArgs) -> Result<JobRequest, UsageError> {
                     format!("cannot read {}: {e}", path.display()),
                 )
             })?;
-            let mut deserializer = serde_json::Deserializer::from_str(&text);
-            serde_path_to_error::deserialize(&mut deserializer).map_err(|e| {
-                UsageError::field(
-                    Some(e.path().to_string()),
-                    format!("invalid spec: {}", e.inner()),
-                )
-            })?
+            crate::json::parse(text.as_bytes())
+                .map_err(|e| UsageError::field(e.field, format!("invalid spec: {}", e.message)))?
         }
     };
     if let Some(preset) = &args.preset {

@@ -9,30 +9,10 @@ use crate::config::SimulateArgs;
 use crate::model::{Genome, Leg, Trajectory, Variant};
 use crate::problem::{Evaluation, published};
 
-/// Parse one genome from JSON; the error names the field (serde's path to the failure).
+/// Parse one genome from JSON; the error names the field.
 pub fn parse_genome(text: &str) -> Result<Genome, UsageError> {
-    let mut deserializer = serde_json::Deserializer::from_str(text);
-    let genome: Genome = serde_path_to_error::deserialize(&mut deserializer).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        let field = if path == "." {
-            field_in_message(&inner.to_string())
-        } else {
-            Some(path)
-        };
-        UsageError::field(field, format!("invalid genome JSON: {inner}"))
-    })?;
-    deserializer
-        .end()
-        .map_err(|e| UsageError::field(None, format!("invalid genome JSON: {e}")))?;
-    Ok(genome)
-}
-
-/// serde reports missing and unknown fields at the enclosing object: pull the name out.
-fn field_in_message(message: &str) -> Option<String> {
-    let start = message.find('`')? + 1;
-    let end = start + message[start..].find('`')?;
-    Some(message[start..end].to_string())
+    crate::json::parse(text.as_bytes())
+        .map_err(|e| UsageError::field(e.field, format!("invalid genome JSON: {}", e.message)))
 }
 
 fn read_argument(value: &str) -> Result<String, UsageError> {

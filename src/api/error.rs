@@ -1,0 +1,184 @@
+//! One error shape for every failure: `{"error": {"code", "message", "field"}}`, and the JSON
+//! body extractor that puts malformed JSON into it too.
+
+use axum::Json;
+use axum::body::Bytes;
+use axum::extract::{FromRequest, Request};
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+use crate::problem::SpecError;
+use crate::store::StoreError;
+
+/// Every way a request can fail.
+#[derive(Debug, thiserror::Error)]
+pub enum ApiError {
+    /// 400: the body is not JSON at all.
+    #[error("{message}")]
+    InvalidJson {
+        /// What the parser said.
+        message: String,
+        /// Where, when known.
+        field: Option<String>,
+    },
+    /// 422: well-formed, but breaks a rule (unknown field, wrong type, out of range).
+    #[error("{message}")]
+    Invalid {
+        /// The rule broken.
+        message: String,
+        /// The field.
+        field: Option<String>,
+    },
+    /// 401: a write without the right bearer token.
+    #[error("{0}")]
+    Unauthorized(String),
+    /// 404: no such resource.
+    #[error("{0}")]
+    NotFound(String),
+    /// 409: the resource is in the wrong state.
+    #[error("{0}")]
+    Conflict(String),
+    /// 413: body too large.
+    #[error("request body is larger than the limit of {0} bytes")]
+    PayloadTooLarge(usize),
+    /// 500: a storage failure (logged; the client sees only "internal error").
+    #[error("storage: {0}")]
+    Store(#[from] StoreError),
+    /// 500: anything else that is our fault.
+    #[error("internal: {0}")]
+    Internal(String),
+}
+
+#[derive(Serialize, utoipa::ToSchema)]
+pub(crate) struct ErrorBody {
+    error: ErrorDetail,
+}
+
+/// The error object of every non-2xx response.
+#[derive(Serialize, utoipa::ToSchema)]
+pub(crate) struct ErrorDetail {
+    /// Machine-readable code: `invalid_json`, `invalid_request`, `unauthorized`, `not_found`,
+    /// `conflict`, `payload_too_large`, `internal`.
+    code: &'static str,
+    /// Human-readable message naming the problem.
+    message: String,
+    /// The offending field as a dotted path, when there is one.
+    field: Option<String>,
+}
+
+impl ApiError {
+    /// A 422 about `field`.
+    pub fn invalid(field: impl Into<String>, message: impl Into<String>) -> ApiError {
+        ApiError::Invalid {
+            message: message.into(),
+            field: Some(field.into()),
+        }
+    }
+
+    /// The HTTP status of this error.
+    pub fn status_code(&self) -> StatusCode {
+        match self {
+            ApiError::InvalidJson { .. } => StatusCode::BAD_REQUEST,
+            ApiError::Invalid { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+            ApiError::Unauthorized(_) => StatusCode::UNAUTHORIZED,
+            ApiError::NotFound(_) => StatusCode::NOT_FOUND,
+            ApiError::Conflict(_) => StatusCode::CONFLICT,
+            ApiError::PayloadTooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
+            ApiError::Store(_) | ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
+        }
+    }
+
+    fn code(&self) -> &'static str {
+        match self {
+            ApiError::InvalidJson { .. } => "invalid_json",
+            ApiError::Invalid { .. } => "invalid_request",
+            ApiError::Unauthorized(_) => "unauthorized",
+            ApiError::NotFound(_) => "not_found",
+            ApiError::Conflict(_) => "conflict",
+            ApiError::PayloadTooLarge(_) => "payload_too_large",
+            ApiError::Store(_) | ApiError::Internal(_) => "internal",
+        }
+    }
+}
+
+impl From<SpecError> for ApiError {
+    fn from(error: SpecError) -> Self {
+        ApiError::Invalid {
+            message: format!("{}: {}", error.field, error.message),
+            field: Some(error.field),
+        }
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let status = self.status_code();
+        let (message, field) = match &self {
+            ApiError::Store(_) | ApiError::Internal(_) => {
+                tracing::error!(error = %self, "request failed");
+                ("internal error".to_string(), None)
+            }
+            ApiError::InvalidJson { message, field } | ApiError::Invalid { message, field } => {
+                (message.clone(), field.clone())
+            }
+            other => (other.to_string(), None),
+        };
+        let body = ErrorBody {
+            error: ErrorDetail {
+                code: self.code(),
+                message,
+                field,
+            },
+        };
+        (status, Json(body)).into_response()
+    }
+}
+
+/// A JSON body parsed with the path of any error, so the message names the field. Any
+/// content type is accepted (curl's `-d` sends form encoding by default).
+#[derive(Debug, Clone)]
+pub struct ApiJson<T>(pub T);
+
+impl<S, T> FromRequest<S> for ApiJson<T>
+where
+    S: Send + Sync,
+    T: DeserializeOwned,
+{
+    type Rejection = ApiError;
+
+    async fn from_request(request: Request, state: &S) -> Result<Self, Self::Rejection> {
+        let limit = super::BODY_LIMIT;
+        let bytes = Bytes::from_request(request, state)
+            .await
+            .map_err(|rejection| {
+                if rejection.status() == StatusCode::PAYLOAD_TOO_LARGE {
+                    ApiError::PayloadTooLarge(limit)
+                } else {
+                    ApiError::InvalidJson {
+                        message: format!("cannot read the request body: {rejection}"),
+                        field: None,
+                    }
+                }
+            })?;
+        parse_json(&bytes).map(ApiJson)
+    }
+}
+
+/// Parse JSON bytes: syntax errors are 400, type and rule errors 422, both naming the field.
+pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
+    crate::json::parse(bytes).map_err(|error| {
+        if error.syntax {
+            ApiError::InvalidJson {
+                message: error.message,
+                field: error.field,
+            }
+        } else {
+            ApiError::Invalid {
+                message: error.message,
+                field: error.field,
+            }
+        }
+    })
+}

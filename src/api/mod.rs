@@ -1,0 +1,206 @@
+//! HTTP: axum routes, the error shape, auth, OpenAPI and the dashboard's assets. The only
+//! module that knows HTTP; it talks to storage and the problem layer, never to workers.
+
+pub mod error;
+mod handlers;
+pub mod views;
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use axum::Router;
+use axum::extract::{DefaultBodyLimit, Request, State};
+use axum::http::{HeaderValue, Method, header};
+use axum::middleware::{self, Next};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use subtle::ConstantTimeEq;
+use tokio::sync::Notify;
+use tower_http::cors::CorsLayer;
+use tower_http::timeout::TimeoutLayer;
+use utoipa::OpenApi;
+
+use crate::problem::{JobRequest, JobSpec};
+use crate::store::{JobRow, Store};
+use crate::worker::WorkerStats;
+use error::ApiError;
+
+/// Largest request body, bytes.
+pub const BODY_LIMIT: usize = 1024 * 1024;
+
+/// Everything the handlers share.
+#[derive(Debug, Clone)]
+pub struct AppState {
+    /// Storage.
+    pub store: Arc<dyn Store>,
+    /// Bearer token required for writes, when set.
+    pub token: Option<Arc<str>>,
+    /// Wakes in-process workers when a job is submitted.
+    pub wake: Arc<Notify>,
+    /// Counters of this process's workers.
+    pub worker_stats: Arc<WorkerStats>,
+    /// Process start, for uptime.
+    pub started: Instant,
+    /// Validated specs by job id: jobs are immutable, so parse each once.
+    specs: Arc<Mutex<HashMap<i64, Arc<JobSpec>>>>,
+}
+
+impl AppState {
+    /// State over `store`, with an optional write token.
+    pub fn new(store: Arc<dyn Store>, token: Option<String>) -> AppState {
+        AppState {
+            store,
+            token: token.filter(|t| !t.is_empty()).map(Arc::from),
+            wake: Arc::new(Notify::new()),
+            worker_stats: Arc::new(WorkerStats::default()),
+            started: Instant::now(),
+            specs: Arc::default(),
+        }
+    }
+
+    /// The validated spec of a stored job.
+    pub(crate) fn spec(&self, job: &JobRow) -> Result<Arc<JobSpec>, ApiError> {
+        let mut cache = self
+            .specs
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        if let Some(spec) = cache.get(&job.id) {
+            return Ok(spec.clone());
+        }
+        let request: JobRequest = serde_json::from_str(&job.spec_json).map_err(|e| {
+            ApiError::Internal(format!("stored spec of job {} does not parse: {e}", job.id))
+        })?;
+        let spec = Arc::new(request.validate(job.seed).map_err(|e| {
+            ApiError::Internal(format!(
+                "stored spec of job {} does not validate: {e}",
+                job.id
+            ))
+        })?);
+        cache.insert(job.id, spec.clone());
+        Ok(spec)
+    }
+}
+
+/// HTTP options beyond the state.
+#[derive(Debug, Clone, Default)]
+pub struct HttpOptions {
+    /// Allowed CORS origins; empty = CORS off.
+    pub cors_origins: Vec<String>,
+    /// Request timeout (default 30 s).
+    pub request_timeout: Option<Duration>,
+}
+
+/// Writes (every method but GET/HEAD/OPTIONS) need the bearer token when one is set.
+async fn require_token(State(state): State<AppState>, request: Request, next: Next) -> Response {
+    let is_read = matches!(
+        *request.method(),
+        Method::GET | Method::HEAD | Method::OPTIONS
+    );
+    if let (false, Some(token)) = (is_read, &state.token) {
+        let presented = request
+            .headers()
+            .get(header::AUTHORIZATION)
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| v.strip_prefix("Bearer "))
+            .unwrap_or("");
+        let matches: bool = presented.as_bytes().ct_eq(token.as_bytes()).into();
+        if !matches {
+            let message = if presented.is_empty() {
+                "this server needs Authorization: Bearer <token> for writes"
+            } else {
+                "the bearer token is wrong"
+            };
+            return ApiError::Unauthorized(message.to_string()).into_response();
+        }
+    }
+    next.run(request).await
+}
+
+/// The OpenAPI document of this API.
+#[derive(OpenApi)]
+#[openapi(
+    info(title = "evojump", description = "Evolve the highest jump of a two-link leg with series-elastic actuators: submit GA jobs, follow their trials, compare them."),
+    paths(
+        handlers::create_job, handlers::list_jobs, handlers::get_job, handlers::get_best,
+        handlers::get_best_trajectory, handlers::list_trials, handlers::get_trial,
+        handlers::get_trial_trajectory, handlers::generations_csv, handlers::cancel_job,
+        handlers::compare, handlers::simulate, handlers::healthz, handlers::metrics
+    ),
+    modifiers(&BearerAuth)
+)]
+pub struct ApiDoc;
+
+struct BearerAuth;
+
+impl utoipa::Modify for BearerAuth {
+    fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
+        use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
+        let components = openapi.components.get_or_insert_with(Default::default);
+        components.add_security_scheme(
+            "bearer",
+            SecurityScheme::Http(HttpBuilder::new().scheme(HttpAuthScheme::Bearer).build()),
+        );
+    }
+}
+
+/// The OpenAPI document as pretty JSON (what `openapi/openapi.json` holds).
+pub fn openapi_json() -> String {
+    let mut text = ApiDoc::openapi()
+        .to_pretty_json()
+        .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
+    text.push('\n');
+    text
+}
+
+/// The router with every route and layer.
+pub fn app(state: AppState) -> Router {
+    app_with(state, &HttpOptions::default())
+}
+
+/// [`app`] with HTTP options.
+pub fn app_with(state: AppState, options: &HttpOptions) -> Router {
+    let mut router = Router::new()
+        .route("/jobs", post(handlers::create_job).get(handlers::list_jobs))
+        .route("/jobs/{id}", get(handlers::get_job))
+        .route("/jobs/{id}/best", get(handlers::get_best))
+        .route(
+            "/jobs/{id}/best/trajectory",
+            get(handlers::get_best_trajectory),
+        )
+        .route("/jobs/{id}/trials", get(handlers::list_trials))
+        .route("/jobs/{id}/trials/{trial}", get(handlers::get_trial))
+        .route(
+            "/jobs/{id}/trials/{trial}/trajectory",
+            get(handlers::get_trial_trajectory),
+        )
+        .route("/jobs/{id}/generations.csv", get(handlers::generations_csv))
+        .route("/jobs/{id}/cancel", post(handlers::cancel_job))
+        .route("/compare", get(handlers::compare))
+        .route("/simulate", post(handlers::simulate))
+        .route("/healthz", get(handlers::healthz))
+        .route("/metrics", get(handlers::metrics))
+        .route("/openapi.json", get(handlers::openapi))
+        .fallback(handlers::not_found)
+        .layer(middleware::from_fn_with_state(state.clone(), require_token))
+        .layer(DefaultBodyLimit::max(BODY_LIMIT))
+        .layer(TimeoutLayer::with_status_code(
+            axum::http::StatusCode::REQUEST_TIMEOUT,
+            options.request_timeout.unwrap_or(Duration::from_secs(30)),
+        ))
+        .with_state(state);
+    if !options.cors_origins.is_empty() {
+        let origins: Vec<HeaderValue> = options
+            .cors_origins
+            .iter()
+            .filter_map(|o| HeaderValue::from_str(o).ok())
+            .collect();
+        router = router.layer(
+            CorsLayer::new()
+                .allow_origin(origins)
+                .allow_methods([Method::GET, Method::POST])
+                .allow_headers([header::AUTHORIZATION, header::CONTENT_TYPE]),
+        );
+    }
+    router
+}

@@ -1,0 +1,381 @@
+//! The JSON bodies the API returns (and documents in OpenAPI).
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use crate::ga::GenerationRecord;
+use crate::problem::{Evaluation, GeneValue, JobRequest};
+use crate::stats::{MannWhitney, Summary};
+use crate::store::{JobStatus, TrialRow, TrialStatus};
+
+/// Milliseconds since the Unix epoch as RFC 3339 (UTC, milliseconds).
+pub fn timestamp(ms: i64) -> String {
+    let time = std::time::UNIX_EPOCH + std::time::Duration::from_millis(ms.max(0) as u64);
+    humantime::format_rfc3339_millis(time).to_string()
+}
+
+/// Progress of a job over its trials.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct Progress {
+    /// Trials finished.
+    pub trials_done: u32,
+    /// Trials leased by a worker.
+    pub trials_running: u32,
+    /// Trials waiting.
+    pub trials_pending: u32,
+    /// Trials cancelled.
+    pub trials_cancelled: u32,
+    /// Generation rows written, over all trials.
+    pub generations_done: u64,
+    /// trials × generations.
+    pub generations_total: u64,
+    /// generations_done / generations_total.
+    pub fraction: f64,
+    /// Simulations run.
+    pub evaluations: u64,
+    /// Simulations per second since the job started (to its end, once finished).
+    pub evaluations_per_s: Option<f64>,
+    /// Seconds to the end at the rate so far (null when unknown or finished).
+    pub eta_s: Option<f64>,
+}
+
+/// Links to a job's resources.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct JobLinks {
+    /// This job.
+    #[serde(rename = "self")]
+    pub this: String,
+    /// Its best genome.
+    pub best: String,
+    /// Its trials.
+    pub trials: String,
+    /// All generation rows as CSV.
+    pub generations_csv: String,
+    /// Cancel it (POST).
+    pub cancel: String,
+}
+
+/// A job with its progress.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct JobView {
+    /// Job id.
+    pub id: i64,
+    /// Display name.
+    pub name: String,
+    /// One-line description of the problem and GA size.
+    pub summary: String,
+    /// The preset it started from, if any.
+    pub preset: Option<String>,
+    /// Status.
+    pub status: JobStatus,
+    /// Why it failed.
+    pub error: Option<String>,
+    /// Job seed.
+    pub seed: u64,
+    /// Trial count.
+    pub trials: u32,
+    /// Generations per trial.
+    pub generations: u32,
+    /// Population size.
+    pub population: u32,
+    /// Submission time (RFC 3339).
+    pub created_at: String,
+    /// First claim.
+    pub started_at: Option<String>,
+    /// End.
+    pub finished_at: Option<String>,
+    /// Progress.
+    pub progress: Progress,
+    /// Best fitness so far over all trials.
+    pub best_fitness: Option<f64>,
+    /// The fully explicit spec (resubmit it to repeat the job).
+    pub spec: JobRequest,
+    /// Links.
+    pub links: JobLinks,
+}
+
+/// A page of jobs.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct JobList {
+    /// The jobs, newest first.
+    pub jobs: Vec<JobView>,
+    /// Jobs matching the filter.
+    pub total: u64,
+    /// Page size.
+    pub limit: u32,
+    /// Offset of this page.
+    pub offset: u64,
+}
+
+/// The best genome of a job (or trial) and its jump.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct BestGenome {
+    /// Trial that found it.
+    pub trial: u32,
+    /// Generation that found it.
+    pub generation: u32,
+    /// Fitness (Eq. 11).
+    pub fitness: f64,
+    /// Body height at the top of flight, m.
+    pub height: f64,
+    /// Every parameter with its unit and range (null range = fixed).
+    pub genome: Vec<GeneValue>,
+    /// The genome in the model's JSON form (`POST /simulate`, `evojump simulate`).
+    #[schema(value_type = Object)]
+    pub model_genome: crate::model::Genome,
+    /// The simulated jump.
+    pub evaluation: Evaluation,
+}
+
+/// `GET /jobs/{id}/best`.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct BestView {
+    /// Job id.
+    pub job_id: i64,
+    /// Job status (poll until `done`).
+    pub status: JobStatus,
+    /// The best so far; null until the first generation is written.
+    pub best: Option<BestGenome>,
+}
+
+/// A trial.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct TrialView {
+    /// Trial index.
+    pub trial: u32,
+    /// Status.
+    pub status: TrialStatus,
+    /// Claims so far (more than 1 after a worker was lost or restarted).
+    pub attempts: u32,
+    /// Generations written.
+    pub generations_done: u32,
+    /// Simulations run.
+    pub evaluations: u64,
+    /// Best fitness so far.
+    pub best_fitness: Option<f64>,
+    /// Generation that found the best.
+    pub best_generation: Option<u32>,
+    /// Worker holding the lease.
+    pub lease_owner: Option<String>,
+    /// First claim.
+    pub started_at: Option<String>,
+    /// Completion.
+    pub finished_at: Option<String>,
+}
+
+impl From<&TrialRow> for TrialView {
+    fn from(row: &TrialRow) -> Self {
+        TrialView {
+            trial: row.trial,
+            status: row.status,
+            attempts: row.attempt,
+            generations_done: row.generations_done,
+            evaluations: row.evaluations,
+            best_fitness: row.best_fitness,
+            best_generation: row.best_generation,
+            lease_owner: row.lease_owner.clone(),
+            started_at: row.started_at.map(timestamp),
+            finished_at: row.finished_at.map(timestamp),
+        }
+    }
+}
+
+/// One generation row.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct GenerationView {
+    /// Generation index k.
+    pub generation: u32,
+    /// Best fitness of the population.
+    pub best_fitness: f64,
+    /// Mean fitness.
+    pub mean_fitness: f64,
+    /// Worst fitness.
+    pub worst_fitness: f64,
+    /// Diversity γ(k).
+    pub diversity: f64,
+    /// `explore` or `exploit` (chosen at k for breeding k + 1).
+    pub mode: String,
+    /// Crossover fraction used.
+    pub p_c: f64,
+    /// Per-gene mutation rate used.
+    pub p_m: f64,
+    /// Gaussian σ_k (fraction of range).
+    pub sigma: f64,
+    /// Best genome of the population (free genes in order).
+    pub best_genome: Vec<f64>,
+    /// Simulations so far in this trial.
+    pub evaluations: u64,
+}
+
+impl From<&GenerationRecord> for GenerationView {
+    fn from(r: &GenerationRecord) -> Self {
+        GenerationView {
+            generation: r.generation,
+            best_fitness: r.best_fitness,
+            mean_fitness: r.mean_fitness,
+            worst_fitness: r.worst_fitness,
+            diversity: r.diversity,
+            mode: r.mode.as_str().to_string(),
+            p_c: r.p_c,
+            p_m: r.p_m,
+            sigma: r.sigma,
+            best_genome: r.best_genome.clone(),
+            evaluations: r.evaluations,
+        }
+    }
+}
+
+/// `GET /jobs/{id}/trials`.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct TrialList {
+    /// Job id.
+    pub job_id: i64,
+    /// Names of the free genes (the order of every `best_genome` array).
+    pub genes: Vec<String>,
+    /// Diversity threshold γ_min of the job.
+    pub gamma_min: f64,
+    /// The trials.
+    pub trials: Vec<TrialView>,
+}
+
+/// `GET /jobs/{id}/trials/{t}`.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct TrialDetail {
+    /// Job id.
+    pub job_id: i64,
+    /// Names of the free genes.
+    pub genes: Vec<String>,
+    /// Diversity threshold γ_min of the job.
+    pub gamma_min: f64,
+    /// The trial.
+    pub trial: TrialView,
+    /// Its best genome and jump, once it has one.
+    pub best: Option<BestGenome>,
+    /// Generation rows (only those after `?after=k` when given).
+    pub generations: Vec<GenerationView>,
+}
+
+/// A simulated time series, column by column (see `evojump simulate --trajectory`).
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct TrajectoryView {
+    /// Integration steps between samples.
+    pub stride: u32,
+    /// Column names in order: t, y, y_dot, theta_t, theta_s, theta_k, theta_h, tau_t,
+    /// tau_s, f_x, f_y, i_h_cmd, i_h, i_k_cmd, i_k (SI units, radians).
+    pub columns: Vec<String>,
+    /// One array per column.
+    pub data: Vec<Vec<f64>>,
+    /// Friction coefficient μ of the slip test (|f_x| ≤ μ·f_y).
+    pub mu: f64,
+    /// Segment length l, m.
+    pub segment_length: f64,
+    /// Foot offset x_f0, m.
+    pub x_f0: f64,
+}
+
+/// `GET /jobs/{id}/best/trajectory`.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct BestTrajectory {
+    /// Job id.
+    pub job_id: i64,
+    /// The genome and its jump.
+    pub best: BestGenome,
+    /// Its time series.
+    pub trajectory: TrajectoryView,
+}
+
+/// `POST /simulate` body.
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct SimulateRequest {
+    /// The genome (model-spec §2).
+    #[schema(value_type = Object)]
+    pub genome: crate::model::Genome,
+    /// Model variant (default `default`).
+    #[serde(default)]
+    #[schema(value_type = Option<String>)]
+    pub model: Option<crate::model::Variant>,
+    /// Multiply the fitness by f1.
+    #[serde(default)]
+    pub enforce_slip: bool,
+    /// Also return the time series.
+    #[serde(default)]
+    pub trajectory: bool,
+    /// Steps between samples (default 10).
+    #[serde(default)]
+    pub stride: Option<u32>,
+}
+
+/// `POST /simulate` response.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct SimulateResponse {
+    /// The jump.
+    pub evaluation: Evaluation,
+    /// Its time series, when asked for.
+    pub trajectory: Option<TrajectoryView>,
+}
+
+/// One point of a median convergence curve.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct ConvergencePoint {
+    /// Generation k.
+    pub generation: u32,
+    /// Median over trials of the best fitness at k.
+    pub median: f64,
+    /// First quartile.
+    pub q1: f64,
+    /// Third quartile.
+    pub q3: f64,
+    /// Trials that reached k.
+    pub trials: usize,
+}
+
+/// One job in a comparison.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct CompareJob {
+    /// Job id.
+    pub id: i64,
+    /// Name.
+    pub name: String,
+    /// Summary.
+    pub summary: String,
+    /// Status.
+    pub status: JobStatus,
+    /// Best fitness over trials.
+    pub best: Option<f64>,
+    /// Each trial's best fitness (trials with at least one generation).
+    pub trial_bests: Vec<f64>,
+    /// Statistics of the trial bests.
+    pub stats: Option<Summary>,
+    /// Median convergence per generation, with the IQR.
+    pub convergence: Vec<ConvergencePoint>,
+}
+
+/// A pairwise test.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct ComparePair {
+    /// First job id.
+    pub a: i64,
+    /// Second job id.
+    pub b: i64,
+    /// Two-sided Mann–Whitney U test on the trial bests (null if either has none).
+    pub mann_whitney: Option<MannWhitney>,
+}
+
+/// `GET /compare`.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct CompareView {
+    /// The jobs, in the order asked.
+    pub jobs: Vec<CompareJob>,
+    /// Every pair.
+    pub pairs: Vec<ComparePair>,
+}
+
+/// `GET /healthz`.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct Health {
+    /// `ok`.
+    pub status: String,
+    /// Crate version.
+    pub version: String,
+}

@@ -1,0 +1,123 @@
+//! `evojump serve` and `evojump worker`: the service processes.
+
+use std::sync::Arc;
+
+use anyhow::Context;
+use tokio::sync::{Notify, watch};
+use tracing::info;
+
+use crate::api::{self, AppState, HttpOptions};
+use crate::config::{DatabaseArgs, ServeArgs, WorkerArgs};
+use crate::store;
+use crate::worker::{self, WorkerStats};
+
+fn init_threads(db: &DatabaseArgs) -> anyhow::Result<()> {
+    if let Some(threads) = db.threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build_global()
+            .context("configuring the simulation threads")?;
+    }
+    Ok(())
+}
+
+/// Resolves on SIGINT or SIGTERM.
+async fn shutdown_signal() {
+    let interrupt = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut signal) => {
+                signal.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        _ = interrupt => {}
+        _ = terminate => {}
+    }
+    info!("shutdown requested: no new claims; finishing the generations in flight");
+}
+
+async fn join_workers(
+    handles: Vec<tokio::task::JoinHandle<Result<(), worker::WorkerError>>>,
+) -> anyhow::Result<()> {
+    for handle in handles {
+        handle
+            .await
+            .context("a worker task panicked")?
+            .context("a worker stopped with an error")?;
+    }
+    Ok(())
+}
+
+/// `evojump serve`: the API and dashboard plus in-process workers.
+pub async fn serve(args: &ServeArgs) -> anyhow::Result<()> {
+    init_threads(&args.db)?;
+    let store = store::open(&args.db.database)
+        .await
+        .with_context(|| format!("opening {}", args.db.database))?;
+    let state = AppState::new(store.clone(), args.token.clone());
+    let workers = args
+        .workers
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let (stop, stopped) = watch::channel(false);
+    let handles = worker::spawn_pool(
+        store,
+        workers,
+        args.db.lease,
+        stopped,
+        state.wake.clone(),
+        state.worker_stats.clone(),
+    );
+    let listener = tokio::net::TcpListener::bind(&args.bind)
+        .await
+        .with_context(|| format!("binding {}", args.bind))?;
+    let address = listener.local_addr().context("reading the bound address")?;
+    let options = HttpOptions {
+        cors_origins: args.cors_origins.clone(),
+        request_timeout: Some(args.request_timeout),
+    };
+    info!(%address, workers, database = %args.db.database, auth = state.token.is_some(), "serving");
+    // The one line on stdout: scripts and tests read the URL from it.
+    println!("evojump listening on http://{address}");
+    axum::serve(listener, api::app_with(state, &options))
+        .with_graceful_shutdown(async move {
+            shutdown_signal().await;
+            let _ = stop.send(true);
+        })
+        .await
+        .context("serving HTTP")?;
+    join_workers(handles).await?;
+    info!("stopped");
+    Ok(())
+}
+
+/// `evojump worker`: workers only.
+pub async fn worker(args: &WorkerArgs) -> anyhow::Result<()> {
+    init_threads(&args.db)?;
+    let store = store::open(&args.db.database)
+        .await
+        .with_context(|| format!("opening {}", args.db.database))?;
+    let (stop, stopped) = watch::channel(false);
+    let handles = worker::spawn_pool(
+        store,
+        args.workers.max(1),
+        args.db.lease,
+        stopped,
+        Arc::new(Notify::new()),
+        Arc::new(WorkerStats::default()),
+    );
+    tokio::spawn(async move {
+        shutdown_signal().await;
+        let _ = stop.send(true);
+    });
+    join_workers(handles).await?;
+    info!("stopped");
+    Ok(())
+}

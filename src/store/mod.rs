@@ -1,0 +1,374 @@
+//! STORAGE: the only module with SQL. Jobs, trials with their leases, one row per trial
+//! generation, the latest checkpoint per trial, and optionally every evaluation.
+//!
+//! [`Store`] is the interface; [`sqlite::SqliteStore`] implements it (the embedded default).
+//! A backend must give these guarantees:
+//! - a claim is one atomic statement: it takes a pending trial or one whose lease expired,
+//!   increments `attempt` (the fence) and sets owner and expiry;
+//! - every write of a worker is fenced by (job, trial, attempt, status = running): a worker
+//!   that lost its lease gets [`WriteOutcome::LeaseLost`] and changes nothing;
+//! - a generation's row, the checkpoint and the trial's best are one transaction, and a
+//!   generation can only be written right after the previous one, so no row is ever written
+//!   twice or skipped.
+
+pub mod sqlite;
+
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+use async_trait::async_trait;
+use serde::Serialize;
+
+use crate::ga::{GenerationRecord, Mode};
+
+/// A storage failure. Callers log it; the API answers 500 without details.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    /// The database refused or failed.
+    #[error("database error: {0}")]
+    Database(#[from] sqlx::Error),
+    /// A migration failed.
+    #[error("migration failed: {0}")]
+    Migration(#[from] sqlx::migrate::MigrateError),
+    /// A stored value does not parse.
+    #[error("corrupt stored data: {0}")]
+    Corrupt(String),
+    /// The database URL is not one we can open.
+    #[error("unsupported database URL {0:?}: expected sqlite://PATH")]
+    Url(String),
+}
+
+/// Lifecycle of a job.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, serde::Deserialize, utoipa::ToSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum JobStatus {
+    /// Submitted, no trial claimed yet.
+    Queued,
+    /// At least one trial claimed.
+    Running,
+    /// Every trial finished.
+    Done,
+    /// Cancelled by a user.
+    Cancelled,
+    /// A worker could not run it (e.g. its spec no longer validates).
+    Failed,
+}
+
+impl JobStatus {
+    /// Every status.
+    pub const ALL: [JobStatus; 5] = [
+        JobStatus::Queued,
+        JobStatus::Running,
+        JobStatus::Done,
+        JobStatus::Cancelled,
+        JobStatus::Failed,
+    ];
+
+    /// The stored name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JobStatus::Queued => "queued",
+            JobStatus::Running => "running",
+            JobStatus::Done => "done",
+            JobStatus::Cancelled => "cancelled",
+            JobStatus::Failed => "failed",
+        }
+    }
+
+    /// Parse a stored name.
+    pub fn parse(text: &str) -> Option<JobStatus> {
+        JobStatus::ALL.into_iter().find(|s| s.as_str() == text)
+    }
+
+    /// No more work will happen.
+    pub fn is_finished(self) -> bool {
+        matches!(
+            self,
+            JobStatus::Done | JobStatus::Cancelled | JobStatus::Failed
+        )
+    }
+}
+
+/// Lifecycle of a trial.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, serde::Deserialize, utoipa::ToSchema,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum TrialStatus {
+    /// Waiting for a worker (possibly with a checkpoint to resume from).
+    Pending,
+    /// Leased by a worker.
+    Running,
+    /// All generations written.
+    Done,
+    /// Its job was cancelled.
+    Cancelled,
+}
+
+impl TrialStatus {
+    /// The stored name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TrialStatus::Pending => "pending",
+            TrialStatus::Running => "running",
+            TrialStatus::Done => "done",
+            TrialStatus::Cancelled => "cancelled",
+        }
+    }
+
+    /// Parse a stored name.
+    pub fn parse(text: &str) -> Option<TrialStatus> {
+        [
+            TrialStatus::Pending,
+            TrialStatus::Running,
+            TrialStatus::Done,
+            TrialStatus::Cancelled,
+        ]
+        .into_iter()
+        .find(|s| s.as_str() == text)
+    }
+}
+
+/// A job to insert.
+#[derive(Debug, Clone)]
+pub struct NewJob {
+    /// Display name.
+    pub name: String,
+    /// One-line description.
+    pub summary: String,
+    /// The explicit job request, as JSON.
+    pub spec_json: String,
+    /// Job seed.
+    pub seed: u64,
+    /// Trial count.
+    pub trials: u32,
+    /// Generations per trial.
+    pub generations: u32,
+    /// Population size.
+    pub population: u32,
+}
+
+/// A stored job.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JobRow {
+    /// Job id.
+    pub id: i64,
+    /// Display name.
+    pub name: String,
+    /// One-line description.
+    pub summary: String,
+    /// The explicit job request, as JSON.
+    pub spec_json: String,
+    /// Job seed.
+    pub seed: u64,
+    /// Trial count.
+    pub trials: u32,
+    /// Generations per trial.
+    pub generations: u32,
+    /// Population size.
+    pub population: u32,
+    /// Status.
+    pub status: JobStatus,
+    /// Why it failed, for failed jobs.
+    pub error: Option<String>,
+    /// Unix ms.
+    pub created_at: i64,
+    /// Unix ms of the first claim.
+    pub started_at: Option<i64>,
+    /// Unix ms of the end.
+    pub finished_at: Option<i64>,
+}
+
+/// A stored trial.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialRow {
+    /// Job id.
+    pub job_id: i64,
+    /// Trial index.
+    pub trial: u32,
+    /// Status.
+    pub status: TrialStatus,
+    /// Worker holding the lease.
+    pub lease_owner: Option<String>,
+    /// Unix ms when the lease expires.
+    pub lease_expires_at: Option<i64>,
+    /// Claims so far (the fence).
+    pub attempt: u32,
+    /// Generations written.
+    pub generations_done: u32,
+    /// Simulations run.
+    pub evaluations: u64,
+    /// Best fitness so far.
+    pub best_fitness: Option<f64>,
+    /// Best genome so far (GA genome: free genes in order).
+    pub best_genome: Option<Vec<f64>>,
+    /// Generation that found the best.
+    pub best_generation: Option<u32>,
+    /// Unix ms of the first claim.
+    pub started_at: Option<i64>,
+    /// Unix ms of completion.
+    pub finished_at: Option<i64>,
+}
+
+/// A stored generation row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GenerationRow {
+    /// Trial index.
+    pub trial: u32,
+    /// The GA's record.
+    pub record: GenerationRecord,
+    /// Unix ms when written.
+    pub created_at: i64,
+}
+
+/// A leased trial.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Claim {
+    /// Job id.
+    pub job_id: i64,
+    /// Trial index.
+    pub trial: u32,
+    /// The attempt this lease is for (the fence).
+    pub attempt: u32,
+    /// The worker holding it.
+    pub owner: String,
+}
+
+/// Everything one generation writes, in one transaction.
+#[derive(Debug, Clone)]
+pub struct GenerationWrite<'a> {
+    /// The generation's record.
+    pub record: &'a GenerationRecord,
+    /// The GA state after the generation, as JSON.
+    pub checkpoint_json: String,
+    /// The trial's best so far: (fitness, genome, generation).
+    pub best: Option<(f64, &'a [f64], u32)>,
+    /// Every evaluated individual (genome, fitness), when the job records them.
+    pub evaluations: Option<&'a [(Vec<f64>, f64)]>,
+}
+
+/// What a fenced write did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WriteOutcome {
+    /// Written.
+    Written,
+    /// The lease is gone (expired and claimed by another worker, or released): nothing
+    /// was written.
+    LeaseLost,
+    /// The job was cancelled: nothing was written.
+    Cancelled,
+}
+
+/// What cancelling a job did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CancelOutcome {
+    /// Now cancelled.
+    Cancelled,
+    /// No such job.
+    NotFound,
+    /// Already finished with this status.
+    AlreadyFinished(JobStatus),
+}
+
+/// Counts for `/metrics`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StoreStats {
+    /// Jobs per status.
+    pub jobs: Vec<(JobStatus, u64)>,
+    /// Trials per status.
+    pub trials: Vec<(TrialStatus, u64)>,
+    /// Generation rows.
+    pub generations: u64,
+    /// Simulations recorded by trials.
+    pub evaluations: u64,
+}
+
+/// The storage interface every backend implements (see the module docs for its guarantees).
+#[async_trait]
+pub trait Store: Send + Sync + std::fmt::Debug {
+    /// Check the database answers.
+    async fn ping(&self) -> Result<(), StoreError>;
+    /// Insert a job and its pending trials.
+    async fn create_job(&self, job: &NewJob) -> Result<JobRow, StoreError>;
+    /// A job by id.
+    async fn job(&self, id: i64) -> Result<Option<JobRow>, StoreError>;
+    /// Jobs, newest first, optionally by status; returns the page and the total count.
+    async fn list_jobs(
+        &self,
+        status: Option<JobStatus>,
+        limit: u32,
+        offset: u64,
+    ) -> Result<(Vec<JobRow>, u64), StoreError>;
+    /// Every trial of a job, by index.
+    async fn trials(&self, job_id: i64) -> Result<Vec<TrialRow>, StoreError>;
+    /// Generation rows of a job, by trial and generation; optionally one trial only and
+    /// only generations after `after`.
+    async fn generations(
+        &self,
+        job_id: i64,
+        trial: Option<u32>,
+        after: Option<u32>,
+    ) -> Result<Vec<GenerationRow>, StoreError>;
+    /// Cancel a queued or running job and its unfinished trials.
+    async fn cancel_job(&self, id: i64) -> Result<CancelOutcome, StoreError>;
+    /// Mark a job failed (its unfinished trials are cancelled).
+    async fn fail_job(&self, id: i64, error: &str) -> Result<(), StoreError>;
+    /// Lease the next runnable trial (pending, or running with an expired lease) of a
+    /// queued or running job, oldest job first.
+    async fn claim_trial(&self, owner: &str, lease: Duration) -> Result<Option<Claim>, StoreError>;
+    /// Extend a lease; false when it was lost.
+    async fn heartbeat(&self, claim: &Claim, lease: Duration) -> Result<bool, StoreError>;
+    /// The latest checkpoint of a trial: (generations done, state JSON).
+    async fn checkpoint(
+        &self,
+        job_id: i64,
+        trial: u32,
+    ) -> Result<Option<(u32, String)>, StoreError>;
+    /// Write one generation (row, checkpoint, best, evaluations), fenced.
+    async fn write_generation(
+        &self,
+        claim: &Claim,
+        write: &GenerationWrite<'_>,
+        lease: Duration,
+    ) -> Result<WriteOutcome, StoreError>;
+    /// Mark a fully written trial done, and its job done when it was the last; fenced.
+    async fn complete_trial(&self, claim: &Claim) -> Result<WriteOutcome, StoreError>;
+    /// Give a lease back (the trial becomes pending, its checkpoint stays); fenced.
+    async fn release_trial(&self, claim: &Claim) -> Result<(), StoreError>;
+    /// Counts for metrics.
+    async fn stats(&self) -> Result<StoreStats, StoreError>;
+}
+
+/// Open the store a URL names, running migrations. `sqlite://PATH` (created if missing).
+pub async fn open(url: &str) -> Result<std::sync::Arc<dyn Store>, StoreError> {
+    if url.starts_with("sqlite:") {
+        Ok(std::sync::Arc::new(sqlite::SqliteStore::open(url).await?))
+    } else {
+        Err(StoreError::Url(url.to_string()))
+    }
+}
+
+/// Unix time in milliseconds.
+pub fn now_ms() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_millis() as i64)
+}
+
+pub(crate) fn mode_from(text: &str) -> Result<Mode, StoreError> {
+    match text {
+        "explore" => Ok(Mode::Explore),
+        "exploit" => Ok(Mode::Exploit),
+        other => Err(StoreError::Corrupt(format!("unknown GA mode {other:?}"))),
+    }
+}
+
+pub(crate) fn genome_from(text: &str) -> Result<Vec<f64>, StoreError> {
+    serde_json::from_str(text).map_err(|e| StoreError::Corrupt(format!("genome JSON: {e}")))
+}
+
+pub(crate) fn genome_json(genome: &[f64]) -> String {
+    // A Vec<f64> of finite numbers always serialises.
+    serde_json::to_string(genome).unwrap_or_else(|_| "[]".to_string())
+}
