@@ -1,6 +1,7 @@
 //! HTTP: axum routes, the error shape, auth, OpenAPI and the dashboard's assets. The only
 //! module that knows HTTP; it talks to storage and the problem layer, never to workers.
 
+mod dashboard;
 pub mod error;
 mod handlers;
 pub mod views;
@@ -181,6 +182,7 @@ pub fn app_with(state: AppState, options: &HttpOptions) -> Router {
         .route("/healthz", get(handlers::healthz))
         .route("/metrics", get(handlers::metrics))
         .route("/openapi.json", get(handlers::openapi))
+        .merge(dashboard::routes())
         .fallback(handlers::not_found)
         .layer(middleware::from_fn_with_state(state.clone(), require_token))
         .layer(DefaultBodyLimit::max(BODY_LIMIT))
