@@ -4,7 +4,6 @@
 //! genome identical.
 
 use std::io::{BufRead, BufReader};
-use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -30,14 +29,67 @@ impl Drop for Process {
     }
 }
 
-fn database(dir: &Path) -> String {
-    format!("sqlite://{}", dir.join("evojump.db").display())
+/// A fresh, empty database for one test: a SQLite file in a temp dir, or a new database on
+/// the PostgreSQL server of `EVOJUMP_TEST_POSTGRES` (set by `.ci/run`).
+struct Database {
+    url: String,
+    _dir: tempfile::TempDir,
+}
+
+fn sqlite() -> Database {
+    let dir = tempfile::tempdir().expect("temp dir");
+    Database {
+        url: format!("sqlite://{}", dir.path().join("evojump.db").display()),
+        _dir: dir,
+    }
+}
+
+fn postgres() -> Option<Database> {
+    let Ok(admin) = std::env::var("EVOJUMP_TEST_POSTGRES") else {
+        eprintln!("EVOJUMP_TEST_POSTGRES is not set: skipping the PostgreSQL run of this test");
+        return None;
+    };
+    let name = format!("evojump_{}_{}", std::process::id(), rand::random::<u32>());
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .expect("runtime");
+    runtime.block_on(async {
+        use sqlx::Connection;
+        let mut connection = sqlx::PgConnection::connect(&admin)
+            .await
+            .expect("connect to EVOJUMP_TEST_POSTGRES");
+        sqlx::query(&format!("CREATE DATABASE {name}"))
+            .execute(&mut connection)
+            .await
+            .expect("create a test database");
+    });
+    let base = admin
+        .rsplit_once('/')
+        .map_or(admin.as_str(), |(base, _)| base);
+    Some(Database {
+        url: format!("{base}/{name}"),
+        _dir: tempfile::tempdir().expect("temp dir"),
+    })
+}
+
+/// Every backend this run can test.
+fn databases() -> Vec<Database> {
+    std::iter::once(sqlite()).chain(postgres()).collect()
 }
 
 /// Start `evojump serve` on a free port; returns the process and its base URL.
 fn serve(db: &str, workers: usize, lease: &str) -> (Process, String) {
     let mut child = Command::new(BIN)
-        .args(["serve", "--bind", "127.0.0.1:0", "--database", db, "--lease", lease])
+        .args([
+            "serve",
+            "--bind",
+            "127.0.0.1:0",
+            "--database",
+            db,
+            "--lease",
+            lease,
+        ])
         .args(["--workers", &workers.to_string(), "--threads", "1"])
         .env("RUST_LOG", "warn")
         .stdout(Stdio::piped())
@@ -59,7 +111,15 @@ fn serve(db: &str, workers: usize, lease: &str) -> (Process, String) {
 
 fn worker(db: &str, lease: &str) -> Process {
     let child = Command::new(BIN)
-        .args(["worker", "--database", db, "--lease", lease, "--threads", "1"])
+        .args([
+            "worker",
+            "--database",
+            db,
+            "--lease",
+            lease,
+            "--threads",
+            "1",
+        ])
         .env("RUST_LOG", "warn")
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -111,7 +171,10 @@ fn wait_done(url: &str, id: i64, limit: Duration) -> Value {
             Some("queued" | "running") => {}
             other => panic!("job {id} ended as {other:?}"),
         }
-        assert!(started.elapsed() < limit, "job {id} not done after {limit:?}");
+        assert!(
+            started.elapsed() < limit,
+            "job {id} not done after {limit:?}"
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
 }
@@ -122,7 +185,10 @@ fn wait_generations(url: &str, id: i64, count: u64) {
     loop {
         let job = get(&format!("{url}/jobs/{id}"));
         let done = job["progress"]["generations_done"].as_u64().unwrap_or(0);
-        assert!(done < 360, "the job finished before the interruption ({done} rows)");
+        assert!(
+            done < 360,
+            "the job finished before the interruption ({done} rows)"
+        );
         if done >= count {
             return;
         }
@@ -140,7 +206,14 @@ fn results(url: &str, id: i64) -> (String, Vec<Value>) {
         .as_array()
         .expect("trials")
         .iter()
-        .map(|t| json!([t["trial"], t["best_fitness"], t["best_generation"], t["generations_done"]]))
+        .map(|t| {
+            json!([
+                t["trial"],
+                t["best_fitness"],
+                t["best_generation"],
+                t["generations_done"]
+            ])
+        })
         .collect();
     (csv, bests)
 }
@@ -150,8 +223,14 @@ fn assert_every_row_once(csv: &str, trials: u64, generations: u64) {
     for line in csv.lines().skip(1) {
         let mut cells = line.split(',');
         let trial: u64 = cells.next().and_then(|c| c.parse().ok()).expect("trial");
-        let generation: u64 = cells.next().and_then(|c| c.parse().ok()).expect("generation");
-        assert!(seen.insert((trial, generation)), "row ({trial}, {generation}) twice");
+        let generation: u64 = cells
+            .next()
+            .and_then(|c| c.parse().ok())
+            .expect("generation");
+        assert!(
+            seen.insert((trial, generation)),
+            "row ({trial}, {generation}) twice"
+        );
     }
     let expected: std::collections::BTreeSet<_> = (0..trials)
         .flat_map(|t| (0..generations).map(move |g| (t, g)))
@@ -161,8 +240,8 @@ fn assert_every_row_once(csv: &str, trials: u64, generations: u64) {
 
 /// The reference: one uninterrupted run with in-process workers.
 fn reference() -> (String, Vec<Value>) {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let (_server, url) = serve(&database(dir.path()), 2, "30s");
+    let db = sqlite();
+    let (_server, url) = serve(&db.url, 2, "30s");
     let id = submit(&url, &job_spec());
     wait_done(&url, id, Duration::from_secs(120));
     results(&url, id)
@@ -170,10 +249,15 @@ fn reference() -> (String, Vec<Value>) {
 
 #[test]
 fn separate_worker_processes_run_a_job_with_every_row_exactly_once() {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let db = database(dir.path());
-    let (_server, url) = serve(&db, 0, "5s");
-    let _workers = [worker(&db, "5s"), worker(&db, "5s")];
+    let expected = reference();
+    for database in databases() {
+        workers_run_a_job(&database.url, &expected);
+    }
+}
+
+fn workers_run_a_job(db: &str, expected: &(String, Vec<Value>)) {
+    let (_server, url) = serve(db, 0, "5s");
+    let _workers = [worker(db, "5s"), worker(db, "5s")];
     let id = submit(&url, &job_spec());
     let best = wait_done(&url, id, Duration::from_secs(120));
     assert!(best["best"]["fitness"].as_f64().expect("fitness") > 0.6);
@@ -186,61 +270,92 @@ fn separate_worker_processes_run_a_job_with_every_row_exactly_once() {
     }
     // Both workers took part (owners differ by process id), visible in the attempts: each
     // trial was claimed once.
-    assert!(trials["trials"].as_array().unwrap().iter().all(|t| t["attempts"] == 1));
-    assert_eq!(results(&url, id), reference(), "worker processes change the results");
+    assert!(
+        trials["trials"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|t| t["attempts"] == 1)
+    );
+    assert_eq!(&results(&url, id), expected, "worker processes change the results ({db})");
 }
 
 #[test]
 fn a_worker_killed_mid_trial_loses_nothing_and_changes_no_bit() {
     let expected = reference();
-    let dir = tempfile::tempdir().expect("temp dir");
-    let db = database(dir.path());
-    let (_server, url) = serve(&db, 0, "1s");
-    let mut doomed = worker(&db, "1s");
+    for database in databases() {
+        worker_killed(&database.url, &expected);
+    }
+}
+
+fn worker_killed(db: &str, expected: &(String, Vec<Value>)) {
+    let (_server, url) = serve(db, 0, "1s");
+    let mut doomed = worker(db, "1s");
     let id = submit(&url, &job_spec());
     wait_generations(&url, id, 20);
     doomed.kill();
-    let _survivor = worker(&db, "1s");
+    let _survivor = worker(db, "1s");
     wait_done(&url, id, Duration::from_secs(120));
     let got = results(&url, id);
     assert_every_row_once(&got.0, 3, 120);
     let trials = get(&format!("{url}/jobs/{id}/trials"));
     assert!(
-        trials["trials"].as_array().unwrap().iter().any(|t| t["attempts"].as_u64() > Some(1)),
+        trials["trials"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|t| t["attempts"].as_u64() > Some(1)),
         "no trial was resumed: the kill came too late to test anything"
     );
-    assert_eq!(got, expected, "resuming after kill -9 changed the results");
+    assert_eq!(
+        &got, expected,
+        "resuming after kill -9 changed the results ({db})"
+    );
 }
 
 #[test]
 fn a_server_killed_mid_job_resumes_on_restart_with_the_same_bits() {
     let expected = reference();
-    let dir = tempfile::tempdir().expect("temp dir");
-    let db = database(dir.path());
+    for database in databases() {
+        server_killed(&database.url, &expected);
+    }
+}
+
+fn server_killed(db: &str, expected: &(String, Vec<Value>)) {
     let id;
     {
-        let (mut server, url) = serve(&db, 1, "1s");
+        let (mut server, url) = serve(db, 1, "1s");
         id = submit(&url, &job_spec());
         wait_generations(&url, id, 20);
         server.kill();
     }
-    let (_server, url) = serve(&db, 2, "1s");
+    let (_server, url) = serve(db, 2, "1s");
     wait_done(&url, id, Duration::from_secs(120));
     let got = results(&url, id);
     assert_every_row_once(&got.0, 3, 120);
-    assert_eq!(got, expected, "restarting the server changed the results");
+    assert_eq!(
+        &got, expected,
+        "restarting the server changed the results ({db})"
+    );
 }
 
 #[test]
 fn sigterm_releases_the_lease_and_exits_cleanly() {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let db = database(dir.path());
-    let (_server, url) = serve(&db, 0, "30s");
-    let mut graceful = worker(&db, "30s");
+    for database in databases() {
+        sigterm(&database.url);
+    }
+}
+
+fn sigterm(db: &str) {
+    let (_server, url) = serve(db, 0, "30s");
+    let mut graceful = worker(db, "30s");
     let id = submit(&url, &job_spec());
     wait_generations(&url, id, 10);
     let pid = graceful.child.id().to_string();
-    let status = Command::new("kill").args(["-TERM", &pid]).status().expect("kill -TERM");
+    let status = Command::new("kill")
+        .args(["-TERM", &pid])
+        .status()
+        .expect("kill -TERM");
     assert!(status.success());
     let exit = graceful.child.wait().expect("worker exit");
     assert!(exit.success(), "worker exited with {exit:?} on SIGTERM");
@@ -252,9 +367,12 @@ fn sigterm_releases_the_lease_and_exits_cleanly() {
         .iter()
         .map(|t| t["status"].as_str().unwrap_or(""))
         .collect();
-    assert!(!statuses.contains(&"running"), "a lease is still held: {statuses:?}");
+    assert!(
+        !statuses.contains(&"running"),
+        "a lease is still held: {statuses:?}"
+    );
     // A new worker picks the job up straight away (the old lease was 30 s).
-    let _next = worker(&db, "30s");
+    let _next = worker(db, "30s");
     wait_done(&url, id, Duration::from_secs(120));
     let (csv, _) = results(&url, id);
     assert_every_row_once(&csv, 3, 120);

@@ -1,7 +1,8 @@
 //! STORAGE: the only module with SQL. Jobs, trials with their leases, one row per trial
 //! generation, the latest checkpoint per trial, and optionally every evaluation.
 //!
-//! [`Store`] is the interface; [`sqlite::SqliteStore`] implements it (the embedded default).
+//! [`Store`] is the interface; [`sqlite::SqliteStore`] (the embedded default) and
+//! [`postgres::PostgresStore`] (many hosts) implement it.
 //! A backend must give these guarantees:
 //! - a claim is one atomic statement: it takes a pending trial or one whose lease expired,
 //!   increments `attempt` (the fence) and sets owner and expiry;
@@ -11,6 +12,7 @@
 //!   generation can only be written right after the previous one, so no row is ever written
 //!   twice or skipped.
 
+pub mod postgres;
 pub mod sqlite;
 
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
@@ -33,7 +35,7 @@ pub enum StoreError {
     #[error("corrupt stored data: {0}")]
     Corrupt(String),
     /// The database URL is not one we can open.
-    #[error("unsupported database URL {0:?}: expected sqlite://PATH")]
+    #[error("unsupported database URL {0:?}: expected sqlite://PATH or postgres://…")]
     Url(String),
 }
 
@@ -340,10 +342,15 @@ pub trait Store: Send + Sync + std::fmt::Debug {
     async fn stats(&self) -> Result<StoreStats, StoreError>;
 }
 
-/// Open the store a URL names, running migrations. `sqlite://PATH` (created if missing).
+/// Open the store a URL names, running migrations: `sqlite://PATH` (created if missing) or
+/// `postgres://USER:PASSWORD@HOST:PORT/DATABASE`.
 pub async fn open(url: &str) -> Result<std::sync::Arc<dyn Store>, StoreError> {
     if url.starts_with("sqlite:") {
         Ok(std::sync::Arc::new(sqlite::SqliteStore::open(url).await?))
+    } else if url.starts_with("postgres://") || url.starts_with("postgresql://") {
+        Ok(std::sync::Arc::new(
+            postgres::PostgresStore::open(url).await?,
+        ))
     } else {
         Err(StoreError::Url(url.to_string()))
     }
@@ -372,3 +379,75 @@ pub(crate) fn genome_json(genome: &[f64]) -> String {
     // A Vec<f64> of finite numbers always serialises.
     serde_json::to_string(genome).unwrap_or_else(|_| "[]".to_string())
 }
+
+/// The row → type decoders, the same for every backend (the column names and types agree:
+/// both schemas store every integer as a 64-bit integer).
+macro_rules! row_decoders {
+    ($row:ty) => {
+        fn job_from(row: &$row) -> Result<JobRow, StoreError> {
+            let status: String = row.try_get("status")?;
+            Ok(JobRow {
+                id: row.try_get("id")?,
+                name: row.try_get("name")?,
+                summary: row.try_get("summary")?,
+                spec_json: row.try_get("spec")?,
+                seed: row.try_get::<i64, _>("seed")? as u64,
+                trials: row.try_get::<i64, _>("trials")? as u32,
+                generations: row.try_get::<i64, _>("generations")? as u32,
+                population: row.try_get::<i64, _>("population")? as u32,
+                status: JobStatus::parse(&status)
+                    .ok_or_else(|| StoreError::Corrupt(format!("job status {status:?}")))?,
+                error: row.try_get("error")?,
+                created_at: row.try_get("created_at")?,
+                started_at: row.try_get("started_at")?,
+                finished_at: row.try_get("finished_at")?,
+            })
+        }
+
+        fn trial_from(row: &$row) -> Result<TrialRow, StoreError> {
+            let status: String = row.try_get("status")?;
+            let best_genome: Option<String> = row.try_get("best_genome")?;
+            Ok(TrialRow {
+                job_id: row.try_get("job_id")?,
+                trial: row.try_get::<i64, _>("trial")? as u32,
+                status: TrialStatus::parse(&status)
+                    .ok_or_else(|| StoreError::Corrupt(format!("trial status {status:?}")))?,
+                lease_owner: row.try_get("lease_owner")?,
+                lease_expires_at: row.try_get("lease_expires_at")?,
+                attempt: row.try_get::<i64, _>("attempt")? as u32,
+                generations_done: row.try_get::<i64, _>("generations_done")? as u32,
+                evaluations: row.try_get::<i64, _>("evaluations")? as u64,
+                best_fitness: row.try_get("best_fitness")?,
+                best_genome: best_genome.as_deref().map(genome_from).transpose()?,
+                best_generation: row
+                    .try_get::<Option<i64>, _>("best_generation")?
+                    .map(|g| g as u32),
+                started_at: row.try_get("started_at")?,
+                finished_at: row.try_get("finished_at")?,
+            })
+        }
+
+        fn generation_from(row: &$row) -> Result<GenerationRow, StoreError> {
+            let mode: String = row.try_get("mode")?;
+            let genome: String = row.try_get("best_genome")?;
+            Ok(GenerationRow {
+                trial: row.try_get::<i64, _>("trial")? as u32,
+                record: GenerationRecord {
+                    generation: row.try_get::<i64, _>("generation")? as u32,
+                    best_fitness: row.try_get("best_fitness")?,
+                    mean_fitness: row.try_get("mean_fitness")?,
+                    worst_fitness: row.try_get("worst_fitness")?,
+                    diversity: row.try_get("diversity")?,
+                    mode: mode_from(&mode)?,
+                    p_c: row.try_get("p_c")?,
+                    p_m: row.try_get("p_m")?,
+                    sigma: row.try_get("sigma")?,
+                    best_genome: genome_from(&genome)?,
+                    evaluations: row.try_get::<i64, _>("evaluations")? as u64,
+                },
+                created_at: row.try_get("created_at")?,
+            })
+        }
+    };
+}
+pub(crate) use row_decoders;

@@ -34,70 +34,7 @@ fn lease_ms(lease: Duration) -> i64 {
     lease.as_millis().min(i64::MAX as u128) as i64
 }
 
-fn job_from(row: &SqliteRow) -> Result<JobRow, StoreError> {
-    let status: String = row.try_get("status")?;
-    Ok(JobRow {
-        id: row.try_get("id")?,
-        name: row.try_get("name")?,
-        summary: row.try_get("summary")?,
-        spec_json: row.try_get("spec")?,
-        seed: row.try_get::<i64, _>("seed")? as u64,
-        trials: row.try_get::<i64, _>("trials")? as u32,
-        generations: row.try_get::<i64, _>("generations")? as u32,
-        population: row.try_get::<i64, _>("population")? as u32,
-        status: JobStatus::parse(&status)
-            .ok_or_else(|| StoreError::Corrupt(format!("job status {status:?}")))?,
-        error: row.try_get("error")?,
-        created_at: row.try_get("created_at")?,
-        started_at: row.try_get("started_at")?,
-        finished_at: row.try_get("finished_at")?,
-    })
-}
-
-fn trial_from(row: &SqliteRow) -> Result<TrialRow, StoreError> {
-    let status: String = row.try_get("status")?;
-    let best_genome: Option<String> = row.try_get("best_genome")?;
-    Ok(TrialRow {
-        job_id: row.try_get("job_id")?,
-        trial: row.try_get::<i64, _>("trial")? as u32,
-        status: TrialStatus::parse(&status)
-            .ok_or_else(|| StoreError::Corrupt(format!("trial status {status:?}")))?,
-        lease_owner: row.try_get("lease_owner")?,
-        lease_expires_at: row.try_get("lease_expires_at")?,
-        attempt: row.try_get::<i64, _>("attempt")? as u32,
-        generations_done: row.try_get::<i64, _>("generations_done")? as u32,
-        evaluations: row.try_get::<i64, _>("evaluations")? as u64,
-        best_fitness: row.try_get("best_fitness")?,
-        best_genome: best_genome.as_deref().map(genome_from).transpose()?,
-        best_generation: row
-            .try_get::<Option<i64>, _>("best_generation")?
-            .map(|g| g as u32),
-        started_at: row.try_get("started_at")?,
-        finished_at: row.try_get("finished_at")?,
-    })
-}
-
-fn generation_from(row: &SqliteRow) -> Result<GenerationRow, StoreError> {
-    let mode: String = row.try_get("mode")?;
-    let genome: String = row.try_get("best_genome")?;
-    Ok(GenerationRow {
-        trial: row.try_get::<i64, _>("trial")? as u32,
-        record: GenerationRecord {
-            generation: row.try_get::<i64, _>("generation")? as u32,
-            best_fitness: row.try_get("best_fitness")?,
-            mean_fitness: row.try_get("mean_fitness")?,
-            worst_fitness: row.try_get("worst_fitness")?,
-            diversity: row.try_get("diversity")?,
-            mode: mode_from(&mode)?,
-            p_c: row.try_get("p_c")?,
-            p_m: row.try_get("p_m")?,
-            sigma: row.try_get("sigma")?,
-            best_genome: genome_from(&genome)?,
-            evaluations: row.try_get::<i64, _>("evaluations")? as u64,
-        },
-        created_at: row.try_get("created_at")?,
-    })
-}
+super::row_decoders!(SqliteRow);
 
 impl SqliteStore {
     /// Open (creating if missing) the database at `url` and run the migrations.

@@ -1,0 +1,473 @@
+//! The PostgreSQL backend, for workers on many hosts. Claims take the next trial with
+//! `FOR UPDATE SKIP LOCKED` in one short transaction (never a transaction held open for a
+//! trial); every fenced write locks its trial row for the length of its transaction only.
+//! Lease times come from the database clock, so workers' clocks need not agree.
+
+use std::time::Duration;
+
+use async_trait::async_trait;
+use sqlx::postgres::{PgConnectOptions, PgPoolOptions, PgRow};
+use sqlx::{PgPool, QueryBuilder, Row};
+use std::str::FromStr;
+
+use super::{
+    CancelOutcome, Claim, GenerationRow, GenerationWrite, JobRow, JobStatus, NewJob, Store,
+    StoreError, StoreStats, TrialRow, TrialStatus, WriteOutcome, genome_from, genome_json,
+    mode_from,
+};
+use crate::ga::GenerationRecord;
+
+/// The database clock in Unix milliseconds.
+const NOW: &str = "(EXTRACT(EPOCH FROM clock_timestamp()) * 1000)::BIGINT";
+
+const JOB_COLUMNS: &str = "id, name, summary, spec, seed, trials, generations, population, \
+                           status, error, created_at, started_at, finished_at";
+const TRIAL_COLUMNS: &str = "job_id, trial, status, lease_owner, lease_expires_at, attempt, \
+                             generations_done, evaluations, best_fitness, best_genome, \
+                             best_generation, started_at, finished_at";
+
+/// The PostgreSQL store.
+#[derive(Debug, Clone)]
+pub struct PostgresStore {
+    pool: PgPool,
+}
+
+super::row_decoders!(PgRow);
+
+fn lease_ms(lease: Duration) -> i64 {
+    lease.as_millis().min(i64::MAX as u128) as i64
+}
+
+impl PostgresStore {
+    /// Connect to `url` (`postgres://…`) and run the migrations.
+    pub async fn open(url: &str) -> Result<PostgresStore, StoreError> {
+        let options = PgConnectOptions::from_str(url)?.application_name("evojump");
+        let pool = PgPoolOptions::new()
+            .max_connections(8)
+            .acquire_timeout(Duration::from_secs(30))
+            .connect_with(options)
+            .await?;
+        sqlx::migrate!("./migrations/postgres").run(&pool).await?;
+        Ok(PostgresStore { pool })
+    }
+
+    /// Lock the trial row for this transaction and check the claim still holds.
+    async fn fence(tx: &mut sqlx::PgConnection, claim: &Claim) -> Result<WriteOutcome, StoreError> {
+        let row = sqlx::query(
+            "SELECT t.status AS trial_status, t.attempt, j.status AS job_status \
+             FROM trials t JOIN jobs j ON j.id = t.job_id \
+             WHERE t.job_id = $1 AND t.trial = $2 FOR UPDATE OF t",
+        )
+        .bind(claim.job_id)
+        .bind(i64::from(claim.trial))
+        .fetch_optional(&mut *tx)
+        .await?;
+        let Some(row) = row else {
+            return Ok(WriteOutcome::LeaseLost);
+        };
+        let job_status: String = row.try_get("job_status")?;
+        if job_status == "cancelled" || job_status == "failed" {
+            return Ok(WriteOutcome::Cancelled);
+        }
+        let trial_status: String = row.try_get("trial_status")?;
+        let attempt: i64 = row.try_get("attempt")?;
+        if trial_status != "running" || attempt != i64::from(claim.attempt) {
+            return Ok(WriteOutcome::LeaseLost);
+        }
+        Ok(WriteOutcome::Written)
+    }
+
+    /// End a queued or running job with `status` and cancel its unfinished trials, inside
+    /// the caller's transaction.
+    async fn finish_job(
+        tx: &mut sqlx::PgConnection,
+        id: i64,
+        status: &str,
+        error: Option<&str>,
+    ) -> Result<(), StoreError> {
+        sqlx::query(&format!(
+            "UPDATE jobs SET status = $2, error = COALESCE($3, error), finished_at = {NOW} \
+             WHERE id = $1 AND status IN ('queued', 'running')"
+        ))
+        .bind(id)
+        .bind(status)
+        .bind(error)
+        .execute(&mut *tx)
+        .await?;
+        sqlx::query(&format!(
+            "UPDATE trials SET status = 'cancelled', lease_owner = NULL, lease_expires_at = NULL, \
+             finished_at = {NOW} WHERE job_id = $1 AND status IN ('pending', 'running')"
+        ))
+        .bind(id)
+        .execute(&mut *tx)
+        .await?;
+        Ok(())
+    }
+}
+
+#[async_trait]
+impl Store for PostgresStore {
+    async fn ping(&self) -> Result<(), StoreError> {
+        sqlx::query("SELECT 1").execute(&self.pool).await?;
+        Ok(())
+    }
+
+    async fn create_job(&self, job: &NewJob) -> Result<JobRow, StoreError> {
+        let mut tx = self.pool.begin().await?;
+        let row = sqlx::query(&format!(
+            "INSERT INTO jobs (name, summary, spec, seed, trials, generations, population, \
+             created_at) VALUES ($1, $2, $3, $4, $5, $6, $7, {NOW}) RETURNING {JOB_COLUMNS}"
+        ))
+        .bind(&job.name)
+        .bind(&job.summary)
+        .bind(&job.spec_json)
+        .bind(job.seed as i64)
+        .bind(i64::from(job.trials))
+        .bind(i64::from(job.generations))
+        .bind(i64::from(job.population))
+        .fetch_one(&mut *tx)
+        .await?;
+        let created = job_from(&row)?;
+        sqlx::query(
+            "INSERT INTO trials (job_id, trial) SELECT $1, i FROM generate_series(0, $2 - 1) AS i",
+        )
+        .bind(created.id)
+        .bind(i64::from(job.trials))
+        .execute(&mut *tx)
+        .await?;
+        tx.commit().await?;
+        Ok(created)
+    }
+
+    async fn job(&self, id: i64) -> Result<Option<JobRow>, StoreError> {
+        let row = sqlx::query(&format!("SELECT {JOB_COLUMNS} FROM jobs WHERE id = $1"))
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?;
+        row.as_ref().map(job_from).transpose()
+    }
+
+    async fn list_jobs(
+        &self,
+        status: Option<JobStatus>,
+        limit: u32,
+        offset: u64,
+    ) -> Result<(Vec<JobRow>, u64), StoreError> {
+        let status = status.map(JobStatus::as_str);
+        let rows = sqlx::query(&format!(
+            "SELECT {JOB_COLUMNS} FROM jobs WHERE ($1::TEXT IS NULL OR status = $1) \
+             ORDER BY id DESC LIMIT $2 OFFSET $3"
+        ))
+        .bind(status)
+        .bind(i64::from(limit))
+        .bind(offset.min(i64::MAX as u64) as i64)
+        .fetch_all(&self.pool)
+        .await?;
+        let total: i64 =
+            sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE ($1::TEXT IS NULL OR status = $1)")
+                .bind(status)
+                .fetch_one(&self.pool)
+                .await?;
+        let jobs = rows.iter().map(job_from).collect::<Result<_, _>>()?;
+        Ok((jobs, total as u64))
+    }
+
+    async fn trials(&self, job_id: i64) -> Result<Vec<TrialRow>, StoreError> {
+        let rows = sqlx::query(&format!(
+            "SELECT {TRIAL_COLUMNS} FROM trials WHERE job_id = $1 ORDER BY trial"
+        ))
+        .bind(job_id)
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter().map(trial_from).collect()
+    }
+
+    async fn generations(
+        &self,
+        job_id: i64,
+        trial: Option<u32>,
+        after: Option<u32>,
+    ) -> Result<Vec<GenerationRow>, StoreError> {
+        let rows = sqlx::query(
+            "SELECT trial, generation, best_fitness, mean_fitness, worst_fitness, diversity, \
+             mode, p_c, p_m, sigma, best_genome, evaluations, created_at FROM generations \
+             WHERE job_id = $1 AND ($2::BIGINT IS NULL OR trial = $2) \
+             AND ($3::BIGINT IS NULL OR generation > $3) ORDER BY trial, generation",
+        )
+        .bind(job_id)
+        .bind(trial.map(i64::from))
+        .bind(after.map(i64::from))
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter().map(generation_from).collect()
+    }
+
+    async fn cancel_job(&self, id: i64) -> Result<CancelOutcome, StoreError> {
+        let mut tx = self.pool.begin().await?;
+        let status: Option<String> =
+            sqlx::query_scalar("SELECT status FROM jobs WHERE id = $1 FOR UPDATE")
+                .bind(id)
+                .fetch_optional(&mut *tx)
+                .await?;
+        let Some(status) = status else {
+            return Ok(CancelOutcome::NotFound);
+        };
+        let status = JobStatus::parse(&status)
+            .ok_or_else(|| StoreError::Corrupt(format!("job status {status:?}")))?;
+        if status.is_finished() {
+            return Ok(CancelOutcome::AlreadyFinished(status));
+        }
+        Self::finish_job(&mut tx, id, "cancelled", None).await?;
+        tx.commit().await?;
+        Ok(CancelOutcome::Cancelled)
+    }
+
+    async fn fail_job(&self, id: i64, error: &str) -> Result<(), StoreError> {
+        let mut tx = self.pool.begin().await?;
+        Self::finish_job(&mut tx, id, "failed", Some(error)).await?;
+        tx.commit().await?;
+        Ok(())
+    }
+
+    async fn claim_trial(&self, owner: &str, lease: Duration) -> Result<Option<Claim>, StoreError> {
+        let mut tx = self.pool.begin().await?;
+        // SKIP LOCKED: concurrent claimers never wait on each other or take the same trial.
+        let row = sqlx::query(&format!(
+            "WITH next AS ( \
+                 SELECT t.job_id, t.trial FROM trials t JOIN jobs j ON j.id = t.job_id \
+                 WHERE j.status IN ('queued', 'running') \
+                   AND (t.status = 'pending' OR (t.status = 'running' AND t.lease_expires_at < {NOW})) \
+                 ORDER BY t.job_id, t.trial LIMIT 1 FOR UPDATE OF t SKIP LOCKED) \
+             UPDATE trials SET status = 'running', lease_owner = $1, \
+                 lease_expires_at = {NOW} + $2, attempt = trials.attempt + 1, \
+                 started_at = COALESCE(trials.started_at, {NOW}) \
+             FROM next WHERE trials.job_id = next.job_id AND trials.trial = next.trial \
+             RETURNING trials.job_id, trials.trial, trials.attempt"
+        ))
+        .bind(owner)
+        .bind(lease_ms(lease))
+        .fetch_optional(&mut *tx)
+        .await?;
+        let Some(row) = row else {
+            tx.rollback().await?;
+            return Ok(None);
+        };
+        let claim = Claim {
+            job_id: row.try_get("job_id")?,
+            trial: row.try_get::<i64, _>("trial")? as u32,
+            attempt: row.try_get::<i64, _>("attempt")? as u32,
+            owner: owner.to_string(),
+        };
+        sqlx::query(&format!(
+            "UPDATE jobs SET status = 'running', started_at = COALESCE(started_at, {NOW}) \
+             WHERE id = $1 AND status = 'queued'"
+        ))
+        .bind(claim.job_id)
+        .execute(&mut *tx)
+        .await?;
+        tx.commit().await?;
+        Ok(Some(claim))
+    }
+
+    async fn heartbeat(&self, claim: &Claim, lease: Duration) -> Result<bool, StoreError> {
+        let done = sqlx::query(&format!(
+            "UPDATE trials SET lease_expires_at = {NOW} + $4 \
+             WHERE job_id = $1 AND trial = $2 AND attempt = $3 AND status = 'running'"
+        ))
+        .bind(claim.job_id)
+        .bind(i64::from(claim.trial))
+        .bind(i64::from(claim.attempt))
+        .bind(lease_ms(lease))
+        .execute(&self.pool)
+        .await?;
+        Ok(done.rows_affected() == 1)
+    }
+
+    async fn checkpoint(
+        &self,
+        job_id: i64,
+        trial: u32,
+    ) -> Result<Option<(u32, String)>, StoreError> {
+        let row = sqlx::query(
+            "SELECT generation, state FROM checkpoints WHERE job_id = $1 AND trial = $2",
+        )
+        .bind(job_id)
+        .bind(i64::from(trial))
+        .fetch_optional(&self.pool)
+        .await?;
+        row.map(|row| -> Result<_, StoreError> {
+            Ok((
+                row.try_get::<i64, _>("generation")? as u32,
+                row.try_get("state")?,
+            ))
+        })
+        .transpose()
+    }
+
+    async fn write_generation(
+        &self,
+        claim: &Claim,
+        write: &GenerationWrite<'_>,
+        lease: Duration,
+    ) -> Result<WriteOutcome, StoreError> {
+        let record = write.record;
+        let mut tx = self.pool.begin().await?;
+        let fence = Self::fence(&mut tx, claim).await?;
+        if fence != WriteOutcome::Written {
+            tx.rollback().await?;
+            return Ok(fence);
+        }
+        let progressed = sqlx::query(&format!(
+            "UPDATE trials SET generations_done = $4 + 1, evaluations = $5, \
+             lease_expires_at = {NOW} + $6, \
+             best_fitness = COALESCE($7, best_fitness), best_genome = COALESCE($8, best_genome), \
+             best_generation = COALESCE($9, best_generation) \
+             WHERE job_id = $1 AND trial = $2 AND attempt = $3 AND generations_done = $4"
+        ))
+        .bind(claim.job_id)
+        .bind(i64::from(claim.trial))
+        .bind(i64::from(claim.attempt))
+        .bind(i64::from(record.generation))
+        .bind(record.evaluations as i64)
+        .bind(lease_ms(lease))
+        .bind(write.best.map(|b| b.0))
+        .bind(write.best.map(|b| genome_json(b.1)))
+        .bind(write.best.map(|b| i64::from(b.2)))
+        .execute(&mut *tx)
+        .await?;
+        if progressed.rows_affected() != 1 {
+            tx.rollback().await?;
+            return Ok(WriteOutcome::LeaseLost);
+        }
+        sqlx::query(&format!(
+            "INSERT INTO generations (job_id, trial, generation, best_fitness, mean_fitness, \
+             worst_fitness, diversity, mode, p_c, p_m, sigma, best_genome, evaluations, created_at) \
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, {NOW})"
+        ))
+        .bind(claim.job_id)
+        .bind(i64::from(claim.trial))
+        .bind(i64::from(record.generation))
+        .bind(record.best_fitness)
+        .bind(record.mean_fitness)
+        .bind(record.worst_fitness)
+        .bind(record.diversity)
+        .bind(record.mode.as_str())
+        .bind(record.p_c)
+        .bind(record.p_m)
+        .bind(record.sigma)
+        .bind(genome_json(&record.best_genome))
+        .bind(record.evaluations as i64)
+        .execute(&mut *tx)
+        .await?;
+        sqlx::query(
+            "INSERT INTO checkpoints (job_id, trial, generation, state) VALUES ($1, $2, $3, $4) \
+             ON CONFLICT (job_id, trial) DO UPDATE SET generation = excluded.generation, \
+             state = excluded.state",
+        )
+        .bind(claim.job_id)
+        .bind(i64::from(claim.trial))
+        .bind(i64::from(record.generation) + 1)
+        .bind(&write.checkpoint_json)
+        .execute(&mut *tx)
+        .await?;
+        if let Some(evaluations) = write.evaluations {
+            // 6 binds per row; PostgreSQL allows 65 535 per statement.
+            for (chunk_index, chunk) in evaluations.chunks(1000).enumerate() {
+                let mut insert = QueryBuilder::new(
+                    "INSERT INTO evaluations (job_id, trial, generation, individual, genome, fitness) ",
+                );
+                insert.push_values(
+                    chunk.iter().enumerate(),
+                    |mut row, (i, (genome, fitness))| {
+                        row.push_bind(claim.job_id)
+                            .push_bind(i64::from(claim.trial))
+                            .push_bind(i64::from(record.generation))
+                            .push_bind((chunk_index * 1000 + i) as i64)
+                            .push_bind(genome_json(genome))
+                            .push_bind(*fitness);
+                    },
+                );
+                insert.build().execute(&mut *tx).await?;
+            }
+        }
+        tx.commit().await?;
+        Ok(WriteOutcome::Written)
+    }
+
+    async fn complete_trial(&self, claim: &Claim) -> Result<WriteOutcome, StoreError> {
+        let mut tx = self.pool.begin().await?;
+        let fence = Self::fence(&mut tx, claim).await?;
+        if fence != WriteOutcome::Written {
+            tx.rollback().await?;
+            return Ok(fence);
+        }
+        sqlx::query(&format!(
+            "UPDATE trials SET status = 'done', lease_owner = NULL, lease_expires_at = NULL, \
+             finished_at = {NOW} WHERE job_id = $1 AND trial = $2 AND attempt = $3"
+        ))
+        .bind(claim.job_id)
+        .bind(i64::from(claim.trial))
+        .bind(i64::from(claim.attempt))
+        .execute(&mut *tx)
+        .await?;
+        // Lock the job row so two workers finishing the last trials at once agree.
+        sqlx::query("SELECT id FROM jobs WHERE id = $1 FOR UPDATE")
+            .bind(claim.job_id)
+            .execute(&mut *tx)
+            .await?;
+        sqlx::query(&format!(
+            "UPDATE jobs SET status = 'done', finished_at = {NOW} WHERE id = $1 AND status = 'running' \
+             AND NOT EXISTS (SELECT 1 FROM trials WHERE job_id = $1 AND status <> 'done')"
+        ))
+        .bind(claim.job_id)
+        .execute(&mut *tx)
+        .await?;
+        tx.commit().await?;
+        Ok(WriteOutcome::Written)
+    }
+
+    async fn release_trial(&self, claim: &Claim) -> Result<(), StoreError> {
+        sqlx::query(
+            "UPDATE trials SET status = 'pending', lease_owner = NULL, lease_expires_at = NULL \
+             WHERE job_id = $1 AND trial = $2 AND attempt = $3 AND status = 'running'",
+        )
+        .bind(claim.job_id)
+        .bind(i64::from(claim.trial))
+        .bind(i64::from(claim.attempt))
+        .execute(&self.pool)
+        .await?;
+        Ok(())
+    }
+
+    async fn stats(&self) -> Result<StoreStats, StoreError> {
+        let mut stats = StoreStats::default();
+        for row in sqlx::query("SELECT status, COUNT(*) AS n FROM jobs GROUP BY status")
+            .fetch_all(&self.pool)
+            .await?
+        {
+            let status: String = row.try_get("status")?;
+            if let Some(status) = JobStatus::parse(&status) {
+                stats
+                    .jobs
+                    .push((status, row.try_get::<i64, _>("n")? as u64));
+            }
+        }
+        for row in sqlx::query(
+            "SELECT status, COUNT(*) AS n, SUM(evaluations)::BIGINT AS e FROM trials GROUP BY status",
+        )
+        .fetch_all(&self.pool)
+        .await?
+        {
+            let status: String = row.try_get("status")?;
+            stats.evaluations += row.try_get::<Option<i64>, _>("e")?.unwrap_or(0) as u64;
+            if let Some(status) = TrialStatus::parse(&status) {
+                stats.trials.push((status, row.try_get::<i64, _>("n")? as u64));
+            }
+        }
+        let generations: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM generations")
+            .fetch_one(&self.pool)
+            .await?;
+        stats.generations = generations as u64;
+        Ok(stats)
+    }
+}
