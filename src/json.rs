@@ -1,6 +1,9 @@
 //! JSON input with the failing field named: the one parser every edge (CLI, API) uses.
 
-use serde::de::DeserializeOwned;
+use std::marker::PhantomData;
+
+use serde::de::{DeserializeOwned, MapAccess, Visitor};
+use serde::{Deserialize, Deserializer};
 
 /// Why a JSON document could not be read into the expected type.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -14,24 +17,28 @@ pub struct JsonError {
     pub syntax: bool,
 }
 
-/// Parse `bytes` as one JSON value of type `T`, naming the failing field.
+/// Parse `bytes` as one JSON object read into `T`, naming the failing field. Text that is
+/// JSON but of the wrong shape is a data error (`syntax: false`), whatever serde calls it.
 pub fn parse<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, JsonError> {
+    let is_json = serde_json::from_slice::<serde::de::IgnoredAny>(bytes).is_ok();
     let mut deserializer = serde_json::Deserializer::from_slice(bytes);
-    let value = serde_path_to_error::deserialize(&mut deserializer).map_err(|error| {
-        let path = error.path().to_string();
-        let inner = error.into_inner();
-        let text = inner.to_string();
-        let field = field_of(&path, &text);
-        let message = match &field {
-            Some(field) => format!("{field}: {}", text.replace('\n', " ")),
-            None => text.replace('\n', " "),
-        };
-        JsonError {
-            field,
-            message,
-            syntax: !inner.is_data(),
-        }
-    })?;
+    let value = serde_path_to_error::deserialize(&mut deserializer)
+        .map_err(|error| {
+            let path = error.path().to_string();
+            let inner = error.into_inner();
+            let text = inner.to_string();
+            let field = field_of(&path, &text);
+            let message = match &field {
+                Some(field) => format!("{field}: {}", text.replace('\n', " ")),
+                None => text.replace('\n', " "),
+            };
+            JsonError {
+                field,
+                message,
+                syntax: !is_json,
+            }
+        })
+        .map(|Object(value)| value)?;
     deserializer.end().map_err(|error| JsonError {
         field: None,
         message: format!("trailing characters after the JSON value: {error}"),
@@ -40,10 +47,11 @@ pub fn parse<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, JsonError> {
     Ok(value)
 }
 
-/// The dotted path of the failing field. serde reports unknown and missing fields at the
-/// enclosing object, naming the field in backticks: append it.
+/// The dotted path of the failing field. The path already ends with an unknown field's name;
+/// a missing field is reported at its enclosing object, named in backticks: append it. `?`
+/// marks a position the parser could not name.
 fn field_of(path: &str, message: &str) -> Option<String> {
-    let named = if message.starts_with("unknown field") || message.starts_with("missing field") {
+    let missing = if message.starts_with("missing field") {
         message.find('`').and_then(|start| {
             let rest = &message[start + 1..];
             rest.find('`').map(|end| rest[..end].to_string())
@@ -51,12 +59,58 @@ fn field_of(path: &str, message: &str) -> Option<String> {
     } else {
         None
     };
-    match (path, named) {
+    let path = match path.strip_suffix(".?") {
+        Some(parent) => parent,
+        None if path == "?" => ".",
+        None => path,
+    };
+    match (path, missing) {
         (".", None) => None,
         (".", Some(name)) => Some(name),
         (path, None) => Some(path.to_string()),
         (path, Some(name)) => Some(format!("{path}.{name}")),
     }
+}
+
+/// A value that must be written as a JSON object. serde's derived structs also accept a JSON
+/// array of their fields in order; request types must not.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Object<T>(pub T);
+
+struct ObjectVisitor<T>(PhantomData<T>);
+
+impl<'de, T: Deserialize<'de>> Visitor<'de> for ObjectVisitor<T> {
+    type Value = T;
+
+    fn expecting(&self, formatter: &mut std::fmt::Formatter) -> std::fmt::Result {
+        formatter.write_str("a JSON object")
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<T, A::Error> {
+        T::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+    }
+}
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for Object<T> {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        deserializer
+            .deserialize_map(ObjectVisitor(PhantomData))
+            .map(Object)
+    }
+}
+
+/// `#[serde(deserialize_with = "crate::json::object")]`: the field must be a JSON object.
+pub fn object<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+    deserializer: D,
+) -> Result<T, D::Error> {
+    Object::<T>::deserialize(deserializer).map(|Object(value)| value)
+}
+
+/// [`object`] for an optional field (`null` or absent is `None`).
+pub fn optional_object<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+    deserializer: D,
+) -> Result<Option<T>, D::Error> {
+    Option::<Object<T>>::deserialize(deserializer).map(|value| value.map(|Object(v)| v))
 }
 
 #[cfg(test)]
@@ -67,6 +121,7 @@ mod tests {
     #[serde(deny_unknown_fields)]
     #[allow(dead_code)]
     struct Outer {
+        #[serde(deserialize_with = "crate::json::object")]
         inner: Inner,
     }
 
@@ -95,6 +150,9 @@ mod tests {
         check(r#"{"inner": {}}"#, Some("inner.value"), false);
         check(r#"{"other": 1}"#, Some("other"), false);
         check("not json", None, true);
+        check("[]", None, false);
+        check(r#"{"inner": [1]}"#, Some("inner"), false);
+        check(r#"{"inner": {"value": 1}"#, None, true);
         check(r#"{"inner": {"value": 1}} trailing"#, None, true);
     }
 }

@@ -37,6 +37,9 @@ pub enum ApiError {
     /// 404: no such resource.
     #[error("{0}")]
     NotFound(String),
+    /// 405: the path exists, the method does not.
+    #[error("{0}")]
+    MethodNotAllowed(String),
     /// 409: the resource is in the wrong state.
     #[error("{0}")]
     Conflict(String),
@@ -60,7 +63,7 @@ pub(crate) struct ErrorBody {
 #[derive(Serialize, utoipa::ToSchema)]
 pub(crate) struct ErrorDetail {
     /// Machine-readable code: `invalid_json`, `invalid_request`, `unauthorized`, `not_found`,
-    /// `conflict`, `payload_too_large`, `internal`.
+    /// `method_not_allowed`, `conflict`, `payload_too_large`, `internal`.
     code: &'static str,
     /// Human-readable message naming the problem.
     message: String,
@@ -84,6 +87,7 @@ impl ApiError {
             ApiError::Invalid { .. } => StatusCode::UNPROCESSABLE_ENTITY,
             ApiError::Unauthorized(_) => StatusCode::UNAUTHORIZED,
             ApiError::NotFound(_) => StatusCode::NOT_FOUND,
+            ApiError::MethodNotAllowed(_) => StatusCode::METHOD_NOT_ALLOWED,
             ApiError::Conflict(_) => StatusCode::CONFLICT,
             ApiError::PayloadTooLarge(_) => StatusCode::PAYLOAD_TOO_LARGE,
             ApiError::Store(_) | ApiError::Internal(_) => StatusCode::INTERNAL_SERVER_ERROR,
@@ -96,6 +100,7 @@ impl ApiError {
             ApiError::Invalid { .. } => "invalid_request",
             ApiError::Unauthorized(_) => "unauthorized",
             ApiError::NotFound(_) => "not_found",
+            ApiError::MethodNotAllowed(_) => "method_not_allowed",
             ApiError::Conflict(_) => "conflict",
             ApiError::PayloadTooLarge(_) => "payload_too_large",
             ApiError::Store(_) | ApiError::Internal(_) => "internal",
@@ -117,8 +122,10 @@ impl IntoResponse for ApiError {
         let status = self.status_code();
         let (message, field) = match &self {
             ApiError::Store(_) | ApiError::Internal(_) => {
-                tracing::error!(error = %self, "request failed");
-                ("internal error".to_string(), None)
+                // The cause goes to the log under an id the client can quote.
+                let request_id = format!("{:016x}", rand::random::<u64>());
+                tracing::error!(error = %self, %request_id, "request failed");
+                (format!("internal error (request id {request_id})"), None)
             }
             ApiError::InvalidJson { message, field } | ApiError::Invalid { message, field } => {
                 (message.clone(), field.clone())

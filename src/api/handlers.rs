@@ -722,6 +722,11 @@ pub async fn openapi() -> Response {
         .into_response()
 }
 
+/// Fallback: one error shape for a known path with the wrong method too.
+pub async fn method_not_allowed(method: axum::http::Method, uri: axum::http::Uri) -> ApiError {
+    ApiError::MethodNotAllowed(format!("{method} is not allowed on {}", uri.path()))
+}
+
 /// Fallback: one error shape for unknown paths too.
 pub async fn not_found(uri: axum::http::Uri) -> ApiError {
     ApiError::NotFound(format!("no route for {}", uri.path()))

@@ -184,6 +184,7 @@ pub fn app_with(state: AppState, options: &HttpOptions) -> Router {
         .route("/openapi.json", get(handlers::openapi))
         .merge(dashboard::routes())
         .fallback(handlers::not_found)
+        .method_not_allowed_fallback(handlers::method_not_allowed)
         .layer(middleware::from_fn_with_state(state.clone(), require_token))
         .layer(DefaultBodyLimit::max(BODY_LIMIT))
         .layer(TimeoutLayer::with_status_code(

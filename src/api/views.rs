@@ -290,6 +290,7 @@ pub struct BestTrajectory {
 pub struct SimulateRequest {
     /// The genome (model-spec §2).
     #[schema(value_type = Object)]
+    #[serde(deserialize_with = "crate::json::object")]
     pub genome: crate::model::Genome,
     /// Model variant (default `default`).
     #[serde(default)]

@@ -94,10 +94,13 @@ pub fn pose_centred(y: f64) -> Result<Pose, Invalid> {
     let c = y * (0.5 / L);
     classify(y, c)?;
     let gamma = c.acos();
-    // θ_s = −θ_t, cos θ_t = c, sin θ_t = s, S = 2cs, C_d = 2c² − 1.
+    // θ_s = −θ_t, cos θ_t = c, sin θ_t = s, S = 2cs, C_d = 2c² − 1. One division gives
+    // both 1/s and 1/c.
     let s = (1.0 - c * c).sqrt();
-    let alpha = -0.5 / (L * s);
-    let inv_c = 1.0 / c;
+    let inv_sc = 1.0 / (s * c);
+    let inv_s = c * inv_sc;
+    let inv_c = s * inv_sc;
+    let alpha = -(0.5 / L) * inv_s;
     Ok(Pose {
         theta_t: gamma,
         theta_s: -gamma,
@@ -105,9 +108,9 @@ pub fn pose_centred(y: f64) -> Result<Pose, Invalid> {
         alpha,
         beta: -alpha,
         // −(α²·C_d + β²)/S with β² = α²: −α²·2c²/(2cs) = −α²·c/s.
-        alpha_prime: -alpha * alpha * c / s,
+        alpha_prime: -alpha * alpha * c * inv_s,
         // (s·τ_t + s·τ_s)/(l·2cs) = (τ_t + τ_s)/(2lc).
-        fx_t: 0.5 / L * inv_c,
-        fx_s: 0.5 / L * inv_c,
+        fx_t: (0.5 / L) * inv_c,
+        fx_s: (0.5 / L) * inv_c,
     })
 }

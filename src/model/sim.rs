@@ -176,7 +176,7 @@ impl Trajectory {
 
 impl Recorder for Trajectory {
     fn record(&mut self, step: u32, last: bool, sample: impl FnOnce() -> Sample) {
-        if last || step % self.stride == 0 {
+        if last || step.is_multiple_of(self.stride) {
             self.samples.push(sample());
         }
     }
@@ -193,6 +193,9 @@ struct Drive {
     k_over_r: f64,
     /// 1/(J·n), for dω/dt.
     inv_j_n: f64,
+    /// 1/(η_f·n) and 1/(η_b·n): the joint torque reflected to the motor, without a
+    /// division in the step loop.
+    inv_eta_n: [f64; 2],
 }
 
 impl Drive {
@@ -203,14 +206,18 @@ impl Drive {
             v_over_r: V_MAX / motor.resistance,
             k_over_r: motor.torque_constant / motor.resistance,
             inv_j_n: 1.0 / (motor.inertia * ratio),
+            inv_eta_n: [
+                1.0 / (motor.eta_forward * ratio),
+                1.0 / (motor.eta_back * ratio),
+            ],
         }
     }
 
     /// Variant `default`: the sign-symmetric voltage limit and the efficiency of the effective
-    /// motor torque τ̄ (§5). Returns (realised current, η). Written without `clamp` so that a
-    /// non-finite speed cannot panic.
+    /// motor torque τ̄ (§5). Returns (realised current, whether the gearbox drives forward).
+    /// Written without `clamp` so that a non-finite speed cannot panic.
     #[inline(always)]
-    fn symmetric(&self, i_cmd: f64, speed: f64) -> (f64, f64) {
+    fn symmetric(&self, i_cmd: f64, speed: f64) -> (f64, bool) {
         let back_emf = self.k_over_r * speed;
         let upper = self.v_over_r - back_emf;
         let lower = -self.v_over_r - back_emf;
@@ -221,7 +228,7 @@ impl Drive {
         } else {
             (i_cmd, sign(i_cmd))
         };
-        (current, self.efficiency(speed * torque_sign))
+        (current, speed * torque_sign >= 0.0)
     }
 
     /// Variant `as_printed`: Eq. 1/3/4 literally — the current is limited only above +θ̇*.
@@ -231,10 +238,10 @@ impl Drive {
         if i_cmd <= upper { i_cmd } else { upper }
     }
 
-    /// η = η_f when `power` ≥ 0, else the back-driven 2/η_f.
+    /// η = η_f when driving forward, else the back-driven 2/η_f.
     #[inline(always)]
-    fn efficiency(&self, power: f64) -> f64 {
-        if power >= 0.0 {
+    fn efficiency(&self, forward: bool) -> f64 {
+        if forward {
             self.motor.eta_forward
         } else {
             self.motor.eta_back
@@ -243,10 +250,9 @@ impl Drive {
 
     /// dω/dt of an SEA's joint-side rest angle (Eq. 2 divided by n).
     #[inline(always)]
-    fn sea_acceleration(&self, current: f64, speed: f64, tau: f64, eta: f64) -> f64 {
-        (self.motor.torque_constant * current
-            - self.motor.damping * speed
-            - tau / (eta * self.ratio))
+    fn sea_acceleration(&self, current: f64, speed: f64, tau: f64, forward: bool) -> f64 {
+        let reflected = tau * self.inv_eta_n[usize::from(!forward)];
+        (self.motor.torque_constant * current - self.motor.damping * speed - reflected)
             * self.inv_j_n
     }
 }
@@ -475,30 +481,24 @@ impl Leg {
             // Knee SEA (Eq. 2).
             let tau_s = self.k_s * (state.theta_k - pose.theta_s);
             let w_k = n_k * state.omega_k;
-            let (i_k, eta_k) = if printed {
-                (
-                    knee.printed_limit(i_k_cmd, w_k),
-                    knee.efficiency(w_k * tau_s),
-                )
+            let (i_k, forward_k) = if printed {
+                (knee.printed_limit(i_k_cmd, w_k), w_k * tau_s >= 0.0)
             } else {
                 knee.symmetric(i_k_cmd, w_k)
             };
-            let omega_k_dot = knee.sea_acceleration(i_k, w_k, tau_s, eta_k);
+            let omega_k_dot = knee.sea_acceleration(i_k, w_k, tau_s, forward_k);
 
             let (i_h, tau_t, y_ddot, omega_h_dot, hip_rate) = if SEA {
                 let tau_t = self.k_t * (state.theta_h - pose.theta_t);
                 let w_h = n_h * state.omega_h;
-                let (i_h, eta_h) = if printed {
+                let (i_h, forward_h) = if printed {
                     // The hip SEA extends at negative speed: evaluate the printed limit in
                     // its mirrored frame.
-                    (
-                        -hip.printed_limit(-i_h_cmd, -w_h),
-                        hip.efficiency(w_h * tau_t),
-                    )
+                    (-hip.printed_limit(-i_h_cmd, -w_h), w_h * tau_t >= 0.0)
                 } else {
                     hip.symmetric(i_h_cmd, w_h)
                 };
-                let omega_h_dot = hip.sea_acceleration(i_h, w_h, tau_t, eta_h);
+                let omega_h_dot = hip.sea_acceleration(i_h, w_h, tau_t, forward_h);
                 let y_ddot = (pose.alpha * tau_t + pose.beta * tau_s - weight) / body_mass;
                 (i_h, tau_t, y_ddot, omega_h_dot, state.omega_h)
             } else {
@@ -510,12 +510,14 @@ impl Leg {
                     let torque = k_hip * i_h;
                     let mass = body_mass + eta * n2_j * alpha * alpha;
                     let coriolis = -n2_j * alpha_prime;
+                    // 1/M depends only on the pose and η: computed off the ẏ → ÿ chain.
+                    let inv_mass = 1.0 / mass;
                     let y_ddot = (alpha
                         * eta
                         * (n_h * torque + coriolis * y_dot * y_dot - alpha * n2_b * y_dot)
                         + pose.beta * tau_s
                         - weight)
-                        / mass;
+                        * inv_mass;
                     let tau_t = eta
                         * n_h
                         * (torque
@@ -531,8 +533,8 @@ impl Leg {
                     }
                     (i_h, tau_t, y_ddot, 0.0, alpha * y_dot)
                 } else {
-                    let (i_h, eta_h) = hip.symmetric(i_h_cmd, w_h);
-                    let (y_ddot, tau_t) = rigid(i_h, eta_h);
+                    let (i_h, forward_h) = hip.symmetric(i_h_cmd, w_h);
+                    let (y_ddot, tau_t) = rigid(i_h, hip.efficiency(forward_h));
                     (i_h, tau_t, y_ddot, 0.0, alpha * y_dot)
                 }
             };

@@ -209,10 +209,18 @@ pub struct JobRequest {
     #[schema(value_type = Option<String>)]
     pub preset: Option<String>,
     /// Problem settings (override the preset's).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::json::optional_object"
+    )]
     pub problem: Option<ProblemRequest>,
     /// GA settings.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::json::optional_object"
+    )]
     pub ga: Option<GaRequest>,
     /// Independent GA runs (1–1000; default 30).
     #[serde(default, skip_serializing_if = "Option::is_none")]
