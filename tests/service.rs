@@ -277,7 +277,11 @@ fn workers_run_a_job(db: &str, expected: &(String, Vec<Value>)) {
             .iter()
             .all(|t| t["attempts"] == 1)
     );
-    assert_eq!(&results(&url, id), expected, "worker processes change the results ({db})");
+    assert_eq!(
+        &results(&url, id),
+        expected,
+        "worker processes change the results ({db})"
+    );
 }
 
 #[test]
