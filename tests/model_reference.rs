@@ -2,43 +2,24 @@
 
 use evojump::model::{EndReason, Genome, Leg, Variant, params};
 
+fn published(name: &str) -> Genome {
+    evojump::problem::published::genome(name).expect("a published genome")
+}
+
 fn crouch() -> Genome {
-    Genome {
-        i_h: Some(vec![-7.5]),
-        i_k: Some(vec![12.0]),
-        ..Genome::prototype(0.119)
-    }
+    published("crouch")
 }
 
 fn cmj() -> Genome {
-    Genome {
-        i_h: Some(vec![-0.06, -7.5]),
-        t_h: vec![0.165],
-        i_k: Some(vec![-0.04, 12.0]),
-        t_k: vec![0.175],
-        ..Genome::prototype(0.267)
-    }
+    published("cmj")
 }
 
 fn catapult() -> Genome {
-    Genome {
-        i_h: Some(vec![1.47, -7.5]),
-        t_h: vec![0.099],
-        i_k: Some(vec![9.77, 12.0]),
-        t_k: vec![0.103],
-        ..Genome::prototype(0.127)
-    }
+    published("catapult")
 }
 
 fn sea() -> Genome {
-    Genome {
-        rho: 1,
-        n_h: 77.62,
-        n_k: 77.51,
-        k_t: 54.54,
-        k_s: 54.74,
-        ..Genome::prototype(0.120)
-    }
+    published("sea")
 }
 
 /// (genome, default height, as_printed height, default slip fraction, default energy J)

@@ -54,6 +54,36 @@ impl SqliteStore {
         Ok(SqliteStore { pool })
     }
 
+    /// End a queued or running job with `status` and cancel its unfinished trials, inside
+    /// the caller's transaction.
+    async fn finish_job(
+        tx: &mut sqlx::SqliteConnection,
+        id: i64,
+        status: &str,
+        error: Option<&str>,
+    ) -> Result<(), StoreError> {
+        let now = now_ms();
+        sqlx::query(
+            "UPDATE jobs SET status = ?2, error = COALESCE(?3, error), finished_at = ?4 \
+             WHERE id = ?1 AND status IN ('queued', 'running')",
+        )
+        .bind(id)
+        .bind(status)
+        .bind(error)
+        .bind(now)
+        .execute(&mut *tx)
+        .await?;
+        sqlx::query(
+            "UPDATE trials SET status = 'cancelled', lease_owner = NULL, lease_expires_at = NULL, \
+             finished_at = ?2 WHERE job_id = ?1 AND status IN ('pending', 'running')",
+        )
+        .bind(id)
+        .bind(now)
+        .execute(&mut *tx)
+        .await?;
+        Ok(())
+    }
+
     /// Is this (job, trial, attempt) still leased and its job still running? Call inside a
     /// write transaction.
     async fn fence(
@@ -198,44 +228,14 @@ impl Store for SqliteStore {
         if status.is_finished() {
             return Ok(CancelOutcome::AlreadyFinished(status));
         }
-        let now = now_ms();
-        sqlx::query("UPDATE jobs SET status = 'cancelled', finished_at = ?2 WHERE id = ?1")
-            .bind(id)
-            .bind(now)
-            .execute(&mut *tx)
-            .await?;
-        sqlx::query(
-            "UPDATE trials SET status = 'cancelled', lease_owner = NULL, lease_expires_at = NULL, \
-             finished_at = ?2 WHERE job_id = ?1 AND status IN ('pending', 'running')",
-        )
-        .bind(id)
-        .bind(now)
-        .execute(&mut *tx)
-        .await?;
+        Self::finish_job(&mut tx, id, "cancelled", None).await?;
         tx.commit().await?;
         Ok(CancelOutcome::Cancelled)
     }
 
     async fn fail_job(&self, id: i64, error: &str) -> Result<(), StoreError> {
         let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let now = now_ms();
-        sqlx::query(
-            "UPDATE jobs SET status = 'failed', error = ?2, finished_at = ?3 \
-             WHERE id = ?1 AND status IN ('queued', 'running')",
-        )
-        .bind(id)
-        .bind(error)
-        .bind(now)
-        .execute(&mut *tx)
-        .await?;
-        sqlx::query(
-            "UPDATE trials SET status = 'cancelled', lease_owner = NULL, lease_expires_at = NULL, \
-             finished_at = ?2 WHERE job_id = ?1 AND status IN ('pending', 'running')",
-        )
-        .bind(id)
-        .bind(now)
-        .execute(&mut *tx)
-        .await?;
+        Self::finish_job(&mut tx, id, "failed", Some(error)).await?;
         tx.commit().await?;
         Ok(())
     }
