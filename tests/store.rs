@@ -1,0 +1,367 @@
+//! The store contract, on every backend this run can reach: SQLite always, PostgreSQL when
+//! `EVOJUMP_TEST_POSTGRES` names a server (`scripts/pg-test-server start`; `.ci/run` does).
+//! Claims are atomic and fenced, a lost lease writes nothing, generations are written once
+//! and in order, cancellation stops writes.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use evojump::ga::{GenerationRecord, Mode};
+use evojump::store::{
+    CancelOutcome, Claim, GenerationWrite, JobStatus, NewJob, Store, TrialStatus, WriteOutcome,
+};
+
+struct Backend {
+    store: Arc<dyn Store>,
+    name: &'static str,
+    _dir: tempfile::TempDir,
+}
+
+async fn backends() -> Vec<Backend> {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let url = format!("sqlite://{}", dir.path().join("store.db").display());
+    let mut backends = vec![Backend {
+        store: evojump::store::open(&url).await.expect("open SQLite"),
+        name: "sqlite",
+        _dir: dir,
+    }];
+    match std::env::var("EVOJUMP_TEST_POSTGRES") {
+        Ok(admin) => {
+            use sqlx::Connection;
+            let name = format!(
+                "evojump_store_{}_{}",
+                std::process::id(),
+                rand::random::<u32>()
+            );
+            let mut connection = sqlx::PgConnection::connect(&admin).await.expect("connect");
+            sqlx::query(&format!("CREATE DATABASE {name}"))
+                .execute(&mut connection)
+                .await
+                .expect("create database");
+            let base = admin.rsplit_once('/').map_or(admin.as_str(), |(b, _)| b);
+            backends.push(Backend {
+                store: evojump::store::open(&format!("{base}/{name}"))
+                    .await
+                    .expect("open PostgreSQL"),
+                name: "postgres",
+                _dir: tempfile::tempdir().expect("temp dir"),
+            });
+        }
+        Err(_) => eprintln!("EVOJUMP_TEST_POSTGRES is not set: PostgreSQL store tests skipped"),
+    }
+    backends
+}
+
+fn job(trials: u32) -> NewJob {
+    NewJob {
+        name: "contract".into(),
+        summary: "store contract".into(),
+        spec_json: "{}".into(),
+        seed: 1,
+        trials,
+        generations: 3,
+        population: 4,
+    }
+}
+
+fn record(generation: u32) -> GenerationRecord {
+    GenerationRecord {
+        generation,
+        best_fitness: 0.5 + f64::from(generation) / 10.0,
+        mean_fitness: 0.25,
+        worst_fitness: 0.0,
+        diversity: 0.125,
+        mode: Mode::Exploit,
+        p_c: 0.8,
+        p_m: 0.5,
+        sigma: 0.08,
+        best_genome: vec![0.1, std::f64::consts::PI, -1.0e-300],
+        evaluations: u64::from(generation + 1) * 4,
+    }
+}
+
+async fn write(store: &Arc<dyn Store>, claim: &Claim, generation: u32) -> WriteOutcome {
+    let record = record(generation);
+    let genome = record.best_genome.clone();
+    let write = GenerationWrite {
+        record: &record,
+        checkpoint_json: format!("{{\"generation\": {}}}", generation + 1),
+        best: Some((record.best_fitness, &genome, generation)),
+        evaluations: None,
+    };
+    store
+        .write_generation(claim, &write, Duration::from_secs(30))
+        .await
+        .expect("write")
+}
+
+const LONG: Duration = Duration::from_secs(30);
+
+#[tokio::test]
+async fn claims_are_exclusive_and_fenced_and_generations_are_written_once_in_order() {
+    for backend in backends().await {
+        let store = &backend.store;
+        let created = store.create_job(&job(2)).await.expect("create");
+        assert_eq!(created.status, JobStatus::Queued, "{}", backend.name);
+        let a = store
+            .claim_trial("a", LONG)
+            .await
+            .expect("claim")
+            .expect("a trial");
+        let b = store
+            .claim_trial("b", LONG)
+            .await
+            .expect("claim")
+            .expect("a trial");
+        assert_ne!(
+            (a.job_id, a.trial),
+            (b.job_id, b.trial),
+            "{}: one trial claimed twice",
+            backend.name
+        );
+        assert!(
+            store.claim_trial("c", LONG).await.expect("claim").is_none(),
+            "{}",
+            backend.name
+        );
+        assert_eq!(
+            store.job(created.id).await.unwrap().unwrap().status,
+            JobStatus::Running
+        );
+
+        assert_eq!(
+            write(store, &a, 0).await,
+            WriteOutcome::Written,
+            "{}",
+            backend.name
+        );
+        // The same generation again, and a gap: both refused, nothing written.
+        assert_eq!(
+            write(store, &a, 0).await,
+            WriteOutcome::LeaseLost,
+            "{}",
+            backend.name
+        );
+        assert_eq!(
+            write(store, &a, 2).await,
+            WriteOutcome::LeaseLost,
+            "{}",
+            backend.name
+        );
+        assert_eq!(
+            write(store, &a, 1).await,
+            WriteOutcome::Written,
+            "{}",
+            backend.name
+        );
+        let rows = store
+            .generations(created.id, Some(a.trial), None)
+            .await
+            .unwrap();
+        assert_eq!(
+            rows.iter().map(|r| r.record.generation).collect::<Vec<_>>(),
+            [0, 1]
+        );
+        assert_eq!(
+            rows[1].record,
+            record(1),
+            "{}: a generation row does not round-trip",
+            backend.name
+        );
+        let (generation, state) = store
+            .checkpoint(created.id, a.trial)
+            .await
+            .unwrap()
+            .unwrap();
+        assert_eq!(
+            (generation, state.as_str()),
+            (2, "{\"generation\": 2}"),
+            "{}",
+            backend.name
+        );
+        let after = store
+            .generations(created.id, Some(a.trial), Some(0))
+            .await
+            .unwrap();
+        assert_eq!(after.len(), 1, "{}: ?after=0", backend.name);
+
+        // A stale attempt cannot write, heartbeat, complete or release.
+        let stale = Claim {
+            attempt: a.attempt + 7,
+            ..a.clone()
+        };
+        assert_eq!(
+            write(store, &stale, 2).await,
+            WriteOutcome::LeaseLost,
+            "{}",
+            backend.name
+        );
+        assert!(
+            !store.heartbeat(&stale, LONG).await.unwrap(),
+            "{}",
+            backend.name
+        );
+        assert_eq!(
+            store.complete_trial(&stale).await.unwrap(),
+            WriteOutcome::LeaseLost
+        );
+        store.release_trial(&stale).await.unwrap();
+        assert!(
+            store.heartbeat(&a, LONG).await.unwrap(),
+            "{}: the real lease was released",
+            backend.name
+        );
+
+        assert_eq!(write(store, &a, 2).await, WriteOutcome::Written);
+        assert_eq!(
+            store.complete_trial(&a).await.unwrap(),
+            WriteOutcome::Written
+        );
+        for g in 0..3 {
+            assert_eq!(write(store, &b, g).await, WriteOutcome::Written);
+        }
+        assert_eq!(
+            store.complete_trial(&b).await.unwrap(),
+            WriteOutcome::Written
+        );
+        let done = store.job(created.id).await.unwrap().unwrap();
+        assert_eq!(
+            done.status,
+            JobStatus::Done,
+            "{}: the last trial did not finish the job",
+            backend.name
+        );
+        let trials = store.trials(created.id).await.unwrap();
+        assert!(
+            trials
+                .iter()
+                .all(|t| t.status == TrialStatus::Done && t.generations_done == 3)
+        );
+        assert_eq!(
+            trials[0].best_genome.as_deref(),
+            Some(&record(2).best_genome[..])
+        );
+        assert_eq!(
+            store.cancel_job(created.id).await.unwrap(),
+            CancelOutcome::AlreadyFinished(JobStatus::Done)
+        );
+    }
+}
+
+#[tokio::test]
+async fn an_expired_lease_is_taken_over_and_the_old_owner_is_fenced_out() {
+    for backend in backends().await {
+        let store = &backend.store;
+        let created = store.create_job(&job(1)).await.expect("create");
+        let old = store
+            .claim_trial("old", Duration::from_millis(50))
+            .await
+            .unwrap()
+            .expect("a trial");
+        assert_eq!(write(store, &old, 0).await, WriteOutcome::Written);
+        // write_generation extended the lease to 30 s: let a short heartbeat set it back.
+        assert!(
+            store
+                .heartbeat(&old, Duration::from_millis(50))
+                .await
+                .unwrap()
+        );
+        assert!(
+            store.claim_trial("new", LONG).await.unwrap().is_none(),
+            "{}: stolen early",
+            backend.name
+        );
+        tokio::time::sleep(Duration::from_millis(150)).await;
+        let new = store
+            .claim_trial("new", LONG)
+            .await
+            .unwrap()
+            .expect("takeover");
+        assert_eq!((new.job_id, new.trial), (old.job_id, old.trial));
+        assert_eq!(new.attempt, old.attempt + 1, "{}", backend.name);
+        assert_eq!(
+            write(store, &old, 1).await,
+            WriteOutcome::LeaseLost,
+            "{}: stale write",
+            backend.name
+        );
+        assert!(!store.heartbeat(&old, LONG).await.unwrap());
+        assert_eq!(
+            write(store, &new, 1).await,
+            WriteOutcome::Written,
+            "{}",
+            backend.name
+        );
+        let trials = store.trials(created.id).await.unwrap();
+        assert_eq!(
+            (trials[0].attempt, trials[0].generations_done),
+            (new.attempt, 2)
+        );
+        assert_eq!(trials[0].lease_owner.as_deref(), Some("new"));
+    }
+}
+
+#[tokio::test]
+async fn cancelling_stops_writes_and_releasing_makes_a_trial_claimable_again() {
+    for backend in backends().await {
+        let store = &backend.store;
+        let first = store.create_job(&job(1)).await.expect("create");
+        let claim = store
+            .claim_trial("w", LONG)
+            .await
+            .unwrap()
+            .expect("a trial");
+        store.release_trial(&claim).await.unwrap();
+        let again = store
+            .claim_trial("w2", LONG)
+            .await
+            .unwrap()
+            .expect("released trial");
+        assert_eq!(
+            (again.trial, again.attempt),
+            (claim.trial, claim.attempt + 1)
+        );
+        assert_eq!(
+            store.cancel_job(first.id).await.unwrap(),
+            CancelOutcome::Cancelled
+        );
+        assert_eq!(
+            write(store, &again, 0).await,
+            WriteOutcome::Cancelled,
+            "{}",
+            backend.name
+        );
+        assert_eq!(
+            store.cancel_job(first.id).await.unwrap(),
+            CancelOutcome::AlreadyFinished(JobStatus::Cancelled)
+        );
+        assert_eq!(
+            store.cancel_job(first.id + 1000).await.unwrap(),
+            CancelOutcome::NotFound
+        );
+        assert!(
+            store.claim_trial("w3", LONG).await.unwrap().is_none(),
+            "{}: a cancelled job's trial was claimed",
+            backend.name
+        );
+        let (jobs, total) = store
+            .list_jobs(Some(JobStatus::Cancelled), 10, 0)
+            .await
+            .unwrap();
+        assert_eq!((jobs.len(), total), (1, 1));
+        store
+            .fail_job(first.id, "ignored: already finished")
+            .await
+            .unwrap();
+        assert_eq!(
+            store.job(first.id).await.unwrap().unwrap().status,
+            JobStatus::Cancelled
+        );
+        let stats = store.stats().await.unwrap();
+        assert!(
+            stats.jobs.contains(&(JobStatus::Cancelled, 1)),
+            "{}: {stats:?}",
+            backend.name
+        );
+    }
+}
