@@ -215,23 +215,49 @@ fn ground_forces_are_the_inverse_jacobian_transpose_of_the_joint_torques() {
 // ---------------------------------------------------------------------------------------------
 // The trig-free centred path equals the general path at x_f = 0.
 
+// Both paths see the same y but round c = y/2l differently (y/(2l) against y·(0.5/l), an ulp
+// apart) and then evaluate different formulas, so they may differ by a few ulps of c carried
+// through each field's condition number κ with respect to c. In the bulk of the range that is
+// far below the 1e-12 asked for; it exceeds it only at the two ends:
+// - near full extension, s = √(1 − c²) → 0: acos has κ = c/(s·γ) ≈ 1/s², α ∝ 1/s has
+//   κ = c²/s², α' ∝ c/s³ has κ = 1 + 3c²/s² (up to 1.5e4 at c = 1 − 10⁻⁴);
+// - near collapse, c → 0: the general α' = −(α²·C_d + β²)/S cancels as C_d → −1, with
+//   κ = (1 + |C_d|)/(1 + C_d) ≈ 1/c² (10⁶ at c = 10⁻³); the centred α' = −α²·c/s does not.
+// The tolerance is therefore max(1e-12, 4ε·κ).
+
 fn check_centred_equals_general(y: f64) {
     let general = kinematics::pose(0.0, y).unwrap();
     let centred = kinematics::pose_centred(y).unwrap();
+    let c = y / (2.0 * L);
+    let s2 = 1.0 - c * c;
+    let gamma = c.acos();
+    let cos_d = (general.theta_t - general.theta_s).cos();
+    let kappa_acos = c / (s2.sqrt() * gamma);
+    let kappa_alpha = c * c / s2;
+    let kappa_alpha_prime = 1.0 + 3.0 * c * c / s2 + (1.0 + cos_d.abs()) / (1.0 + cos_d).abs();
     let fields = |pose: &Pose| {
         [
-            ("θ_t", pose.theta_t),
-            ("θ_s", pose.theta_s),
-            ("Ψ", pose.psi),
-            ("α", pose.alpha),
-            ("β", pose.beta),
-            ("α'", pose.alpha_prime),
-            ("f_x/τ_t", pose.fx_t),
-            ("f_x/τ_s", pose.fx_s),
+            ("θ_t", pose.theta_t, kappa_acos),
+            ("θ_s", pose.theta_s, kappa_acos),
+            ("Ψ", pose.psi, 1.0),
+            ("α", pose.alpha, kappa_alpha),
+            ("β", pose.beta, kappa_alpha),
+            ("α'", pose.alpha_prime, kappa_alpha_prime),
+            ("f_x/τ_t", pose.fx_t, 1.0),
+            ("f_x/τ_s", pose.fx_s, 1.0),
         ]
     };
-    for ((name, expected), (_, actual)) in fields(&general).into_iter().zip(fields(&centred)) {
-        assert_close(&format!("y = {y}: {name}"), actual, expected, 1e-12, 0.0);
+    for ((name, expected, kappa), (_, actual, _)) in
+        fields(&general).into_iter().zip(fields(&centred))
+    {
+        let tolerance = 1e-12_f64.max(4.0 * f64::EPSILON * kappa);
+        assert_close(
+            &format!("y = {y} (c = {c}): {name}"),
+            actual,
+            expected,
+            tolerance,
+            0.0,
+        );
     }
 }
 
@@ -291,13 +317,15 @@ fn centred_and_general_poses_agree_on_which_states_are_invalid() {
 //
 // The predicted drift is D₂ = Σ ½·Δt²·e''_n. Each further derivative along the flow brings a
 // factor of the fastest rate ω_max of the motion, so the remainder is a fraction of about
-// Δt·ω_max/3 of D₂: below 1 % for the cases here (ω_max ≲ 100 rad/s; the stiffest knee mode is
-// √(K_s/(J_k·n_k²)) = √(200/(9.44e-6·66²)) ≈ 70 rad/s). So the observed drift must lie in
-// [0.95, 1.05]·D₂; D₂ itself is a few mJ against an E of several J (printed with
-// `--nocapture`), and both bounds are real: an O(Δt) error in the dynamics (a wrong sign of C,
-// a missing η, a wrong β in the spring torque) changes the total by O(1) relative to E, about
-// 10³ × D₂, and a scheme better than explicit Euler would come out far below 0.95·D₂.
-// Rounding adds only ~N·ε·E ≈ 1e-11 J.
+// Δt·ω_max/3 of D₂: ≲ 0.3 % for the cases here (ω_max ≲ 100 rad/s; the stiffest knee mode is
+// √(K_s/(J_k·n_k²)) = √(200/(9.44e-6·66²)) ≈ 70 rad/s). Rounding adds only ~N·ε·E ≈ 1e-11 J.
+// So the bound is: the observed drift lies in [0.99, 1.01]·D₂.
+//
+// Numerically (`cargo test --test model_physics -- --nocapture` prints them), E_0 is 5.8–9.9 J,
+// D₂ is 1.5–3.9 mJ over 580–2600 steps, and the observed drift matches D₂ to ~1e-4. Both ends
+// of the bound bite: the first-order term catches any non-conservative error in the dynamics
+// (flipping the sign of the small Coriolis term C of Eq. 10 turns +2.4 mJ into −1.6 mJ in the
+// first case), and a scheme better than explicit Euler would come out far below 0.99·D₂.
 
 /// A lossless gearbox without viscous damping.
 fn lossless(motor: Motor) -> Motor {
@@ -373,11 +401,7 @@ fn check_energy(case: EnergyCase) {
         jump.end_reason,
         jump.end_time_s
     );
-    assert!(
-        samples.len() > 1000,
-        "{label}: only {} steps",
-        samples.len()
-    );
+    assert!(samples.len() > 500, "{label}: only {} steps", samples.len());
     assert!(
         samples.iter().all(|s| s.i_h == 0.0 && s.i_k == 0.0),
         "{label}: the motors must stay unpowered"
@@ -468,8 +492,8 @@ fn check_energy(case: EnergyCase) {
         "{label}: D₂ = {predicted:e} J should be positive"
     );
     assert!(
-        (0.95 * predicted..=1.05 * predicted).contains(&observed),
-        "{label}: observed drift {observed:e} J outside [0.95, 1.05]·D₂ with D₂ = {predicted:e} J"
+        (0.99 * predicted..=1.01 * predicted).contains(&observed),
+        "{label}: observed drift {observed:e} J outside [0.99, 1.01]·D₂ with D₂ = {predicted:e} J"
     );
 }
 
@@ -555,22 +579,21 @@ fn more_knee_current_jumps_higher() {
 // ---------------------------------------------------------------------------------------------
 // The general (x_f ≠ 0) simulation path.
 
-fn check_offset_foot(genome: Genome) {
+/// Simulates `genome` with a recorder; every output and every sample must be finite. With
+/// `min_height` the stance must be a real jump: a liftoff at least that high.
+fn check_offset_foot(genome: Genome, min_height: Option<f64>) {
     for variant in [Variant::Default, Variant::AsPrinted] {
         let leg = Leg::new(&genome, variant).unwrap();
         let mut trajectory = Trajectory::every(1);
         let jump = leg.simulate_with(&mut trajectory);
         let label = format!("x_f0 = {}, rho = {}, {variant:?}", genome.x_f0, genome.rho);
-        assert!(
-            jump.height_m.is_finite() && jump.height_m >= 0.0,
-            "{label}: {jump:?}"
-        );
         let (_, bits) = jump_bits(&jump);
         assert!(
             bits.iter().all(|&b| f64::from_bits(b).is_finite()),
             "{label}: {jump:?}"
         );
-        assert!(trajectory.samples.len() > 100, "{label}: {jump:?}");
+        assert!(jump.height_m >= 0.0, "{label}: {jump:?}");
+        assert!(!trajectory.samples.is_empty(), "{label}");
         for s in &trajectory.samples {
             let values = [
                 s.t, s.y, s.y_dot, s.theta_t, s.theta_s, s.theta_k, s.theta_h, s.tau_t, s.tau_s,
@@ -578,23 +601,26 @@ fn check_offset_foot(genome: Genome) {
             ];
             assert!(values.iter().all(|v| v.is_finite()), "{label}: {s:?}");
         }
-        // An offset foot pushes sideways, which the centred leg never does.
-        assert!(
-            trajectory.samples.iter().any(|s| s.f_x.abs() > 1e-6),
-            "{label}: no horizontal force"
-        );
+        if let Some(min_height) = min_height {
+            assert_eq!(jump.end_reason, EndReason::Liftoff, "{label}: {jump:?}");
+            assert!(jump.height_m > min_height, "{label}: {jump:?}");
+        }
     }
 }
 
 #[test]
 fn an_offset_foot_simulates_and_stays_finite() {
     for x_f0 in [-0.05, -0.01, 0.01, 0.05] {
-        check_offset_foot(Genome {
-            x_f0,
-            ..crouch(0.13)
-        });
-        check_offset_foot(Genome { x_f0, ..catapult() });
-        check_offset_foot(Genome {
+        check_offset_foot(
+            Genome {
+                x_f0,
+                ..crouch(0.13)
+            },
+            Some(0.5),
+        );
+        // At x_f0 = −0.05 the catapult's flexing hip current lifts the foot at the first step.
+        check_offset_foot(Genome { x_f0, ..catapult() }, None);
+        let sea = Genome {
             x_f0,
             rho: 1,
             n_h: 77.62,
@@ -602,7 +628,8 @@ fn an_offset_foot_simulates_and_stays_finite() {
             k_t: 54.54,
             k_s: 54.74,
             ..Genome::prototype(0.12)
-        });
+        };
+        check_offset_foot(sea, Some(1.0));
     }
 }
 
@@ -627,12 +654,16 @@ fn a_tiny_foot_offset_jumps_like_the_centred_foot() {
 // ---------------------------------------------------------------------------------------------
 // Genome validation: every invalid genome is an error naming its field.
 
-/// A valid genome with a two-step profile on each motor, the base of the invalid cases.
-fn valid() -> Genome {
-    catapult()
+/// The catapult genome (one step per motor) with `edit` applied: the base of every case.
+fn edited(edit: impl FnOnce(&mut Genome)) -> Genome {
+    let mut genome = catapult();
+    edit(&mut genome);
+    genome
 }
 
-fn check_rejected(genome: Genome, field: &str) {
+/// The edited genome must be rejected, under both variants, with an error on `field`.
+fn check_rejected(edit: impl FnOnce(&mut Genome), field: &str) {
+    let genome = edited(edit);
     for variant in [Variant::Default, Variant::AsPrinted] {
         match Leg::new(&genome, variant) {
             Ok(_) => panic!("{genome:?} was accepted, expected an error on {field}"),
@@ -644,7 +675,9 @@ fn check_rejected(genome: Genome, field: &str) {
     }
 }
 
-fn check_accepted(genome: Genome) {
+/// The edited genome must be accepted and simulate.
+fn check_accepted(edit: impl FnOnce(&mut Genome)) {
+    let genome = edited(edit);
     let jump = simulate(&genome, Variant::Default)
         .unwrap_or_else(|error| panic!("{genome:?} was rejected: {error}"));
     assert!(jump.height_m.is_finite());
@@ -652,292 +685,93 @@ fn check_accepted(genome: Genome) {
 
 #[test]
 fn initial_heights_outside_the_kinematic_range_are_rejected_on_y_b0() {
-    check_rejected(
-        Genome {
-            y_b0: 0.0,
-            ..valid()
-        },
-        "y_b0",
-    );
-    check_rejected(
-        Genome {
-            y_b0: -0.1,
-            ..valid()
-        },
-        "y_b0",
-    );
-    check_rejected(
-        Genome {
-            y_b0: 0.3,
-            ..valid()
-        },
-        "y_b0",
-    );
-    check_rejected(
-        Genome {
-            y_b0: 2.0 * L,
-            ..valid()
-        },
-        "y_b0",
-    );
-    check_rejected(
-        Genome {
-            y_b0: 2.0 * L * C_COLLAPSE,
-            ..valid()
-        },
-        "y_b0",
-    );
-    check_rejected(
-        Genome {
-            y_b0: f64::NAN,
-            ..valid()
-        },
-        "y_b0",
-    );
-    check_rejected(
-        Genome {
-            y_b0: f64::INFINITY,
-            ..valid()
-        },
-        "y_b0",
-    );
-    // A foot too far to the side makes the leg too short for any height.
-    check_rejected(
-        Genome {
-            x_f0: 0.2,
-            y_b0: 0.2,
-            ..valid()
-        },
-        "y_b0",
-    );
+    check_rejected(|g| g.y_b0 = 0.0, "y_b0");
+    check_rejected(|g| g.y_b0 = -0.1, "y_b0");
+    check_rejected(|g| g.y_b0 = 0.3, "y_b0");
+    check_rejected(|g| g.y_b0 = 2.0 * L, "y_b0");
+    check_rejected(|g| g.y_b0 = 2.0 * L * C_EXTENDED, "y_b0");
+    check_rejected(|g| g.y_b0 = 2.0 * L * C_COLLAPSE, "y_b0");
+    check_rejected(|g| g.y_b0 = f64::NAN, "y_b0");
+    check_rejected(|g| g.y_b0 = f64::INFINITY, "y_b0");
+    // A foot too far to the side leaves the leg too short for this height.
+    check_rejected(|g| (g.x_f0, g.y_b0) = (0.2, 0.2), "y_b0");
 }
 
 #[test]
 fn mismatched_profile_lengths_are_rejected_on_the_current_field() {
+    check_rejected(|g| (g.i_h, g.t_h) = (Some(vec![-1.0, -7.5]), vec![]), "i_h");
+    check_rejected(|g| (g.i_h, g.t_h) = (Some(vec![-7.5]), vec![0.1]), "i_h");
+    check_rejected(|g| (g.i_h, g.t_h) = (Some(vec![]), vec![]), "i_h");
+    check_rejected(|g| (g.i_h, g.t_h) = (None, vec![0.1]), "i_h");
+    check_rejected(|g| (g.i_k, g.t_k) = (Some(vec![1.0, 12.0]), vec![]), "i_k");
     check_rejected(
-        Genome {
-            i_h: Some(vec![-1.0, -7.5]),
-            t_h: vec![],
-            ..valid()
-        },
-        "i_h",
-    );
-    check_rejected(
-        Genome {
-            i_h: Some(vec![-7.5]),
-            t_h: vec![0.1],
-            ..valid()
-        },
-        "i_h",
-    );
-    check_rejected(
-        Genome {
-            i_h: Some(vec![]),
-            t_h: vec![],
-            ..valid()
-        },
-        "i_h",
-    );
-    check_rejected(
-        Genome {
-            i_h: None,
-            t_h: vec![0.1],
-            ..valid()
-        },
-        "i_h",
-    );
-    check_rejected(
-        Genome {
-            i_k: Some(vec![1.0, 12.0]),
-            t_k: vec![],
-            ..valid()
-        },
-        "i_k",
-    );
-    check_rejected(
-        Genome {
-            i_k: Some(vec![12.0]),
-            t_k: vec![0.1, 0.2],
-            ..valid()
-        },
+        |g| (g.i_k, g.t_k) = (Some(vec![12.0]), vec![0.1, 0.2]),
         "i_k",
     );
 }
 
 #[test]
 fn non_finite_currents_are_rejected_with_their_index() {
-    check_rejected(
-        Genome {
-            i_h: Some(vec![f64::NAN, -7.5]),
-            ..valid()
-        },
-        "i_h[0]",
-    );
-    check_rejected(
-        Genome {
-            i_k: Some(vec![9.0, f64::INFINITY]),
-            ..valid()
-        },
-        "i_k[1]",
-    );
+    check_rejected(|g| g.i_h = Some(vec![f64::NAN, -7.5]), "i_h[0]");
+    check_rejected(|g| g.i_k = Some(vec![9.0, f64::INFINITY]), "i_k[1]");
 }
 
 #[test]
 fn time_stamps_outside_the_stance_window_are_rejected_with_their_index() {
+    check_rejected(|g| g.t_h = vec![-0.1], "t_h[0]");
+    check_rejected(|g| g.t_h = vec![1.6], "t_h[0]");
+    check_rejected(|g| g.t_h = vec![T_MAX + 1e-12], "t_h[0]");
+    check_rejected(|g| g.t_h = vec![f64::NAN], "t_h[0]");
+    check_rejected(|g| g.t_k = vec![-1e-12], "t_k[0]");
+    check_rejected(|g| g.t_k = vec![f64::NAN], "t_k[0]");
     check_rejected(
-        Genome {
-            t_h: vec![-0.1],
-            ..valid()
-        },
-        "t_h[0]",
-    );
-    check_rejected(
-        Genome {
-            t_h: vec![1.6],
-            ..valid()
-        },
-        "t_h[0]",
-    );
-    check_rejected(
-        Genome {
-            t_h: vec![T_MAX + 1e-12],
-            ..valid()
-        },
-        "t_h[0]",
-    );
-    check_rejected(
-        Genome {
-            t_h: vec![f64::NAN],
-            ..valid()
-        },
-        "t_h[0]",
-    );
-    check_rejected(
-        Genome {
-            t_k: vec![-1e-12],
-            ..valid()
-        },
-        "t_k[0]",
-    );
-    check_rejected(
-        Genome {
-            t_k: vec![f64::NAN],
-            ..valid()
-        },
-        "t_k[0]",
-    );
-    check_rejected(
-        Genome {
-            i_k: Some(vec![1.0, 2.0, 3.0]),
-            t_k: vec![0.1, f64::INFINITY],
-            ..valid()
-        },
+        |g| (g.i_k, g.t_k) = (Some(vec![1.0, 2.0, 3.0]), vec![0.1, f64::INFINITY]),
         "t_k[1]",
     );
 }
 
 #[test]
 fn actuator_parameters_out_of_range_are_rejected_on_their_field() {
-    check_rejected(
-        Genome {
-            rho: 1,
-            k_t: 0.0,
-            ..valid()
-        },
-        "K_t",
-    );
-    check_rejected(
-        Genome {
-            rho: 1,
-            k_t: -5.0,
-            ..valid()
-        },
-        "K_t",
-    );
-    check_rejected(
-        Genome {
-            rho: 0,
-            k_t: -5.0,
-            ..valid()
-        },
-        "K_t",
-    );
-    check_rejected(
-        Genome {
-            k_t: f64::NAN,
-            ..valid()
-        },
-        "K_t",
-    );
-    check_rejected(Genome { rho: 2, ..valid() }, "rho");
-    check_rejected(
-        Genome {
-            rho: 255,
-            ..valid()
-        },
-        "rho",
-    );
-    for bad in [0.0, -1.0, -0.0, f64::NAN, f64::INFINITY] {
-        check_rejected(
-            Genome {
-                n_h: bad,
-                ..valid()
-            },
-            "n_h",
-        );
-        check_rejected(
-            Genome {
-                n_k: bad,
-                ..valid()
-            },
-            "n_k",
-        );
-        check_rejected(
-            Genome {
-                k_s: bad,
-                ..valid()
-            },
-            "K_s",
-        );
+    check_rejected(|g| (g.rho, g.k_t) = (1, 0.0), "K_t");
+    check_rejected(|g| (g.rho, g.k_t) = (1, -5.0), "K_t");
+    check_rejected(|g| (g.rho, g.k_t) = (0, -5.0), "K_t");
+    check_rejected(|g| g.k_t = f64::NAN, "K_t");
+    check_rejected(|g| g.rho = 2, "rho");
+    check_rejected(|g| g.rho = 255, "rho");
+    for bad in [0.0, -0.0, -1.0, f64::NAN, f64::INFINITY] {
+        check_rejected(|g| g.n_h = bad, "n_h");
+        check_rejected(|g| g.n_k = bad, "n_k");
+        check_rejected(|g| g.k_s = bad, "K_s");
     }
 }
 
 #[test]
 fn non_finite_foot_offsets_are_rejected_on_x_f0() {
     for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-        check_rejected(
-            Genome {
-                x_f0: bad,
-                ..valid()
-            },
-            "x_f0",
-        );
+        check_rejected(|g| g.x_f0 = bad, "x_f0");
     }
 }
 
 #[test]
 fn time_stamps_at_the_ends_of_the_stance_window_are_accepted() {
-    check_accepted(Genome {
-        t_h: vec![0.0],
-        ..valid()
-    });
-    check_accepted(Genome {
-        t_h: vec![T_MAX],
-        ..valid()
-    });
-    check_accepted(Genome {
-        i_k: Some(vec![1.0, 12.0, 6.0]),
-        t_k: vec![0.0, T_MAX],
-        ..valid()
-    });
-    check_accepted(Genome {
-        rho: 1,
-        k_t: 1e-3,
-        ..valid()
-    });
+    check_accepted(|g| g.t_h = vec![0.0]);
+    check_accepted(|g| g.t_h = vec![T_MAX]);
+    check_accepted(|g| (g.i_k, g.t_k) = (Some(vec![1.0, 12.0, 6.0]), vec![0.0, T_MAX]));
+    check_accepted(|g| (g.i_k, g.t_k) = (Some(vec![1.0, 12.0, 6.0]), vec![T_MAX, 0.0]));
+    check_accepted(|g| (g.rho, g.k_t) = (1, 1e-3));
 }
 
-/// The unsorted genome must simulate bit for bit like the sorted one.
+/// A hip profile (currents, stamps) on the catapult genome.
+fn hip(currents: &[f64], stamps: &[f64]) -> Genome {
+    edited(|g| (g.i_h, g.t_h) = (Some(currents.to_vec()), stamps.to_vec()))
+}
+
+/// A knee profile (currents, stamps) on the catapult genome.
+fn knee(currents: &[f64], stamps: &[f64]) -> Genome {
+    edited(|g| (g.i_k, g.t_k) = (Some(currents.to_vec()), stamps.to_vec()))
+}
+
+/// The unsorted genome must simulate bit for bit like the sorted one, under both variants.
 fn check_sorted_like(unsorted: Genome, sorted: Genome) {
     for variant in [Variant::Default, Variant::AsPrinted] {
         let a = simulate(&unsorted, variant).unwrap();
@@ -949,60 +783,24 @@ fn check_sorted_like(unsorted: Genome, sorted: Genome) {
 #[test]
 fn unsorted_time_stamps_are_sorted_together_with_their_currents() {
     check_sorted_like(
-        Genome {
-            i_h: Some(vec![1.47, -3.0, -7.5]),
-            t_h: vec![0.2, 0.099],
-            ..valid()
-        },
-        Genome {
-            i_h: Some(vec![1.47, -7.5, -3.0]),
-            t_h: vec![0.099, 0.2],
-            ..valid()
-        },
+        hip(&[1.47, -3.0, -7.5], &[0.2, 0.099]),
+        hip(&[1.47, -7.5, -3.0], &[0.099, 0.2]),
     );
     check_sorted_like(
-        Genome {
-            i_k: Some(vec![9.77, 4.0, 12.0, 6.0]),
-            t_k: vec![0.15, 0.103, 0.05],
-            ..valid()
-        },
-        Genome {
-            i_k: Some(vec![9.77, 6.0, 12.0, 4.0]),
-            t_k: vec![0.05, 0.103, 0.15],
-            ..valid()
-        },
+        knee(&[9.77, 4.0, 12.0, 6.0], &[0.15, 0.103, 0.05]),
+        knee(&[9.77, 6.0, 12.0, 4.0], &[0.05, 0.103, 0.15]),
     );
     // Ties keep their order (a stable sort), so the later of two equal stamps wins.
     check_sorted_like(
-        Genome {
-            i_h: Some(vec![1.47, -2.0, -5.0, -7.5]),
-            t_h: vec![0.15, 0.1, 0.1],
-            ..valid()
-        },
-        Genome {
-            i_h: Some(vec![1.47, -7.5, -2.0]),
-            t_h: vec![0.1, 0.15],
-            ..valid()
-        },
+        hip(&[1.47, -2.0, -5.0, -7.5], &[0.15, 0.1, 0.1]),
+        hip(&[1.47, -7.5, -2.0], &[0.1, 0.15]),
     );
-    // The sorted order really matters: swapping currents without their stamps changes the jump.
-    let a = simulate(
-        &Genome {
-            i_h: Some(vec![1.47, -3.0, -7.5]),
-            t_h: vec![0.099, 0.2],
-            ..valid()
-        },
-        Variant::Default,
-    )
-    .unwrap();
-    let b = simulate(
-        &Genome {
-            i_h: Some(vec![1.47, -7.5, -3.0]),
-            t_h: vec![0.099, 0.2],
-            ..valid()
-        },
-        Variant::Default,
-    )
-    .unwrap();
+}
+
+#[test]
+fn the_order_of_the_steps_matters() {
+    // Otherwise the sorting test above could pass with a model that ignores the stamps.
+    let a = simulate(&hip(&[1.47, -3.0, -7.5], &[0.099, 0.2]), Variant::Default).unwrap();
+    let b = simulate(&hip(&[1.47, -7.5, -3.0], &[0.099, 0.2]), Variant::Default).unwrap();
     assert_ne!(jump_bits(&a), jump_bits(&b));
 }

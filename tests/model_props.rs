@@ -1,8 +1,8 @@
 //! Properties of the model over random genomes: across the GA's search ranges (Tables II and V)
 //! every jump is well-formed, and arbitrary numbers give `Ok` or `Err`, never a panic.
 
-use evojump::model::params::{C_COLLAPSE, C_EXTENDED, DT, L, T_MAX};
-use evojump::model::{EndReason, Genome, Jump, Leg, Variant};
+use evojump::model::params::{C_COLLAPSE, C_EXTENDED, DT, G, L, M_B, T_MAX};
+use evojump::model::{EndReason, Genome, Jump, Leg, Sample, Trajectory, Variant};
 use proptest::collection::vec;
 use proptest::prelude::*;
 
@@ -44,8 +44,9 @@ fn search_space_genome() -> impl Strategy<Value = Genome> {
         )
 }
 
-/// Every output of a jump is a number and the derived quantities lie in their ranges.
-fn check_jump(genome: &Genome, jump: &Jump) -> Result<(), TestCaseError> {
+/// Every output of a jump is a number, the derived quantities lie in their ranges, and a
+/// liftoff is energetically possible. `start` is the sample of t = 0.
+fn check_jump(genome: &Genome, start: &Sample, jump: &Jump) -> Result<(), TestCaseError> {
     let fields = [
         jump.height_m,
         jump.end_time_s,
@@ -69,6 +70,27 @@ fn check_jump(genome: &Genome, jump: &Jump) -> Result<(), TestCaseError> {
         EndReason::Liftoff => prop_assert!(jump.end_time_s >= DT, "{jump:?}"),
         EndReason::Extension => {}
         EndReason::Collapse | EndReason::Timeout => prop_assert_eq!(jump.height_m, 0.0),
+    }
+    // The body gains m·g·(h − y_b0) ≤ ΔE_body (h counts only upward speed). The joints' net
+    // work E goes into the body and the springs, E = ΔE_body + ΔU_springs, so with U ≥ 0 the
+    // gain is at most E + U_0, the springs' initial pre-load. Explicit Euler adds its O(Δt)
+    // drift, which grows with the energy moved and the stance time (mJ for the presets, see
+    // model_physics.rs; 24 mJ in a 0.58 s stance of a K_s = 1 knee). The slack of 5 % of the
+    // energy moved plus 0.1 J allows for that and is still far below what an unstable
+    // integration (stiff SEA, low gear ratio, outside these ranges) fakes: metres of height.
+    if jump.end_reason == EndReason::Liftoff {
+        let mut preload = 0.5 * start.tau_s * start.tau_s / genome.k_s;
+        if genome.rho == 1 {
+            preload += 0.5 * start.tau_t * start.tau_t / genome.k_t;
+        }
+        let gain = M_B * G * (jump.height_m - genome.y_b0);
+        let budget = jump.energy_j + preload;
+        let slack = 0.05 * (jump.energy_j.abs() + preload) + 0.1;
+        prop_assert!(
+            gain <= budget + slack,
+            "gain {gain} J > work {} J + pre-load {preload} J: {jump:?}",
+            jump.energy_j
+        );
     }
     let penalties = jump.penalties();
     for factor in [
@@ -105,7 +127,11 @@ proptest! {
         match Leg::new(&genome, variant) {
             Ok(leg) => {
                 prop_assert!(kinematically_valid, "accepted with c = {c}: {genome:?}");
-                check_jump(&genome, &leg.simulate())?;
+                // Keeps the samples of t = 0 and of the last step only.
+                let mut ends = Trajectory::every(u32::MAX);
+                let jump = leg.simulate_with(&mut ends);
+                check_jump(&genome, &ends.samples[0], &jump)?;
+                prop_assert_eq!(jump, leg.simulate(), "a recorder must not change the jump");
             }
             Err(error) => {
                 prop_assert!(!kinematically_valid, "rejected with c = {c}: {error}");
@@ -116,13 +142,15 @@ proptest! {
 
     #[test]
     fn arbitrary_numbers_give_ok_or_err_and_never_panic(
-        (y_b0, x_f0) in (number(), number()),
-        i_h in proptest::option::of(vec(number(), 0..=4)),
-        t_h in vec(number(), 0..=4),
-        i_k in proptest::option::of(vec(number(), 0..=4)),
-        t_k in vec(number(), 0..=4),
-        rho in prop_oneof![0u8..=1, any::<u8>()],
-        (n_h, n_k, k_t, k_s) in (number(), number(), number(), number()),
+        y_b0 in wild(0.01..=0.27f64),
+        x_f0 in wild(-0.1..=0.1f64),
+        (i_h, t_h) in wild_profile(),
+        (i_k, t_k) in wild_profile(),
+        rho in prop_oneof![4 => 0u8..=1, 1 => any::<u8>()],
+        n_h in wild(1e-3..=1e6f64),
+        n_k in wild(1e-3..=1e6f64),
+        k_t in wild(1e-3..=1e6f64),
+        k_s in wild(1e-3..=1e6f64),
         variant in variant(),
     ) {
         let genome = Genome { y_b0, x_f0, i_h, t_h, i_k, t_k, rho, n_h, n_k, k_t, k_s };
@@ -135,12 +163,13 @@ proptest! {
     }
 }
 
-/// Any f64 at all, weighted so that plausible values (which pass validation and run the
-/// stance) are as common as special and extreme ones.
-fn number() -> impl Strategy<Value = f64> {
+/// Any f64 at all: mostly from `plausible` (so that whole genomes pass validation and run the
+/// stance, with extreme but valid values), otherwise any bit pattern or a special value.
+fn wild(plausible: impl Strategy<Value = f64>) -> impl Strategy<Value = f64> {
     prop_oneof![
-        any::<f64>(),
-        prop_oneof![
+        16 => plausible,
+        1 => any::<f64>(),
+        1 => prop_oneof![
             Just(f64::NAN),
             Just(f64::INFINITY),
             Just(f64::NEG_INFINITY),
@@ -148,12 +177,20 @@ fn number() -> impl Strategy<Value = f64> {
             Just(-0.0),
             Just(f64::MIN_POSITIVE),
             Just(f64::MAX),
-            Just(1e300),
-            Just(1e-300),
+            Just(-f64::MAX),
         ],
-        -1.0e6..=1.0e6f64,
-        0.01..=0.27f64,
-        0.0..=1.5f64,
-        1.0..=1000.0f64,
+    ]
+}
+
+/// A profile that is mostly well-shaped (one more current than stamps; currents of any size,
+/// which the model clips; stamps in the stance window) and otherwise anything, or absent.
+fn wild_profile() -> impl Strategy<Value = (Option<Vec<f64>>, Vec<f64>)> {
+    prop_oneof![
+        8 => (0usize..=4).prop_flat_map(|steps| (
+            vec(wild(-1e6..=1e6f64), steps + 1).prop_map(Some),
+            vec(wild(0.0..=1.5f64), steps),
+        )),
+        1 => (proptest::option::of(vec(any::<f64>(), 0..=4)), vec(any::<f64>(), 0..=4)),
+        1 => vec(wild(0.0..=1.5f64), 0..=1).prop_map(|times| (None, times)),
     ]
 }
