@@ -804,3 +804,39 @@ fn the_order_of_the_steps_matters() {
     let b = simulate(&hip(&[1.47, -7.5, -3.0], &[0.099, 0.2]), Variant::Default).unwrap();
     assert_ne!(jump_bits(&a), jump_bits(&b));
 }
+
+#[test]
+fn an_sea_too_stiff_for_the_euler_step_is_rejected_naming_the_spring() {
+    use evojump::model::{Genome, Leg, Variant};
+    let knee = Genome {
+        n_k: 0.1224,
+        k_s: 472_310.0,
+        ..Genome::prototype(0.2)
+    };
+    let error = Leg::new(&knee, Variant::Default).expect_err("unstable knee SEA accepted");
+    assert_eq!(error.field, "K_s", "{error}");
+    let hip = Genome {
+        rho: 1,
+        n_h: 0.5,
+        k_t: 400.0,
+        ..Genome::prototype(0.2)
+    };
+    let error = Leg::new(&hip, Variant::Default).expect_err("unstable hip SEA accepted");
+    assert_eq!(error.field, "K_t", "{error}");
+    let huge = Genome {
+        n_h: 1e300,
+        ..Genome::prototype(0.2)
+    };
+    let error = Leg::new(&huge, Variant::Default).expect_err("n_h = 1e300 accepted");
+    assert_eq!(error.field, "n_h", "{error}");
+    // Table V's stiffest, lowest-geared corner stays simulable.
+    let corner = Genome {
+        rho: 1,
+        n_h: 5.0,
+        n_k: 5.0,
+        k_t: 500.0,
+        k_s: 500.0,
+        ..Genome::prototype(0.2)
+    };
+    assert!(Leg::new(&corner, Variant::Default).is_ok());
+}

@@ -153,6 +153,40 @@ fn positive(field: &str, value: f64) -> Result<f64, GenomeError> {
     }
 }
 
+/// Largest gear ratio the model accepts (beyond it n² overflows the step's arithmetic long
+/// before it means anything physical).
+pub const MAX_GEAR_RATIO: f64 = 1.0e6;
+
+/// Largest ω·Δt of an SEA's spring–rotor oscillation the explicit Euler step is allowed.
+/// Table V's extremes (n = 5, K = 500 N·m/rad) give 0.15; beyond ~1 the integration blows
+/// up and reports fake jumps of tens of metres.
+pub const MAX_OSCILLATION_STEP: f64 = 0.5;
+
+/// Reject an SEA whose spring and reflected rotor inertia oscillate too fast for Δt:
+/// ω = √(K/(J·n²)).
+fn stable(
+    field: &str,
+    joint: &str,
+    stiffness: f64,
+    ratio: f64,
+    inertia: f64,
+) -> Result<(), GenomeError> {
+    let omega = (stiffness / (inertia * ratio * ratio)).sqrt();
+    let step = omega * super::params::DT;
+    if step <= MAX_OSCILLATION_STEP {
+        Ok(())
+    } else {
+        Err(GenomeError::new(
+            field,
+            format!(
+                "the {joint} SEA (stiffness {stiffness} N·m/rad, gear ratio {ratio}) oscillates at \
+                 ω = {omega:.0} rad/s; ω·Δt = {step:.3} exceeds {MAX_OSCILLATION_STEP}, beyond \
+                 what the 0.1 ms Euler step can simulate (stiffer springs need higher gear ratios)"
+            ),
+        ))
+    }
+}
+
 /// A current profile sorted by time stamp, currents clipped to the amplifier limit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Profile {
@@ -257,6 +291,23 @@ impl Genome {
                 format!("must not be negative, got {k_t}"),
             ));
         }
+        if n_h > MAX_GEAR_RATIO {
+            return Err(GenomeError::new(
+                "n_h",
+                format!("must be at most {MAX_GEAR_RATIO:e}, got {n_h}"),
+            ));
+        }
+        if n_k > MAX_GEAR_RATIO {
+            return Err(GenomeError::new(
+                "n_k",
+                format!("must be at most {MAX_GEAR_RATIO:e}, got {n_k}"),
+            ));
+        }
+        let hip = plant.hip(self.rho);
+        stable("K_s", "knee", k_s, n_k, plant.knee.inertia)?;
+        if self.rho == 1 {
+            stable("K_t", "hip", k_t, n_h, hip.inertia)?;
+        }
         Ok(Checked {
             y_b0,
             x_f0,
@@ -265,7 +316,7 @@ impl Genome {
             n_k,
             k_t,
             k_s,
-            hip: plant.hip(self.rho),
+            hip,
         })
     }
 }

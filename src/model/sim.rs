@@ -424,10 +424,14 @@ impl Leg {
         let (mut slip, mut stop, mut thigh, mut shank, mut energy) = (0.0, 0.0, 0.0, 0.0, 0.0);
 
         let finish = |reason: EndReason, t: f64, s: &State, y_min: f64, totals: [f64; 5]| {
+            // A runaway (non-finite) state is no jump at all: a collapse, its non-finite
+            // numbers reported as 0 so that no output is ever NaN or infinite.
+            let runaway = !(s.y.is_finite() && s.y_dot.is_finite() && totals[4].is_finite());
+            let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
             let (reason, height) = match reason {
+                _ if runaway => (EndReason::Collapse, 0.0),
                 EndReason::Liftoff | EndReason::Extension => {
                     let height = s.y + s.y_dot.max(0.0).powi(2) / (2.0 * G);
-                    // A runaway (non-finite) state is no jump at all.
                     if height.is_finite() {
                         (reason, height)
                     } else {
@@ -436,13 +440,14 @@ impl Leg {
                 }
                 EndReason::Collapse | EndReason::Timeout => (reason, 0.0),
             };
+            let totals = totals.map(finite);
             Jump {
                 end_reason: reason,
                 height_m: height,
                 end_time_s: t,
-                end_height_m: s.y,
-                end_velocity_mps: s.y_dot,
-                y_min_m: y_min,
+                end_height_m: finite(s.y),
+                end_velocity_mps: finite(s.y_dot),
+                y_min_m: finite(y_min),
                 slip_time_s: totals[0],
                 knee_stop_time_s: totals[1],
                 thigh_max_time_s: totals[2],
