@@ -11,14 +11,16 @@ use crate::config::{DatabaseArgs, ServeArgs, WorkerArgs};
 use crate::store;
 use crate::worker::{self, WorkerStats};
 
+/// The simulation pool: `--threads` threads (default: all cores) at a lower priority than
+/// the API.
 fn init_threads(db: &DatabaseArgs) -> anyhow::Result<()> {
+    let mut pool =
+        rayon::ThreadPoolBuilder::new().start_handler(|_| worker::lower_thread_priority());
     if let Some(threads) = db.threads {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build_global()
-            .context("configuring the simulation threads")?;
+        pool = pool.num_threads(threads);
     }
-    Ok(())
+    pool.build_global()
+        .context("configuring the simulation threads")
 }
 
 /// Resolves on SIGINT or SIGTERM.

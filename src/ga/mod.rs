@@ -174,6 +174,10 @@ pub struct StepOutput {
 pub struct Ga {
     settings: GaSettings,
     genes: Vec<GeneBounds>,
+    /// Evaluate a population on the rayon pool (default) or on the calling thread. The
+    /// results are the same bits either way; sequential suits callers that already run one
+    /// trial per core.
+    parallel: bool,
 }
 
 /// The random stream of trial `trial` of a job seeded `seed`.
@@ -201,7 +205,17 @@ impl Ga {
                 ));
             }
         }
-        Ok(Ga { settings, genes })
+        Ok(Ga {
+            settings,
+            genes,
+            parallel: true,
+        })
+    }
+
+    /// The same GA evaluating populations on the calling thread (same results).
+    pub fn sequential(mut self) -> Ga {
+        self.parallel = false;
+        self
     }
 
     /// The settings.
@@ -251,10 +265,12 @@ impl Ga {
         let pending: Vec<usize> = (0..state.population.len())
             .filter(|&i| state.population[i].fitness.is_none())
             .collect();
-        let scores: Vec<f64> = pending
-            .par_iter()
-            .map(|&i| sanitise(fitness(&state.population[i].genome)))
-            .collect();
+        let score = |&i: &usize| sanitise(fitness(&state.population[i].genome));
+        let scores: Vec<f64> = if self.parallel {
+            pending.par_iter().map(score).collect()
+        } else {
+            pending.iter().map(score).collect()
+        };
         for (&i, score) in pending.iter().zip(scores) {
             state.population[i].fitness = Some(score);
         }

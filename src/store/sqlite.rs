@@ -22,6 +22,11 @@ use crate::ga::GenerationRecord;
 #[derive(Debug, Clone)]
 pub struct SqliteStore {
     pool: SqlitePool,
+    /// SQLite has one writer at a time. Writers of this process queue here, in order,
+    /// instead of in SQLite's busy handler, which sleeps with back-off (milliseconds each
+    /// time) and left the in-process workers idle. Other processes still meet the busy
+    /// timeout.
+    write_lock: std::sync::Arc<tokio::sync::Mutex<()>>,
 }
 
 const JOB_COLUMNS: &str = "id, name, summary, spec, seed, trials, generations, population, \
@@ -36,6 +41,24 @@ fn lease_ms(lease: Duration) -> i64 {
 
 super::row_decoders!(SqliteRow);
 
+/// Copy the write-ahead log into the database file every 200 ms, off the writers' path.
+/// PASSIVE never blocks readers or writers; it stops when the pool is closed.
+async fn checkpoint_wal(pool: SqlitePool) {
+    let mut ticker = tokio::time::interval(Duration::from_millis(200));
+    while !pool.is_closed() {
+        ticker.tick().await;
+        if let Err(error) = sqlx::query("PRAGMA wal_checkpoint(PASSIVE)")
+            .execute(&pool)
+            .await
+        {
+            if pool.is_closed() {
+                return;
+            }
+            tracing::warn!(%error, "WAL checkpoint failed");
+        }
+    }
+}
+
 impl SqliteStore {
     /// Open (creating if missing) the database at `url` and run the migrations.
     pub async fn open(url: &str) -> Result<SqliteStore, StoreError> {
@@ -44,14 +67,21 @@ impl SqliteStore {
             .journal_mode(SqliteJournalMode::Wal)
             .synchronous(SqliteSynchronous::Normal)
             .busy_timeout(Duration::from_secs(10))
-            .foreign_keys(true);
+            .foreign_keys(true)
+            // No checkpoint inside a writer's commit (each one copies and fsyncs up to 4 MB:
+            // it gave generation writes a p99 of 10 ms); a background task checkpoints.
+            .pragma("wal_autocheckpoint", "0");
         let pool = SqlitePoolOptions::new()
             .max_connections(8)
             .acquire_timeout(Duration::from_secs(30))
             .connect_with(options)
             .await?;
         sqlx::migrate!("./migrations/sqlite").run(&pool).await?;
-        Ok(SqliteStore { pool })
+        tokio::spawn(checkpoint_wal(pool.clone()));
+        Ok(SqliteStore {
+            pool,
+            write_lock: Default::default(),
+        })
     }
 
     /// End a queued or running job with `status` and cancel its unfinished trials, inside
@@ -122,6 +152,7 @@ impl Store for SqliteStore {
     }
 
     async fn create_job(&self, job: &NewJob) -> Result<JobRow, StoreError> {
+        let _writer = self.write_lock.lock().await;
         let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
         let row = sqlx::query(&format!(
             "INSERT INTO jobs (name, summary, spec, seed, trials, generations, population, \
@@ -215,6 +246,7 @@ impl Store for SqliteStore {
     }
 
     async fn cancel_job(&self, id: i64) -> Result<CancelOutcome, StoreError> {
+        let _writer = self.write_lock.lock().await;
         let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
         let status: Option<String> = sqlx::query_scalar("SELECT status FROM jobs WHERE id = ?1")
             .bind(id)
@@ -234,6 +266,7 @@ impl Store for SqliteStore {
     }
 
     async fn fail_job(&self, id: i64, error: &str) -> Result<(), StoreError> {
+        let _writer = self.write_lock.lock().await;
         let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
         Self::finish_job(&mut tx, id, "failed", Some(error)).await?;
         tx.commit().await?;
@@ -242,6 +275,7 @@ impl Store for SqliteStore {
 
     async fn claim_trial(&self, owner: &str, lease: Duration) -> Result<Option<Claim>, StoreError> {
         let now = now_ms();
+        let _writer = self.write_lock.lock().await;
         let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
         // One atomic statement: pick the oldest runnable trial and fence it.
         let row = sqlx::query(
@@ -281,6 +315,7 @@ impl Store for SqliteStore {
     }
 
     async fn heartbeat(&self, claim: &Claim, lease: Duration) -> Result<bool, StoreError> {
+        let _writer = self.write_lock.lock().await;
         let done = sqlx::query(
             "UPDATE trials SET lease_expires_at = ?4 \
              WHERE job_id = ?1 AND trial = ?2 AND attempt = ?3 AND status = 'running'",
@@ -323,6 +358,7 @@ impl Store for SqliteStore {
     ) -> Result<WriteOutcome, StoreError> {
         let record = write.record;
         let now = now_ms();
+        let _writer = self.write_lock.lock().await;
         let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
         let fence = Self::fence(&mut tx, claim).await?;
         if fence != WriteOutcome::Written {
@@ -409,6 +445,7 @@ impl Store for SqliteStore {
 
     async fn complete_trial(&self, claim: &Claim) -> Result<WriteOutcome, StoreError> {
         let now = now_ms();
+        let _writer = self.write_lock.lock().await;
         let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
         let fence = Self::fence(&mut tx, claim).await?;
         if fence != WriteOutcome::Written {
@@ -438,6 +475,7 @@ impl Store for SqliteStore {
     }
 
     async fn release_trial(&self, claim: &Claim) -> Result<(), StoreError> {
+        let _writer = self.write_lock.lock().await;
         sqlx::query(
             "UPDATE trials SET status = 'pending', lease_owner = NULL, lease_expires_at = NULL \
              WHERE job_id = ?1 AND trial = ?2 AND attempt = ?3 AND status = 'running'",

@@ -26,6 +26,10 @@ pub struct WorkerConfig {
     pub heartbeat: Duration,
     /// How long to wait for new work when the queue is empty.
     pub poll: Duration,
+    /// Evaluate each population on the rayon pool. Off when this process runs at least one
+    /// worker per simulation thread: then each worker keeps one core busy with its own
+    /// trial, without waking the pool every generation.
+    pub parallel_population: bool,
 }
 
 impl WorkerConfig {
@@ -36,6 +40,7 @@ impl WorkerConfig {
             lease,
             heartbeat: lease / 3,
             poll: Duration::from_millis(500),
+            parallel_population: true,
         }
     }
 }
@@ -80,13 +85,14 @@ struct PreparedJob {
     ga: Arc<Ga>,
 }
 
-fn prepare(spec_json: &str) -> Result<PreparedJob, String> {
+fn prepare(spec_json: &str, parallel: bool) -> Result<PreparedJob, String> {
     let request: JobRequest =
         serde_json::from_str(spec_json).map_err(|e| format!("stored spec does not parse: {e}"))?;
     let spec = request
         .validate(0)
         .map_err(|e| format!("stored spec no longer validates: {e}"))?;
     let ga = Ga::new(spec.ga, spec.problem.bounds()).map_err(|e| format!("GA settings: {e}"))?;
+    let ga = if parallel { ga } else { ga.sequential() };
     Ok(PreparedJob {
         spec: Arc::new(spec),
         ga: Arc::new(ga),
@@ -182,7 +188,7 @@ impl Worker {
         let Some(row) = self.store.job(job_id).await? else {
             return Ok(None);
         };
-        match prepare(&row.spec_json) {
+        match prepare(&row.spec_json, self.config.parallel_population) {
             Ok(job) => {
                 let job = Arc::new(job);
                 self.jobs.insert(job_id, job.clone());
@@ -229,7 +235,22 @@ impl Worker {
             self.config.clone(),
             lost.clone(),
         ));
-        let end = self.generations(claim, &job, state, shutdown, &lost).await;
+        let trial = TrialRun {
+            store: self.store.clone(),
+            stats: self.stats.clone(),
+            lease: self.config.lease,
+            claim: claim.clone(),
+            job: job.clone(),
+            shutdown: shutdown.clone(),
+            lost: lost.clone(),
+            runtime: tokio::runtime::Handle::current(),
+        };
+        // The whole trial runs on one blocking thread: the same OS thread generation after
+        // generation (hopping threads per generation cost a third of the throughput).
+        let end = tokio::task::spawn_blocking(move || trial.generations(state))
+            .await
+            .map_err(|e| WorkerError::Task(e.to_string()))
+            .and_then(|end| end);
         heartbeat.abort();
         let (end, generation) = end?;
         match end {
@@ -249,59 +270,175 @@ impl Worker {
         }
         Ok(end)
     }
+}
 
-    /// The generation loop of one claim; returns how it ended and the generation reached.
-    async fn generations(
-        &self,
-        claim: &Claim,
-        job: &Arc<PreparedJob>,
-        mut state: TrialState,
-        shutdown: &watch::Receiver<bool>,
-        lost: &AtomicBool,
-    ) -> Result<(TrialEnd, u32), WorkerError> {
+/// Everything the generation loop of one claim needs, owned, for its blocking thread.
+struct TrialRun {
+    store: Arc<dyn Store>,
+    stats: Arc<WorkerStats>,
+    lease: Duration,
+    claim: Claim,
+    job: Arc<PreparedJob>,
+    shutdown: watch::Receiver<bool>,
+    lost: Arc<AtomicBool>,
+    runtime: tokio::runtime::Handle,
+}
+
+impl TrialRun {
+    /// The generation loop of one claim, on a blocking thread; returns how it ended and the
+    /// generations written.
+    ///
+    /// Pipelined: generation k + 1 is computed while generation k is being written, so the
+    /// core never waits for the database. At most one write is in flight, and nothing of
+    /// k + 1 is written before k is known to be; if k's write is refused, k + 1 is dropped.
+    fn generations(self, mut state: TrialState) -> Result<(TrialEnd, u32), WorkerError> {
+        lower_thread_priority();
+        let mut in_flight: Option<(
+            tokio::task::JoinHandle<Result<WriteOutcome, StoreError>>,
+            u64,
+        )> = None;
+        let mut written = state.generation;
         loop {
-            let generation = state.generation;
-            if state.is_finished(job.ga.settings()) {
-                let end = match self.store.complete_trial(claim).await? {
-                    WriteOutcome::Written => TrialEnd::Completed,
-                    WriteOutcome::LeaseLost => TrialEnd::LeaseLost,
-                    WriteOutcome::Cancelled => TrialEnd::Cancelled,
-                };
-                return Ok((end, generation));
-            }
-            if *shutdown.borrow() {
-                return Ok((TrialEnd::Released, generation));
-            }
-            if lost.load(Ordering::Relaxed) {
-                return Ok((TrialEnd::LeaseLost, generation));
-            }
-            let evaluations_before = state.evaluations;
-            let (next, outcome) = run_one_generation(
-                &self.store,
-                claim,
-                &job.spec,
-                &job.ga,
-                state,
-                self.config.lease,
-            )
-            .await?;
-            state = next;
-            match outcome {
-                WriteOutcome::Written => {
-                    self.stats.generations.fetch_add(1, Ordering::Relaxed);
-                    self.stats
-                        .evaluations
-                        .fetch_add(state.evaluations - evaluations_before, Ordering::Relaxed);
+            let stop = if state.is_finished(self.job.ga.settings()) {
+                Some(None)
+            } else if *self.shutdown.borrow() {
+                Some(Some(TrialEnd::Released))
+            } else if self.lost.load(Ordering::Relaxed) {
+                Some(Some(TrialEnd::LeaseLost))
+            } else {
+                None
+            };
+            // Compute the next generation (unless stopping) while the previous one is written.
+            let computed = match stop {
+                Some(_) => None,
+                None => {
+                    let before = state.evaluations;
+                    let computed = compute(&self.job.spec, &self.job.ga, state.clone())?;
+                    Some((computed, before))
                 }
-                WriteOutcome::LeaseLost => return Ok((TrialEnd::LeaseLost, generation)),
-                WriteOutcome::Cancelled => return Ok((TrialEnd::Cancelled, generation)),
+            };
+            if let Some((write, evaluations)) = in_flight.take() {
+                let outcome = self
+                    .runtime
+                    .block_on(write)
+                    .map_err(|e| WorkerError::Task(e.to_string()))??;
+                match outcome {
+                    WriteOutcome::Written => {
+                        written += 1;
+                        self.stats.generations.fetch_add(1, Ordering::Relaxed);
+                        self.stats
+                            .evaluations
+                            .fetch_add(evaluations, Ordering::Relaxed);
+                    }
+                    WriteOutcome::LeaseLost => return Ok((TrialEnd::LeaseLost, written)),
+                    WriteOutcome::Cancelled => return Ok((TrialEnd::Cancelled, written)),
+                }
+            }
+            match (stop, computed) {
+                (Some(None), _) => {
+                    let end = match self
+                        .runtime
+                        .block_on(self.store.complete_trial(&self.claim))?
+                    {
+                        WriteOutcome::Written => TrialEnd::Completed,
+                        WriteOutcome::LeaseLost => TrialEnd::LeaseLost,
+                        WriteOutcome::Cancelled => TrialEnd::Cancelled,
+                    };
+                    return Ok((end, written));
+                }
+                (Some(Some(end)), _) => return Ok((end, written)),
+                (None, Some((computed, before))) => {
+                    let evaluations = computed.state.evaluations - before;
+                    state = computed.state;
+                    let (store, claim, lease) =
+                        (self.store.clone(), self.claim.clone(), self.lease);
+                    let write = computed.write;
+                    in_flight = Some((
+                        self.runtime
+                            .spawn(async move { write.persist(&store, &claim, lease).await }),
+                        evaluations,
+                    ));
+                }
+                (None, None) => unreachable!("a generation is computed unless stopping"),
             }
         }
     }
 }
 
-/// Evaluate and breed one generation of `state` on the blocking pool (rayon inside), then
-/// write its row, checkpoint and best in one fenced transaction. Returns the state after the
+/// One computed generation: the state after it, and what must be written for it.
+#[derive(Debug)]
+pub struct ComputedGeneration {
+    /// The GA state after the generation.
+    pub state: TrialState,
+    /// Its row, checkpoint and best, ready to write.
+    pub write: PendingWrite,
+}
+
+/// The owned contents of one generation's write transaction.
+#[derive(Debug)]
+pub struct PendingWrite {
+    record: crate::ga::GenerationRecord,
+    checkpoint_json: String,
+    best: Option<(f64, Vec<f64>, u32)>,
+    evaluations: Option<Vec<(Vec<f64>, f64)>>,
+}
+
+impl PendingWrite {
+    /// Write it, fenced by `claim`.
+    pub async fn persist(
+        &self,
+        store: &Arc<dyn Store>,
+        claim: &Claim,
+        lease: Duration,
+    ) -> Result<WriteOutcome, StoreError> {
+        let write = GenerationWrite {
+            record: &self.record,
+            checkpoint_json: self.checkpoint_json.clone(),
+            best: self
+                .best
+                .as_ref()
+                .map(|(fitness, genome, generation)| (*fitness, genome.as_slice(), *generation)),
+            evaluations: self.evaluations.as_deref(),
+        };
+        let started = std::time::Instant::now();
+        let outcome = store.write_generation(claim, &write, lease).await;
+        tracing::debug!(
+            micros = started.elapsed().as_micros() as u64,
+            "generation written"
+        );
+        outcome
+    }
+}
+
+/// Evaluate and breed one generation of `state` on the calling thread (the population on
+/// the rayon pool when the GA is parallel), and serialise its checkpoint.
+pub fn compute(
+    spec: &JobSpec,
+    ga: &Ga,
+    mut state: TrialState,
+) -> Result<ComputedGeneration, WorkerError> {
+    let problem = &spec.problem;
+    let output = ga.step(&mut state, &|genome: &[f64]| problem.fitness(genome));
+    let checkpoint_json = serde_json::to_string(&state)
+        .map_err(|e| WorkerError::Task(format!("checkpoint does not serialise: {e}")))?;
+    let best = state
+        .best
+        .as_ref()
+        .map(|best| (best.fitness, best.genome.clone(), best.generation));
+    let evaluations = spec.record_evaluations.then_some(output.evaluated);
+    Ok(ComputedGeneration {
+        state,
+        write: PendingWrite {
+            record: output.record,
+            checkpoint_json,
+            best,
+            evaluations,
+        },
+    })
+}
+
+/// Compute one generation of `state` and write it (row, checkpoint, best) in one fenced
+/// transaction: the single-step form, for tests and tools. Returns the state after the
 /// generation; on anything but `Written` the caller must stop, as that state has moved past
 /// what the database holds.
 pub async fn run_one_generation(
@@ -309,33 +446,15 @@ pub async fn run_one_generation(
     claim: &Claim,
     spec: &Arc<JobSpec>,
     ga: &Arc<Ga>,
-    mut state: TrialState,
+    state: TrialState,
     lease: Duration,
 ) -> Result<(TrialState, WriteOutcome), WorkerError> {
-    let (task_spec, task_ga) = (spec.clone(), ga.clone());
-    let (state, output) = tokio::task::spawn_blocking(move || {
-        let problem = &task_spec.problem;
-        let output = task_ga.step(&mut state, &|genome: &[f64]| problem.fitness(genome));
-        (state, output)
-    })
-    .await
-    .map_err(|e| WorkerError::Task(e.to_string()))?;
-    let checkpoint_json = serde_json::to_string(&state)
-        .map_err(|e| WorkerError::Task(format!("checkpoint does not serialise: {e}")))?;
-    let best = state
-        .best
-        .as_ref()
-        .map(|best| (best.fitness, best.genome.as_slice(), best.generation));
-    let write = GenerationWrite {
-        record: &output.record,
-        checkpoint_json,
-        best,
-        evaluations: spec
-            .record_evaluations
-            .then_some(output.evaluated.as_slice()),
-    };
-    let outcome = store.write_generation(claim, &write, lease).await?;
-    Ok((state, outcome))
+    let (spec, ga) = (spec.clone(), ga.clone());
+    let computed = tokio::task::spawn_blocking(move || compute(&spec, &ga, state))
+        .await
+        .map_err(|e| WorkerError::Task(e.to_string()))??;
+    let outcome = computed.write.persist(store, claim, lease).await?;
+    Ok((computed.state, outcome))
 }
 
 async fn heartbeat(
@@ -360,7 +479,19 @@ async fn heartbeat(
     }
 }
 
+/// Run simulations at a lower scheduling priority (nice 10) than the API on the same host,
+/// so reads stay fast while jobs run. Linux nice values are per thread; elsewhere a no-op.
+pub fn lower_thread_priority() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: setpriority only reads its integer arguments; who = 0 is the calling thread.
+    unsafe {
+        libc::setpriority(libc::PRIO_PROCESS, 0, 10);
+    }
+}
+
 /// Start `count` workers on `store` in this process; they stop when `shutdown` turns true.
+/// With at least one worker per simulation thread, each worker evaluates its populations on
+/// its own thread; with fewer, populations are spread over the rayon pool.
 pub fn spawn_pool(
     store: Arc<dyn Store>,
     count: usize,
