@@ -118,7 +118,28 @@ fn job_view(state: &AppState, job: &JobRow, trials: &[TrialRow]) -> Result<JobVi
     })
 }
 
-fn best_genome(spec: &JobSpec, trial: &TrialRow) -> Result<Option<BestGenome>, ApiError> {
+/// The decoded, simulated best genome of a trial — cached: a trial's best at a given
+/// generation never changes, and simulating it on every poll is most of a `/best` request.
+fn best_genome(
+    state: &AppState,
+    spec: &JobSpec,
+    trial: &TrialRow,
+) -> Result<Option<BestGenome>, ApiError> {
+    let Some(generation) = trial.best_generation else {
+        return Ok(None);
+    };
+    let key = (trial.job_id, trial.trial, generation);
+    if let Some(best) = state.cached_best(key) {
+        return Ok(Some(best));
+    }
+    let best = simulate_best(spec, trial)?;
+    if let Some(best) = &best {
+        state.cache_best(key, best.clone());
+    }
+    Ok(best)
+}
+
+fn simulate_best(spec: &JobSpec, trial: &TrialRow) -> Result<Option<BestGenome>, ApiError> {
     let (Some(fitness), Some(genome), Some(generation)) = (
         trial.best_fitness,
         trial.best_genome.as_ref(),
@@ -277,7 +298,7 @@ pub async fn get_best(
     let spec = state.spec(&job)?;
     let trials = state.store.trials(job.id).await?;
     let best = match best_trial(&trials) {
-        Some(trial) => best_genome(&spec, trial)?,
+        Some(trial) => best_genome(&state, &spec, trial)?,
         None => None,
     };
     Ok(Json(BestView {
@@ -333,7 +354,7 @@ fn trial_trajectory(
     stride: u32,
 ) -> Result<Json<BestTrajectory>, ApiError> {
     let spec = state.spec(job)?;
-    let best = best_genome(&spec, trial)?
+    let best = best_genome(&state, &spec, trial)?
         .ok_or_else(|| ApiError::NotFound(format!("job {} has no result yet", job.id)))?;
     let leg = Leg::new(&best.model_genome, spec.problem.model)
         .map_err(|e| ApiError::Internal(format!("stored best genome does not simulate: {e}")))?;
@@ -403,7 +424,7 @@ pub async fn get_trial(
         job_id: job.id,
         genes: spec.problem.free_names(),
         gamma_min: spec.ga.gamma_min,
-        best: best_genome(&spec, &row)?,
+        best: best_genome(&state, &spec, &row)?,
         trial: TrialView::from(&row),
         generations: generations
             .iter()

@@ -45,7 +45,12 @@ pub struct AppState {
     pub started: Instant,
     /// Validated specs by job id: jobs are immutable, so parse each once.
     specs: Arc<Mutex<HashMap<i64, Arc<JobSpec>>>>,
+    /// Simulated best genomes by (job, trial, generation found): immutable too.
+    bests: Arc<Mutex<HashMap<(i64, u32, u32), views::BestGenome>>>,
 }
+
+/// Most cached best genomes before the cache starts over.
+const BEST_CACHE_LIMIT: usize = 10_000;
 
 impl AppState {
     /// State over `store`, with an optional write token.
@@ -57,7 +62,27 @@ impl AppState {
             worker_stats: Arc::new(WorkerStats::default()),
             started: Instant::now(),
             specs: Arc::default(),
+            bests: Arc::default(),
         }
+    }
+
+    pub(crate) fn cached_best(&self, key: (i64, u32, u32)) -> Option<views::BestGenome> {
+        let cache = self
+            .bests
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        cache.get(&key).cloned()
+    }
+
+    pub(crate) fn cache_best(&self, key: (i64, u32, u32), best: views::BestGenome) {
+        let mut cache = self
+            .bests
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        if cache.len() >= BEST_CACHE_LIMIT {
+            cache.clear();
+        }
+        cache.insert(key, best);
     }
 
     /// The validated spec of a stored job.
