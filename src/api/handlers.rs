@@ -354,7 +354,7 @@ fn trial_trajectory(
     stride: u32,
 ) -> Result<Json<BestTrajectory>, ApiError> {
     let spec = state.spec(job)?;
-    let best = best_genome(&state, &spec, trial)?
+    let best = best_genome(state, &spec, trial)?
         .ok_or_else(|| ApiError::NotFound(format!("job {} has no result yet", job.id)))?;
     let leg = Leg::new(&best.model_genome, spec.problem.model)
         .map_err(|e| ApiError::Internal(format!("stored best genome does not simulate: {e}")))?;

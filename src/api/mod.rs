@@ -46,8 +46,11 @@ pub struct AppState {
     /// Validated specs by job id: jobs are immutable, so parse each once.
     specs: Arc<Mutex<HashMap<i64, Arc<JobSpec>>>>,
     /// Simulated best genomes by (job, trial, generation found): immutable too.
-    bests: Arc<Mutex<HashMap<(i64, u32, u32), views::BestGenome>>>,
+    bests: Arc<Mutex<HashMap<BestKey, views::BestGenome>>>,
 }
+
+/// (job, trial, generation that found the best).
+type BestKey = (i64, u32, u32);
 
 /// Most cached best genomes before the cache starts over.
 const BEST_CACHE_LIMIT: usize = 10_000;
@@ -66,7 +69,7 @@ impl AppState {
         }
     }
 
-    pub(crate) fn cached_best(&self, key: (i64, u32, u32)) -> Option<views::BestGenome> {
+    pub(crate) fn cached_best(&self, key: BestKey) -> Option<views::BestGenome> {
         let cache = self
             .bests
             .lock()
@@ -74,7 +77,7 @@ impl AppState {
         cache.get(&key).cloned()
     }
 
-    pub(crate) fn cache_best(&self, key: (i64, u32, u32), best: views::BestGenome) {
+    pub(crate) fn cache_best(&self, key: BestKey, best: views::BestGenome) {
         let mut cache = self
             .bests
             .lock()
