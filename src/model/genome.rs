@@ -205,29 +205,37 @@ impl Profile {
         default_current: f64,
         i_max: f64,
     ) -> Result<Profile, GenomeError> {
-        let i_field = format!("i_{name}");
-        let t_field = format!("t_{name}");
+        // Field names are only built for an error: this runs once per GA evaluation.
         let default = [default_current];
         let currents = currents.unwrap_or(&default);
         if currents.len() != times.len() + 1 {
             return Err(GenomeError::new(
-                &i_field,
+                format!("i_{name}"),
                 format!(
-                    "needs exactly one more entry than {t_field}: got {} currents and {} time stamps",
+                    "needs exactly one more entry than t_{name}: got {} currents and {} time stamps",
                     currents.len(),
                     times.len()
                 ),
             ));
         }
         for (j, &current) in currents.iter().enumerate() {
-            finite(&format!("{i_field}[{j}]"), current)?;
+            if !current.is_finite() {
+                return Err(GenomeError::new(
+                    format!("i_{name}[{j}]"),
+                    format!("must be a finite number, got {current}"),
+                ));
+            }
         }
         for (j, &time) in times.iter().enumerate() {
-            let field = format!("{t_field}[{j}]");
-            finite(&field, time)?;
+            if !time.is_finite() {
+                return Err(GenomeError::new(
+                    format!("t_{name}[{j}]"),
+                    format!("must be a finite number, got {time}"),
+                ));
+            }
             if !(0.0..=T_MAX).contains(&time) {
                 return Err(GenomeError::new(
-                    field,
+                    format!("t_{name}[{j}]"),
                     format!("must lie in [0, {T_MAX}] s, got {time}"),
                 ));
             }
