@@ -82,6 +82,23 @@ fn mutation_mask(genes: usize, rate: f64, rng: &mut ChaCha8Rng) -> Vec<bool> {
     mask
 }
 
+/// Each gene of `parent` picked by the mutation mask is replaced by `mutate(value, gene)`.
+fn mutate_masked(
+    parent: &[f64],
+    genes: &[GeneBounds],
+    rate: f64,
+    rng: &mut ChaCha8Rng,
+    mut mutate: impl FnMut(f64, &GeneBounds, &mut ChaCha8Rng) -> f64,
+) -> Vec<f64> {
+    let mask = mutation_mask(parent.len(), rate, rng);
+    parent
+        .iter()
+        .zip(genes)
+        .zip(mask)
+        .map(|((&value, gene), hit)| if hit { mutate(value, gene, rng) } else { value })
+        .collect()
+}
+
 /// Exploration: each selected gene redrawn uniformly in its range.
 pub fn mutate_uniform(
     parent: &[f64],
@@ -89,13 +106,7 @@ pub fn mutate_uniform(
     rate: f64,
     rng: &mut ChaCha8Rng,
 ) -> Vec<f64> {
-    let mask = mutation_mask(parent.len(), rate, rng);
-    parent
-        .iter()
-        .zip(genes)
-        .zip(mask)
-        .map(|((&value, gene), hit)| if hit { uniform(gene, rng) } else { value })
-        .collect()
+    mutate_masked(parent, genes, rate, rng, |_, gene, rng| uniform(gene, rng))
 }
 
 /// Exploitation: each selected gene perturbed by N(0, σ·range), clamped (and rounded).
@@ -106,20 +117,10 @@ pub fn mutate_gaussian(
     sigma: f64,
     rng: &mut ChaCha8Rng,
 ) -> Vec<f64> {
-    let mask = mutation_mask(parent.len(), rate, rng);
-    parent
-        .iter()
-        .zip(genes)
-        .zip(mask)
-        .map(|((&value, gene), hit)| {
-            if hit {
-                let noise: f64 = StandardNormal.sample(rng);
-                gene.clamp(value + noise * sigma * gene.width())
-            } else {
-                value
-            }
-        })
-        .collect()
+    mutate_masked(parent, genes, rate, rng, |value, gene, rng| {
+        let noise: f64 = StandardNormal.sample(rng);
+        gene.clamp(value + noise * sigma * gene.width())
+    })
 }
 
 /// γ(k): mean pairwise Euclidean distance of genomes with every gene scaled to [0, 1] by

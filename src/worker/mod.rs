@@ -309,12 +309,13 @@ impl TrialRun {
                 None
             };
             // Compute the next generation (unless stopping) while the previous one is written.
-            let computed = match stop {
+            let next_write = match stop {
                 Some(_) => None,
                 None => {
                     let before = state.evaluations;
-                    let computed = compute(&self.job.spec, &self.job.ga, state.clone())?;
-                    Some((computed, before))
+                    let computed = compute(&self.job.spec, &self.job.ga, state)?;
+                    state = computed.state;
+                    Some((computed.write, state.evaluations - before))
                 }
             };
             if let Some((write, evaluations)) = in_flight.take() {
@@ -334,7 +335,7 @@ impl TrialRun {
                     WriteOutcome::Cancelled => return Ok((TrialEnd::Cancelled, written)),
                 }
             }
-            match (stop, computed) {
+            match (stop, next_write) {
                 (Some(None), _) => {
                     let end = match self
                         .runtime
@@ -347,12 +348,9 @@ impl TrialRun {
                     return Ok((end, written));
                 }
                 (Some(Some(end)), _) => return Ok((end, written)),
-                (None, Some((computed, before))) => {
-                    let evaluations = computed.state.evaluations - before;
-                    state = computed.state;
+                (None, Some((write, evaluations))) => {
                     let (store, claim, lease) =
                         (self.store.clone(), self.claim.clone(), self.lease);
-                    let write = computed.write;
                     in_flight = Some((
                         self.runtime
                             .spawn(async move { write.persist(&store, &claim, lease).await }),
