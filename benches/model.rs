@@ -11,7 +11,7 @@ use criterion::{
     BenchmarkId, Criterion, SamplingMode, Throughput, criterion_group, criterion_main,
 };
 use evojump::model::params::DT;
-use evojump::model::{Genome, Variant, simulate};
+use evojump::model::{Genome, Lanes, Leg, Variant, simulate, simulate_batch_with};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -76,6 +76,30 @@ fn bench_jump(c: &mut Criterion) {
         group.bench_function(name, |b| {
             b.iter(|| simulate(black_box(&genome), Variant::Default))
         });
+    }
+    group.finish();
+}
+
+/// The batch kernel: 64 copies of each preset through `simulate_batch` (four AVX2 lanes where
+/// the CPU has them), reported per jump and, as throughput, integration steps per second.
+fn bench_lanes(c: &mut Criterion) {
+    const COPIES: usize = 64;
+    let mut group = c.benchmark_group("lanes");
+    for (name, genome) in presets() {
+        let steps = steps_of(&genome) * COPIES as u64;
+        let legs: Vec<Leg> = (0..COPIES)
+            .map(|_| Leg::new(&genome, Variant::Default).expect("preset genomes are valid"))
+            .collect();
+        group.throughput(Throughput::Elements(steps));
+        for (lanes, label) in [
+            (Lanes::Auto, "auto"),
+            (Lanes::Four, "four"),
+            (Lanes::Scalar, "scalar"),
+        ] {
+            group.bench_function(format!("{name}/{label}"), |b| {
+                b.iter(|| simulate_batch_with(black_box(&legs), lanes))
+            });
+        }
     }
     group.finish();
 }
@@ -146,5 +170,5 @@ fn bench_batch(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_jump, bench_batch);
+criterion_group!(benches, bench_jump, bench_lanes, bench_batch);
 criterion_main!(benches);

@@ -2,7 +2,9 @@
 //! every jump is well-formed, and arbitrary numbers give `Ok` or `Err`, never a panic.
 
 use evojump::model::params::{C_COLLAPSE, C_EXTENDED, DT, G, L, M_B, T_MAX};
-use evojump::model::{EndReason, Genome, Jump, Leg, Sample, Trajectory, Variant};
+use evojump::model::{
+    EndReason, Genome, Jump, Lanes, Leg, Sample, Trajectory, Variant, simulate_batch_with,
+};
 use proptest::collection::vec;
 use proptest::prelude::*;
 
@@ -193,4 +195,29 @@ fn wild_profile() -> impl Strategy<Value = (Option<Vec<f64>>, Vec<f64>)> {
         1 => (proptest::option::of(vec(any::<f64>(), 0..=4)), vec(any::<f64>(), 0..=4)),
         1 => vec(wild(0.0..=1.5f64), 0..=1).prop_map(|times| (None, times)),
     ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// The batch kernel gives every jump's bits exactly as one `Leg::simulate` does, at every
+    /// lane width, for batches mixing both hips, both variants, centred and offset feet (the
+    /// kernel groups them), and every end reason.
+    #[test]
+    fn batches_equal_single_jumps_bitwise(
+        genomes in vec((search_space_genome(), variant()), 1..40),
+    ) {
+        let legs: Vec<Leg> = genomes
+            .iter()
+            .filter_map(|(genome, variant)| Leg::new(genome, *variant).ok())
+            .collect();
+        let single: Vec<String> = legs.iter().map(|leg| format!("{:?}", leg.simulate())).collect();
+        for lanes in [Lanes::Auto, Lanes::Four, Lanes::Scalar] {
+            let batch: Vec<String> = simulate_batch_with(&legs, lanes)
+                .iter()
+                .map(|jump| format!("{jump:?}"))
+                .collect();
+            prop_assert_eq!(&batch, &single, "lanes {:?}", lanes);
+        }
+    }
 }

@@ -1,6 +1,7 @@
 //! Stance kinematics of the two-link leg (`model-spec.md` §3): foot fixed at (x_f, 0), hip at
 //! (0, y), angles from the vertical, the knee bent so that θ_t > θ_s.
 
+use super::lanes::{self, Real};
 use super::params::{C_COLLAPSE, C_EXTENDED, L};
 
 /// Why a state is outside the leg's valid configuration space.
@@ -59,12 +60,42 @@ fn classify(y: f64, c: f64) -> Result<(), Invalid> {
     }
 }
 
-/// The pose for any foot position `x_f` (m) and hip height `y` (m).
+/// A [`Pose`] over lanes, with c = √(x_f² + y²)/2l; not yet classified (an invalid state gives
+/// meaningless or NaN numbers, and the kernel's masks discard them).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct PoseV<V> {
+    pub(crate) c: V,
+    pub(crate) theta_t: V,
+    pub(crate) theta_s: V,
+    pub(crate) psi: V,
+    pub(crate) alpha: V,
+    pub(crate) beta: V,
+    pub(crate) alpha_prime: V,
+    pub(crate) fx_t: V,
+    pub(crate) fx_s: V,
+}
+
+impl PoseV<f64> {
+    fn classified(self, y: f64) -> Result<Pose, Invalid> {
+        classify(y, self.c)?;
+        Ok(Pose {
+            theta_t: self.theta_t,
+            theta_s: self.theta_s,
+            psi: self.psi,
+            alpha: self.alpha,
+            beta: self.beta,
+            alpha_prime: self.alpha_prime,
+            fx_t: self.fx_t,
+            fx_s: self.fx_s,
+        })
+    }
+}
+
+/// The unclassified pose for any foot position (libm's trigonometry, one lane).
 #[inline(always)]
-pub fn pose(x_f: f64, y: f64) -> Result<Pose, Invalid> {
+pub(crate) fn general(x_f: f64, y: f64) -> PoseV<f64> {
     let d = x_f.hypot(y);
     let c = d / (2.0 * L);
-    classify(y, c)?;
     let gamma = c.acos();
     let phi = (-x_f).atan2(y);
     let theta_t = phi + gamma;
@@ -75,7 +106,8 @@ pub fn pose(x_f: f64, y: f64) -> Result<Pose, Invalid> {
     let l_s = L * sin_d;
     let alpha = -cos_s / l_s;
     let beta = cos_t / l_s;
-    Ok(Pose {
+    PoseV {
+        c,
         theta_t,
         theta_s,
         psi: std::f64::consts::PI - (theta_t - theta_s),
@@ -84,33 +116,46 @@ pub fn pose(x_f: f64, y: f64) -> Result<Pose, Invalid> {
         alpha_prime: -(alpha * alpha * cos_d + beta * beta) / sin_d,
         fx_t: -sin_s / l_s,
         fx_s: sin_t / l_s,
-    })
+    }
 }
 
-/// The pose with the foot under the hip (x_f = 0): algebraic in c = y/2l, one `acos`, no
-/// other transcendental function. Equal to [`pose`]`(0, y)` to rounding.
+/// The unclassified pose with the foot under the hip (x_f = 0), over lanes: algebraic in
+/// c = y/2l with one [`acos`](lanes::acos), one square root and one division.
 #[inline(always)]
-pub fn pose_centred(y: f64) -> Result<Pose, Invalid> {
-    let c = y * (0.5 / L);
-    classify(y, c)?;
-    let gamma = c.acos();
+pub(crate) fn centred<V: Real>(y: V) -> PoseV<V> {
+    let one = V::splat(1.0);
+    let c = y * V::splat(0.5 / L);
+    let gamma = lanes::acos(c);
     // θ_s = −θ_t, cos θ_t = c, sin θ_t = s, S = 2cs, C_d = 2c² − 1. One division gives
     // both 1/s and 1/c.
-    let s = (1.0 - c * c).sqrt();
-    let inv_sc = 1.0 / (s * c);
+    let s = (one - c * c).sqrt();
+    let inv_sc = one / (s * c);
     let inv_s = c * inv_sc;
     let inv_c = s * inv_sc;
-    let alpha = -(0.5 / L) * inv_s;
-    Ok(Pose {
+    let alpha = V::splat(-(0.5 / L)) * inv_s;
+    PoseV {
+        c,
         theta_t: gamma,
         theta_s: -gamma,
-        psi: std::f64::consts::PI - 2.0 * gamma,
+        psi: V::splat(std::f64::consts::PI) - V::splat(2.0) * gamma,
         alpha,
         beta: -alpha,
         // −(α²·C_d + β²)/S with β² = α²: −α²·2c²/(2cs) = −α²·c/s.
         alpha_prime: -alpha * alpha * c * inv_s,
         // (s·τ_t + s·τ_s)/(l·2cs) = (τ_t + τ_s)/(2lc).
-        fx_t: (0.5 / L) * inv_c,
-        fx_s: (0.5 / L) * inv_c,
-    })
+        fx_t: V::splat(0.5 / L) * inv_c,
+        fx_s: V::splat(0.5 / L) * inv_c,
+    }
+}
+
+/// The pose for any foot position `x_f` (m) and hip height `y` (m).
+pub fn pose(x_f: f64, y: f64) -> Result<Pose, Invalid> {
+    general(x_f, y).classified(y)
+}
+
+/// The pose with the foot under the hip (x_f = 0): algebraic in c = y/2l, one `acos` (our
+/// own, [`lanes::acos`], so that vector lanes give the same bits), no other transcendental
+/// function. Equal to [`pose`]`(0, y)` to rounding.
+pub fn pose_centred(y: f64) -> Result<Pose, Invalid> {
+    centred(y).classified(y)
 }

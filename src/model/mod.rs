@@ -5,13 +5,18 @@
 //! [`GenomeError`] naming the field; [`Leg::simulate`] then always returns a [`Jump`].
 
 mod genome;
+mod kernel;
 pub mod kinematics;
+mod lanes;
 pub mod params;
 mod sim;
 
 pub use genome::{Genome, GenomeError, Profile, Variant};
 pub use params::{Motor, Plant};
-pub use sim::{EndReason, Jump, Leg, Penalties, Recorder, Sample, Trajectory};
+pub use sim::{
+    EndReason, Jump, Lanes, Leg, Penalties, Recorder, Sample, Trajectory, simulate_batch,
+    simulate_batch_with,
+};
 
 /// Validate and simulate one genome: the convenience form of [`Leg::new`] + [`Leg::simulate`].
 pub fn simulate(genome: &Genome, variant: Variant) -> Result<Jump, GenomeError> {

@@ -1,8 +1,9 @@
 //! One simulated jump (`model-spec.md` §4–7): a validated [`Leg`] and its Euler time loop.
 
 use super::genome::{Checked, Genome, GenomeError, Profile, Variant};
-use super::kinematics::{self, Invalid, Pose};
-use super::params::{DT, G, L, MU, Motor, PSI_MIN, Plant, STEPS, THETA_MAX, THETA_MIN, V_MAX};
+use super::kernel::{self, Drive, Prepared};
+use super::kinematics::{self, Invalid};
+use super::params::{DT, G, L, Plant};
 
 /// How a simulated stance ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -70,6 +71,21 @@ pub struct Jump {
 }
 
 impl Jump {
+    /// A placeholder the kernel overwrites.
+    pub(super) const UNSET: Jump = Jump {
+        end_reason: EndReason::Timeout,
+        height_m: 0.0,
+        end_time_s: 0.0,
+        end_height_m: 0.0,
+        end_velocity_mps: 0.0,
+        y_min_m: 0.0,
+        slip_time_s: 0.0,
+        knee_stop_time_s: 0.0,
+        thigh_max_time_s: 0.0,
+        shank_min_time_s: 0.0,
+        energy_j: 0.0,
+    };
+
     /// Stance time T = max(t_end, Δt), s.
     pub fn stance_time_s(&self) -> f64 {
         self.end_time_s.max(DT)
@@ -182,119 +198,22 @@ impl Recorder for Trajectory {
     }
 }
 
-/// A motor with its gear ratio, with the constants of its inner loop hoisted.
-#[derive(Debug, Clone, Copy)]
-struct Drive {
-    motor: Motor,
-    ratio: f64,
-    /// V_max/R, A.
-    v_over_r: f64,
-    /// K/R, A·s/rad.
-    k_over_r: f64,
-    /// 1/(J·n), for dω/dt.
-    inv_j_n: f64,
-    /// 1/(η_f·n) and 1/(η_b·n): the joint torque reflected to the motor, without a
-    /// division in the step loop.
-    inv_eta_n: [f64; 2],
-}
-
-impl Drive {
-    fn new(motor: Motor, ratio: f64) -> Drive {
-        Drive {
-            motor,
-            ratio,
-            v_over_r: V_MAX / motor.resistance,
-            k_over_r: motor.torque_constant / motor.resistance,
-            inv_j_n: 1.0 / (motor.inertia * ratio),
-            inv_eta_n: [
-                1.0 / (motor.eta_forward * ratio),
-                1.0 / (motor.eta_back * ratio),
-            ],
-        }
-    }
-
-    /// Variant `default`: the sign-symmetric voltage limit and the efficiency of the effective
-    /// motor torque τ̄ (§5). Returns (realised current, whether the gearbox drives forward).
-    /// Written without `clamp` so that a non-finite speed cannot panic.
-    #[inline(always)]
-    fn symmetric(&self, i_cmd: f64, speed: f64) -> (f64, bool) {
-        let back_emf = self.k_over_r * speed;
-        let upper = self.v_over_r - back_emf;
-        let lower = -self.v_over_r - back_emf;
-        let (current, torque_sign) = if i_cmd > upper {
-            (upper, 1.0)
-        } else if i_cmd < lower {
-            (lower, -1.0)
-        } else {
-            (i_cmd, sign(i_cmd))
-        };
-        (current, speed * torque_sign >= 0.0)
-    }
-
-    /// Variant `as_printed`: Eq. 1/3/4 literally — the current is limited only above +θ̇*.
-    #[inline(always)]
-    fn printed_limit(&self, i_cmd: f64, speed: f64) -> f64 {
-        let upper = self.v_over_r - self.k_over_r * speed;
-        if i_cmd <= upper { i_cmd } else { upper }
-    }
-
-    /// η = η_f when driving forward, else the back-driven 2/η_f.
-    #[inline(always)]
-    fn efficiency(&self, forward: bool) -> f64 {
-        if forward {
-            self.motor.eta_forward
-        } else {
-            self.motor.eta_back
-        }
-    }
-
-    /// dω/dt of an SEA's joint-side rest angle (Eq. 2 divided by n).
-    #[inline(always)]
-    fn sea_acceleration(&self, current: f64, speed: f64, tau: f64, forward: bool) -> f64 {
-        let reflected = tau * self.inv_eta_n[usize::from(!forward)];
-        (self.motor.torque_constant * current - self.motor.damping * speed - reflected)
-            * self.inv_j_n
-    }
-}
-
-#[inline(always)]
-fn sign(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
-}
-
 /// A validated leg with its initial state: ready to simulate, cannot fail.
 #[derive(Debug, Clone)]
 pub struct Leg {
     variant: Variant,
-    body_mass: f64,
-    x_f0: f64,
-    y_b0: f64,
+    pub(super) body_mass: f64,
+    pub(super) x_f0: f64,
+    pub(super) y_b0: f64,
     rho: u8,
-    k_t: f64,
-    k_s: f64,
-    hip: Drive,
-    knee: Drive,
-    hip_profile: Profile,
-    knee_profile: Profile,
-    theta_k0: f64,
-    theta_h0: f64,
-}
-
-/// The state of §4; θ_h, ω_h are unused for the rigid hip.
-#[derive(Debug, Clone, Copy)]
-struct State {
-    y: f64,
-    y_dot: f64,
-    theta_k: f64,
-    omega_k: f64,
-    theta_h: f64,
-    omega_h: f64,
+    pub(super) k_t: f64,
+    pub(super) k_s: f64,
+    pub(super) hip_profile: Profile,
+    pub(super) knee_profile: Profile,
+    pub(super) theta_k0: f64,
+    pub(super) theta_h0: f64,
+    /// The loop's constants and initial state (filled by `with_plant`).
+    pub(super) prepared: Prepared,
 }
 
 impl Leg {
@@ -356,7 +275,7 @@ impl Leg {
         } else {
             pose.theta_t
         };
-        Ok(Leg {
+        let mut leg = Leg {
             variant,
             body_mass: plant.body_mass,
             x_f0: checked.x_f0,
@@ -364,13 +283,18 @@ impl Leg {
             rho: checked.rho,
             k_t: checked.k_t,
             k_s: checked.k_s,
-            hip: Drive::new(checked.hip, checked.n_h),
-            knee: Drive::new(knee_motor, checked.n_k),
             hip_profile,
             knee_profile,
             theta_k0,
             theta_h0,
-        })
+            prepared: Prepared::default(),
+        };
+        leg.prepared = Prepared::new(
+            &leg,
+            Drive::new(checked.hip, checked.n_h),
+            Drive::new(knee_motor, checked.n_k),
+        );
+        Ok(leg)
     }
 
     /// Simulate the stance without recording: the GA's hot path.
@@ -380,232 +304,160 @@ impl Leg {
 
     /// Simulate the stance, handing each step to `recorder`.
     pub fn simulate_with<R: Recorder>(&self, recorder: &mut R) -> Jump {
-        // Monomorphise the two structural choices so the step loop has no branch on them.
-        match (self.x_f0 == 0.0, self.rho == 1) {
-            (true, false) => self.run::<true, false, R>(recorder),
-            (true, true) => self.run::<true, true, R>(recorder),
-            (false, false) => self.run::<false, false, R>(recorder),
-            (false, true) => self.run::<false, true, R>(recorder),
+        let mut out = [Jump::UNSET];
+        let legs = [self];
+        // Monomorphise the structural choices so the step loop has no branch on them.
+        match self.kind() {
+            (true, false, false) => {
+                kernel::run::<f64, true, false, false, R>(&legs, &mut out, recorder)
+            }
+            (true, true, false) => {
+                kernel::run::<f64, true, true, false, R>(&legs, &mut out, recorder)
+            }
+            (false, false, false) => {
+                kernel::run::<f64, false, false, false, R>(&legs, &mut out, recorder)
+            }
+            (false, true, false) => {
+                kernel::run::<f64, false, true, false, R>(&legs, &mut out, recorder)
+            }
+            (true, false, true) => {
+                kernel::run::<f64, true, false, true, R>(&legs, &mut out, recorder)
+            }
+            (true, true, true) => {
+                kernel::run::<f64, true, true, true, R>(&legs, &mut out, recorder)
+            }
+            (false, false, true) => {
+                kernel::run::<f64, false, false, true, R>(&legs, &mut out, recorder)
+            }
+            (false, true, true) => {
+                kernel::run::<f64, false, true, true, R>(&legs, &mut out, recorder)
+            }
         }
+        out[0]
     }
 
-    #[inline(always)]
-    fn pose<const CENTRED: bool>(&self, y: f64) -> Result<Pose, Invalid> {
-        if CENTRED {
-            kinematics::pose_centred(y)
-        } else {
-            kinematics::pose(self.x_f0, y)
-        }
-    }
-
-    fn run<const CENTRED: bool, const SEA: bool, R: Recorder>(&self, recorder: &mut R) -> Jump {
-        let printed = self.variant == Variant::AsPrinted;
-        let (hip, knee) = (&self.hip, &self.knee);
-        let (n_h, n_k) = (hip.ratio, knee.ratio);
-        // Rigid-hip constants of Eq. 8–10.
-        let j_h = hip.motor.inertia;
-        let n2_j = n_h * n_h * j_h;
-        let n2_b = n_h * n_h * hip.motor.damping;
-        let body_mass = self.body_mass;
-        let weight = body_mass * G;
-        let k_hip = hip.motor.torque_constant;
-
-        let mut state = State {
-            y: self.y_b0,
-            y_dot: 0.0,
-            theta_k: self.theta_k0,
-            omega_k: 0.0,
-            theta_h: self.theta_h0,
-            omega_h: 0.0,
-        };
-        let mut hip_step = 0usize;
-        let mut knee_step = 0usize;
-        let mut y_min = f64::INFINITY;
-        let (mut slip, mut stop, mut thigh, mut shank, mut energy) = (0.0, 0.0, 0.0, 0.0, 0.0);
-
-        let finish = |reason: EndReason, t: f64, s: &State, y_min: f64, totals: [f64; 5]| {
-            // A runaway (non-finite) state is no jump at all: a collapse, its non-finite
-            // numbers reported as 0 so that no output is ever NaN or infinite.
-            let runaway = !(s.y.is_finite() && s.y_dot.is_finite() && totals[4].is_finite());
-            let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
-            let (reason, height) = match reason {
-                _ if runaway => (EndReason::Collapse, 0.0),
-                EndReason::Liftoff | EndReason::Extension => {
-                    let height = s.y + s.y_dot.max(0.0).powi(2) / (2.0 * G);
-                    if height.is_finite() {
-                        (reason, height)
-                    } else {
-                        (EndReason::Collapse, 0.0)
-                    }
-                }
-                EndReason::Collapse | EndReason::Timeout => (reason, 0.0),
-            };
-            let totals = totals.map(finite);
-            Jump {
-                end_reason: reason,
-                height_m: height,
-                end_time_s: t,
-                end_height_m: finite(s.y),
-                end_velocity_mps: finite(s.y_dot),
-                y_min_m: finite(y_min),
-                slip_time_s: totals[0],
-                knee_stop_time_s: totals[1],
-                thigh_max_time_s: totals[2],
-                shank_min_time_s: totals[3],
-                energy_j: totals[4],
-            }
-        };
-
-        for step in 0..=STEPS {
-            let t = f64::from(step) * DT;
-            y_min = y_min.min(state.y);
-            // 1. Kinematics; an invalid state ends the stance.
-            let pose = match self.pose::<CENTRED>(state.y) {
-                Ok(pose) => pose,
-                Err(invalid) => {
-                    let reason = match invalid {
-                        Invalid::Extended => EndReason::Extension,
-                        Invalid::Collapsed => EndReason::Collapse,
-                    };
-                    return finish(reason, t, &state, y_min, [slip, stop, thigh, shank, energy]);
-                }
-            };
-
-            // 2. Commanded currents (steps, `t >= t_j`), torques and accelerations.
-            while hip_step < self.hip_profile.times.len() && t >= self.hip_profile.times[hip_step] {
-                hip_step += 1;
-            }
-            while knee_step < self.knee_profile.times.len()
-                && t >= self.knee_profile.times[knee_step]
-            {
-                knee_step += 1;
-            }
-            let i_h_cmd = self.hip_profile.currents[hip_step];
-            let i_k_cmd = self.knee_profile.currents[knee_step];
-
-            // Knee SEA (Eq. 2).
-            let tau_s = self.k_s * (state.theta_k - pose.theta_s);
-            let w_k = n_k * state.omega_k;
-            let (i_k, forward_k) = if printed {
-                (knee.printed_limit(i_k_cmd, w_k), w_k * tau_s >= 0.0)
-            } else {
-                knee.symmetric(i_k_cmd, w_k)
-            };
-            let omega_k_dot = knee.sea_acceleration(i_k, w_k, tau_s, forward_k);
-
-            let (i_h, tau_t, y_ddot, omega_h_dot, hip_rate) = if SEA {
-                let tau_t = self.k_t * (state.theta_h - pose.theta_t);
-                let w_h = n_h * state.omega_h;
-                let (i_h, forward_h) = if printed {
-                    // The hip SEA extends at negative speed: evaluate the printed limit in
-                    // its mirrored frame.
-                    (-hip.printed_limit(-i_h_cmd, -w_h), w_h * tau_t >= 0.0)
-                } else {
-                    hip.symmetric(i_h_cmd, w_h)
-                };
-                let omega_h_dot = hip.sea_acceleration(i_h, w_h, tau_t, forward_h);
-                let y_ddot = (pose.alpha * tau_t + pose.beta * tau_s - weight) / body_mass;
-                (i_h, tau_t, y_ddot, omega_h_dot, state.omega_h)
-            } else {
-                let (alpha, alpha_prime) = (pose.alpha, pose.alpha_prime);
-                let y_dot = state.y_dot;
-                let w_h = n_h * alpha * y_dot;
-                // Eq. 8–10 with T_m = K·i and C = −n_h²·J·α'.
-                let rigid = |i_h: f64, eta: f64| {
-                    let torque = k_hip * i_h;
-                    let mass = body_mass + eta * n2_j * alpha * alpha;
-                    let coriolis = -n2_j * alpha_prime;
-                    // 1/M depends only on the pose and η: computed off the ẏ → ÿ chain.
-                    let inv_mass = 1.0 / mass;
-                    let y_ddot = (alpha
-                        * eta
-                        * (n_h * torque + coriolis * y_dot * y_dot - alpha * n2_b * y_dot)
-                        + pose.beta * tau_s
-                        - weight)
-                        * inv_mass;
-                    let tau_t = eta
-                        * n_h
-                        * (torque
-                            - j_h * n_h * (alpha * y_ddot + alpha_prime * y_dot * y_dot)
-                            - hip.motor.damping * w_h);
-                    (y_ddot, tau_t)
-                };
-                if printed {
-                    let i_h = hip.printed_limit(i_h_cmd, w_h);
-                    let (mut y_ddot, mut tau_t) = rigid(i_h, hip.motor.eta_forward);
-                    if w_h * tau_t < 0.0 {
-                        (y_ddot, tau_t) = rigid(i_h, hip.motor.eta_back);
-                    }
-                    (i_h, tau_t, y_ddot, 0.0, alpha * y_dot)
-                } else {
-                    let (i_h, forward_h) = hip.symmetric(i_h_cmd, w_h);
-                    let (y_ddot, tau_t) = rigid(i_h, hip.efficiency(forward_h));
-                    (i_h, tau_t, y_ddot, 0.0, alpha * y_dot)
-                }
-            };
-            let f_y = pose.f_y(tau_t, tau_s);
-            let f_x = pose.f_x(tau_t, tau_s);
-
-            // 3. Liftoff.
-            let liftoff = step >= 1 && f_y <= 0.0;
-            recorder.record(step, liftoff, || Sample {
-                t,
-                y: state.y,
-                y_dot: state.y_dot,
-                theta_t: pose.theta_t,
-                theta_s: pose.theta_s,
-                theta_k: state.theta_k,
-                theta_h: if SEA { state.theta_h } else { pose.theta_t },
-                tau_t,
-                tau_s,
-                f_x,
-                f_y,
-                i_h_cmd,
-                i_h,
-                i_k_cmd,
-                i_k,
-            });
-            if liftoff {
-                return finish(
-                    EndReason::Liftoff,
-                    t,
-                    &state,
-                    y_min,
-                    [slip, stop, thigh, shank, energy],
-                );
-            }
-
-            // 4. Penalty clocks and energy over [t, t + Δt).
-            if f_x.abs() > MU * f_y {
-                slip += DT;
-            }
-            if pose.psi < PSI_MIN {
-                stop += DT;
-            }
-            if pose.theta_t > THETA_MAX {
-                thigh += DT;
-            }
-            if pose.theta_s < THETA_MIN {
-                shank += DT;
-            }
-            energy += DT * (tau_t * hip_rate + tau_s * state.omega_k);
-
-            // 5. Explicit Euler.
-            state.y += DT * state.y_dot;
-            state.y_dot += DT * y_ddot;
-            state.theta_k += DT * state.omega_k;
-            state.omega_k += DT * omega_k_dot;
-            if SEA {
-                state.theta_h += DT * state.omega_h;
-                state.omega_h += DT * omega_h_dot;
-            }
-        }
-        finish(
-            EndReason::Timeout,
-            f64::from(STEPS) * DT,
-            &state,
-            y_min,
-            [slip, stop, thigh, shank, energy],
+    /// (foot centred, hip SEA, variant `as_printed`): what the kernel is monomorphised over.
+    fn kind(&self) -> (bool, bool, bool) {
+        (
+            self.x_f0 == 0.0,
+            self.rho == 1,
+            self.variant == Variant::AsPrinted,
         )
+    }
+}
+
+/// How [`simulate_batch_with`] may use the CPU's vector units. Every choice gives the same
+/// bits; they differ only in speed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Lanes {
+    /// The widest the CPU has: eight jumps in lock-step on AVX-512, four on AVX2, else one.
+    #[default]
+    Auto,
+    /// At most four lanes (AVX2), one jump at a time without it.
+    Four,
+    /// One jump at a time.
+    Scalar,
+}
+
+/// A lane width the CPU supports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Width {
+    One,
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    Four,
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+    Eight,
+}
+
+impl Lanes {
+    fn width(self) -> Width {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let avx512 = || std::arch::is_x86_feature_detected!("avx512f");
+            let avx2 = || std::arch::is_x86_feature_detected!("avx2");
+            match self {
+                Lanes::Auto if avx512() => Width::Eight,
+                Lanes::Auto | Lanes::Four if avx2() => Width::Four,
+                _ => Width::One,
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            Width::One
+        }
+    }
+}
+
+/// Simulate many legs, results in order: [`Leg::simulate`] of each, the same bits, faster —
+/// legs of one kind run several at a time in vector lanes where the CPU has them.
+pub fn simulate_batch(legs: &[Leg]) -> Vec<Jump> {
+    simulate_batch_with(legs, Lanes::Auto)
+}
+
+/// [`simulate_batch`] with a choice of lane width (for tests and benchmarks).
+pub fn simulate_batch_with(legs: &[Leg], lanes: Lanes) -> Vec<Jump> {
+    let mut out = vec![Jump::UNSET; legs.len()];
+    let width = if legs.len() > 1 {
+        lanes.width()
+    } else {
+        Width::One
+    };
+    if width == Width::One {
+        for (leg, out) in legs.iter().zip(&mut out) {
+            *out = leg.simulate();
+        }
+        return out;
+    }
+    // Group by kind; each group runs through its own monomorphised kernel.
+    let mut groups: [Vec<usize>; 8] = Default::default();
+    for (index, leg) in legs.iter().enumerate() {
+        let (centred, sea, printed) = leg.kind();
+        groups[usize::from(centred) | usize::from(sea) << 1 | usize::from(printed) << 2]
+            .push(index);
+    }
+    for (kind, indices) in groups.iter().enumerate().filter(|(_, g)| !g.is_empty()) {
+        let group: Vec<&Leg> = indices.iter().map(|&i| &legs[i]).collect();
+        let mut jumps = vec![Jump::UNSET; group.len()];
+        run_vector(kind, width, &group, &mut jumps);
+        for (&index, jump) in indices.iter().zip(jumps) {
+            out[index] = jump;
+        }
+    }
+    out
+}
+
+/// The vector kernel of kind `kind` (bit 0 centred, bit 1 SEA, bit 2 printed) at a width
+/// that [`Lanes::width`] found the CPU to support.
+#[cfg(target_arch = "x86_64")]
+fn run_vector(kind: usize, width: Width, legs: &[&Leg], out: &mut [Jump]) {
+    macro_rules! dispatch {
+        ($run:ident) => {
+            match kind {
+                0 => $run::<false, false, false>(legs, out),
+                1 => $run::<true, false, false>(legs, out),
+                2 => $run::<false, true, false>(legs, out),
+                3 => $run::<true, true, false>(legs, out),
+                4 => $run::<false, false, true>(legs, out),
+                5 => $run::<true, false, true>(legs, out),
+                6 => $run::<false, true, true>(legs, out),
+                _ => $run::<true, true, true>(legs, out),
+            }
+        };
+    }
+    use kernel::{run_avx2, run_avx512};
+    // SAFETY: `width` comes from `Lanes::width`, which checked the CPU's features.
+    unsafe {
+        match width {
+            Width::Eight => dispatch!(run_avx512),
+            Width::Four => dispatch!(run_avx2),
+            Width::One => unreachable!("the scalar width never reaches the vector kernels"),
+        }
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn run_vector(_: usize, _: Width, legs: &[&Leg], out: &mut [Jump]) {
+    for (leg, out) in legs.iter().zip(out) {
+        *out = leg.simulate();
     }
 }

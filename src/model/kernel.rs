@@ -1,0 +1,550 @@
+//! The stance's Euler loop (`model-spec.md` §4–7), written once over [`Real`] lanes.
+//!
+//! With `V = f64` it simulates one jump (and can record it); with four AVX2 lanes it simulates
+//! four jumps in lock-step, and a lane whose jump ends is refilled with the next leg of the
+//! batch, so the lanes stay busy until the batch runs dry. Branches become per-lane masks and
+//! selects; the rare events (a current step, the end of a jump) leave the vector path for a
+//! scalar one. Every lane computes exactly the operations the scalar loop computes, so a jump
+//! gives the same bits in any lane width (tests/model_reference.rs checks it).
+
+use super::kinematics::{self, PoseV};
+use super::lanes::{MAX_LANES, Real};
+use super::params::{C_COLLAPSE, C_EXTENDED, DT, G, MU, PSI_MIN, STEPS, THETA_MAX, THETA_MIN};
+use super::sim::{EndReason, Jump, Leg, Recorder, Sample};
+
+/// Declares a struct of lanes `Name<V>` with `gather` (lane i from the i-th scalar struct) and
+/// `lane` / `set_lane` (one lane as the scalar struct).
+macro_rules! lane_struct {
+    ($(#[$meta:meta])* $name:ident { $($(#[$field_meta:meta])* $field:ident),* $(,)? }) => {
+        $(#[$meta])*
+        #[derive(Debug, Clone, Copy, Default)]
+        pub(super) struct $name<V> {
+            $($(#[$field_meta])* pub(super) $field: V,)*
+        }
+
+        impl<V: Real> $name<V> {
+            /// Lane `i` from `lanes[i]`.
+            #[inline(always)]
+            fn gather(lanes: &[&$name<f64>; MAX_LANES]) -> $name<V> {
+                $name { $($field: V::from_fn(|i| lanes[i].$field),)* }
+            }
+
+            /// Lane `i` as a scalar struct.
+            #[allow(dead_code, reason = "not every lane struct is read lane by lane")]
+            #[inline(always)]
+            fn lane(&self, i: usize) -> $name<f64> {
+                $name { $($field: self.$field.lane(i),)* }
+            }
+
+            /// Replace lane `i`.
+            #[allow(dead_code, reason = "not every lane struct is written lane by lane")]
+            #[inline(always)]
+            fn set_lane(&mut self, i: usize, value: &$name<f64>) {
+                $(self.$field = self.$field.with_lane(i, value.$field);)*
+            }
+        }
+    };
+}
+
+lane_struct! {
+    /// A motor with its gear ratio, with the constants of its loop hoisted.
+    Drive {
+        /// Gear ratio n.
+        ratio,
+        /// V_max/R, A.
+        v_over_r,
+        /// K/R, A·s/rad.
+        k_over_r,
+        /// Torque constant K, N·m/A.
+        torque_constant,
+        /// Viscous damping B, N·m·s/rad.
+        damping,
+        /// Rotor inertia J, kg·m².
+        inertia,
+        /// η_f.
+        eta_forward,
+        /// η_b = 2/η_f.
+        eta_back,
+        /// 1/(J·n), for dω/dt.
+        inv_j_n,
+        /// 1/(η_f·n): the joint torque reflected to the motor, forward.
+        inv_eta_forward_n,
+        /// 1/(η_b·n): the same, back-driven.
+        inv_eta_back_n,
+    }
+}
+
+lane_struct! {
+    /// What the loop needs of one leg, besides its profiles.
+    Consts {
+        /// Foot offset x_f0, m.
+        x_f0,
+        /// Knee spring K_s, N·m/rad.
+        k_s,
+        /// Hip spring K_t, N·m/rad (unused for the rigid hip).
+        k_t,
+        /// Body mass, kg.
+        body_mass,
+        /// m_b·g, N.
+        weight,
+        /// n_h²·J_h.
+        n2_j,
+        /// n_h²·B_h.
+        n2_b,
+    }
+}
+
+lane_struct! {
+    /// The state of §4 with the running totals and the commanded currents.
+    State {
+        y, y_dot, theta_k, omega_k,
+        /// θ_h, ω_h: unused for the rigid hip.
+        theta_h, omega_h,
+        /// The step index k, as a float (exact).
+        k,
+        y_min, slip, stop, thigh, shank, energy,
+        /// The commanded currents and the times of each motor's next current step (∞ after
+        /// the last).
+        i_h_cmd, i_k_cmd, next_h, next_k,
+    }
+}
+
+impl Drive<f64> {
+    pub(super) fn new(motor: super::Motor, ratio: f64) -> Drive<f64> {
+        Drive {
+            ratio,
+            v_over_r: super::params::V_MAX / motor.resistance,
+            k_over_r: motor.torque_constant / motor.resistance,
+            torque_constant: motor.torque_constant,
+            damping: motor.damping,
+            inertia: motor.inertia,
+            eta_forward: motor.eta_forward,
+            eta_back: motor.eta_back,
+            inv_j_n: 1.0 / (motor.inertia * ratio),
+            inv_eta_forward_n: 1.0 / (motor.eta_forward * ratio),
+            inv_eta_back_n: 1.0 / (motor.eta_back * ratio),
+        }
+    }
+}
+
+impl<V: Real> Drive<V> {
+    /// Variant `default`: the sign-symmetric voltage limit and the efficiency of the effective
+    /// motor torque τ̄ (§5). Returns (realised current, whether the gearbox drives forward).
+    #[inline(always)]
+    fn symmetric(&self, i_cmd: V, speed: V) -> (V, V::Mask) {
+        let (zero, one) = (V::splat(0.0), V::splat(1.0));
+        let back_emf = self.k_over_r * speed;
+        let upper = self.v_over_r - back_emf;
+        let lower = -self.v_over_r - back_emf;
+        let high = i_cmd.gt(upper);
+        let low = i_cmd.lt(lower);
+        let sign = V::select(i_cmd.gt(zero), one, V::select(i_cmd.lt(zero), -one, zero));
+        let current = V::select(high, upper, V::select(low, lower, i_cmd));
+        let torque_sign = V::select(high, one, V::select(low, -one, sign));
+        (current, (speed * torque_sign).ge(zero))
+    }
+
+    /// Variant `as_printed`: Eq. 1/3/4 literally — the current is limited only above +θ̇*.
+    #[inline(always)]
+    fn printed_limit(&self, i_cmd: V, speed: V) -> V {
+        let upper = self.v_over_r - self.k_over_r * speed;
+        V::select(i_cmd.le(upper), i_cmd, upper)
+    }
+
+    /// dω/dt of an SEA's joint-side rest angle (Eq. 2 divided by n).
+    #[inline(always)]
+    fn sea_acceleration(&self, current: V, speed: V, tau: V, forward: V::Mask) -> V {
+        let reflected = tau * V::select(forward, self.inv_eta_forward_n, self.inv_eta_back_n);
+        (self.torque_constant * current - self.damping * speed - reflected) * self.inv_j_n
+    }
+}
+
+/// Everything the kernel keeps of a [`Leg`].
+#[derive(Debug, Clone, Default)]
+pub(super) struct Prepared {
+    pub(super) consts: Consts<f64>,
+    pub(super) hip: Drive<f64>,
+    pub(super) knee: Drive<f64>,
+    pub(super) initial: State<f64>,
+}
+
+impl Prepared {
+    pub(super) fn new(leg: &Leg, hip: Drive<f64>, knee: Drive<f64>) -> Prepared {
+        let first = |times: &[f64]| times.first().copied().unwrap_or(f64::INFINITY);
+        Prepared {
+            consts: Consts {
+                x_f0: leg.x_f0,
+                k_s: leg.k_s,
+                k_t: leg.k_t,
+                body_mass: leg.body_mass,
+                weight: leg.body_mass * G,
+                n2_j: hip.ratio * hip.ratio * hip.inertia,
+                n2_b: hip.ratio * hip.ratio * hip.damping,
+            },
+            hip,
+            knee,
+            initial: State {
+                y: leg.y_b0,
+                y_dot: 0.0,
+                theta_k: leg.theta_k0,
+                omega_k: 0.0,
+                theta_h: leg.theta_h0,
+                omega_h: 0.0,
+                k: 0.0,
+                y_min: f64::INFINITY,
+                slip: 0.0,
+                stop: 0.0,
+                thigh: 0.0,
+                shank: 0.0,
+                energy: 0.0,
+                i_h_cmd: leg.hip_profile.currents[0],
+                i_k_cmd: leg.knee_profile.currents[0],
+                next_h: first(&leg.hip_profile.times),
+                next_k: first(&leg.knee_profile.times),
+            },
+        }
+    }
+}
+
+/// The jump of a lane that ended: the scalar epilogue of the loop.
+fn finish(reason: EndReason, t: f64, s: &State<f64>, y_min: f64) -> Jump {
+    let totals = [s.slip, s.stop, s.thigh, s.shank, s.energy];
+    // A runaway (non-finite) state is no jump at all: a collapse, its non-finite numbers
+    // reported as 0 so that no output is ever NaN or infinite.
+    let runaway = !(s.y.is_finite() && s.y_dot.is_finite() && s.energy.is_finite());
+    let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
+    let (reason, height) = match reason {
+        _ if runaway => (EndReason::Collapse, 0.0),
+        EndReason::Liftoff | EndReason::Extension => {
+            let height = s.y + s.y_dot.max(0.0).powi(2) / (2.0 * G);
+            if height.is_finite() {
+                (reason, height)
+            } else {
+                (EndReason::Collapse, 0.0)
+            }
+        }
+        EndReason::Collapse | EndReason::Timeout => (reason, 0.0),
+    };
+    let totals = totals.map(finite);
+    Jump {
+        end_reason: reason,
+        height_m: height,
+        end_time_s: t,
+        end_height_m: finite(s.y),
+        end_velocity_mps: finite(s.y_dot),
+        y_min_m: finite(y_min),
+        slip_time_s: totals[0],
+        knee_stop_time_s: totals[1],
+        thigh_max_time_s: totals[2],
+        shank_min_time_s: totals[3],
+        energy_j: totals[4],
+    }
+}
+
+/// Which leg each lane simulates, and where each lane is in its profiles.
+struct Lanes<'a> {
+    legs: &'a [&'a Leg],
+    /// The leg index of each lane.
+    slot: [usize; MAX_LANES],
+    /// Whether the lane's result is wanted (an idle lane repeats a finished leg).
+    active: [bool; MAX_LANES],
+    hip_step: [usize; MAX_LANES],
+    knee_step: [usize; MAX_LANES],
+    /// The next leg to load.
+    next: usize,
+}
+
+impl<'a> Lanes<'a> {
+    fn new(legs: &'a [&'a Leg], lanes: usize) -> Lanes<'a> {
+        let mut slot = [0; MAX_LANES];
+        let mut active = [false; MAX_LANES];
+        for i in 0..lanes.min(legs.len()) {
+            slot[i] = i;
+            active[i] = true;
+        }
+        Lanes {
+            legs,
+            slot,
+            active,
+            hip_step: [0; MAX_LANES],
+            knee_step: [0; MAX_LANES],
+            next: lanes.min(legs.len()),
+        }
+    }
+
+    fn prepared(&self) -> [&'a Prepared; MAX_LANES] {
+        self.slot.map(|slot| &self.legs[slot].prepared)
+    }
+
+    /// Load the next leg into lane `i`, or replay its leg as an idle lane when none is left.
+    fn refill(&mut self, i: usize) -> &'a Prepared {
+        if self.next < self.legs.len() {
+            self.slot[i] = self.next;
+            self.next += 1;
+        } else {
+            self.active[i] = false;
+        }
+        self.hip_step[i] = 0;
+        self.knee_step[i] = 0;
+        &self.legs[self.slot[i]].prepared
+    }
+
+    /// Advance lane `i`'s profiles to time `t` (`t >= t_j` switches to step j + 1).
+    fn advance(&mut self, i: usize, t: f64, s: &mut State<f64>) {
+        let leg = self.legs[self.slot[i]];
+        let next = |profile: &super::Profile, step: &mut usize| {
+            while *step < profile.times.len() && t >= profile.times[*step] {
+                *step += 1;
+            }
+            let at = profile.times.get(*step).copied().unwrap_or(f64::INFINITY);
+            (profile.currents[*step], at)
+        };
+        (s.i_h_cmd, s.next_h) = next(&leg.hip_profile, &mut self.hip_step[i]);
+        (s.i_k_cmd, s.next_k) = next(&leg.knee_profile, &mut self.knee_step[i]);
+    }
+}
+
+/// Simulate `legs` (all of one kind: foot centred or not, hip SEA or rigid, variant printed
+/// or not) into `out`, `V::LANES` at a time. `recorder` sees lane 0 (use it with one leg).
+#[inline(always)]
+pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: bool, R>(
+    legs: &[&Leg],
+    out: &mut [Jump],
+    recorder: &mut R,
+) where
+    R: Recorder,
+{
+    debug_assert_eq!(legs.len(), out.len());
+    if legs.is_empty() {
+        return;
+    }
+    let mut lanes = Lanes::new(legs, V::LANES);
+    let gather = |lanes: &Lanes| {
+        let prepared = lanes.prepared();
+        (
+            Consts::<V>::gather(&prepared.map(|p| &p.consts)),
+            Drive::<V>::gather(&prepared.map(|p| &p.hip)),
+            Drive::<V>::gather(&prepared.map(|p| &p.knee)),
+        )
+    };
+    let (mut consts, mut hip, mut knee) = gather(&lanes);
+    let mut state = State::<V>::gather(&lanes.prepared().map(|p| &p.initial));
+
+    let (zero, one) = (V::splat(0.0), V::splat(1.0));
+    let dt = V::splat(DT);
+    let last_step = V::splat(f64::from(STEPS));
+    let (c_collapse, c_extended) = (V::splat(C_COLLAPSE), V::splat(C_EXTENDED));
+    let (mu, psi_min) = (V::splat(MU), V::splat(PSI_MIN));
+    let (theta_max, theta_min) = (V::splat(THETA_MAX), V::splat(THETA_MIN));
+
+    loop {
+        let s = state;
+        let t = s.k * dt;
+        let y_min = V::select(s.y.lt(s.y_min), s.y, s.y_min);
+        // 1. Kinematics; an invalid state ends the stance (below).
+        let pose: PoseV<V> = if CENTRED {
+            kinematics::centred(s.y)
+        } else {
+            let mut p = [PoseV::<f64>::default(); MAX_LANES];
+            for (i, pose) in p.iter_mut().enumerate().take(V::LANES) {
+                *pose = kinematics::general(consts.x_f0.lane(i), s.y.lane(i));
+            }
+            PoseV {
+                c: V::from_fn(|i| p[i].c),
+                theta_t: V::from_fn(|i| p[i].theta_t),
+                theta_s: V::from_fn(|i| p[i].theta_s),
+                psi: V::from_fn(|i| p[i].psi),
+                alpha: V::from_fn(|i| p[i].alpha),
+                beta: V::from_fn(|i| p[i].beta),
+                alpha_prime: V::from_fn(|i| p[i].alpha_prime),
+                fx_t: V::from_fn(|i| p[i].fx_t),
+                fx_s: V::from_fn(|i| p[i].fx_s),
+            }
+        };
+        // Written so that a NaN state counts as collapsed.
+        let valid = s.y.gt(zero) & pose.c.gt(c_collapse);
+        let extended = pose.c.ge(c_extended);
+
+        // 2. Commanded currents (steps, `t >= t_j`), torques and accelerations.
+        let switching = V::bits(t.ge(s.next_h) | t.ge(s.next_k));
+        if switching != 0 {
+            for i in (0..V::LANES).filter(|i| switching & (1 << i) != 0) {
+                let mut lane = state.lane(i);
+                lanes.advance(i, t.lane(i), &mut lane);
+                state.set_lane(i, &lane);
+            }
+        }
+        let (i_h_cmd, i_k_cmd) = (state.i_h_cmd, state.i_k_cmd);
+
+        // Knee SEA (Eq. 2).
+        let tau_s = consts.k_s * (s.theta_k - pose.theta_s);
+        let w_k = knee.ratio * s.omega_k;
+        let (i_k, forward_k) = if PRINTED {
+            (knee.printed_limit(i_k_cmd, w_k), (w_k * tau_s).ge(zero))
+        } else {
+            knee.symmetric(i_k_cmd, w_k)
+        };
+        let omega_k_dot = knee.sea_acceleration(i_k, w_k, tau_s, forward_k);
+
+        let (i_h, tau_t, y_ddot, omega_h_dot, hip_rate) = if SEA {
+            let tau_t = consts.k_t * (s.theta_h - pose.theta_t);
+            let w_h = hip.ratio * s.omega_h;
+            let (i_h, forward_h) = if PRINTED {
+                // The hip SEA extends at negative speed: evaluate the printed limit in its
+                // mirrored frame.
+                (-hip.printed_limit(-i_h_cmd, -w_h), (w_h * tau_t).ge(zero))
+            } else {
+                hip.symmetric(i_h_cmd, w_h)
+            };
+            let omega_h_dot = hip.sea_acceleration(i_h, w_h, tau_t, forward_h);
+            let y_ddot =
+                (pose.alpha * tau_t + pose.beta * tau_s - consts.weight) / consts.body_mass;
+            (i_h, tau_t, y_ddot, omega_h_dot, s.omega_h)
+        } else {
+            let (alpha, alpha_prime) = (pose.alpha, pose.alpha_prime);
+            let (n_h, j_h, n2_j, n2_b) = (hip.ratio, hip.inertia, consts.n2_j, consts.n2_b);
+            let y_dot = s.y_dot;
+            let w_h = n_h * alpha * y_dot;
+            // Eq. 8–10 with T_m = K·i and C = −n_h²·J·α'.
+            let rigid = |i_h: V, eta: V| {
+                let torque = hip.torque_constant * i_h;
+                let mass = consts.body_mass + eta * n2_j * alpha * alpha;
+                let coriolis = -n2_j * alpha_prime;
+                // 1/M depends only on the pose and η: computed off the ẏ → ÿ chain.
+                let inv_mass = one / mass;
+                let y_ddot = (alpha
+                    * eta
+                    * (n_h * torque + coriolis * y_dot * y_dot - alpha * n2_b * y_dot)
+                    + pose.beta * tau_s
+                    - consts.weight)
+                    * inv_mass;
+                let tau_t = eta
+                    * n_h
+                    * (torque
+                        - j_h * n_h * (alpha * y_ddot + alpha_prime * y_dot * y_dot)
+                        - hip.damping * w_h);
+                (y_ddot, tau_t)
+            };
+            if PRINTED {
+                // η_f unless that drives the gearbox backwards; then re-evaluate with η_b.
+                let i_h = hip.printed_limit(i_h_cmd, w_h);
+                let (y_ddot_f, tau_t_f) = rigid(i_h, hip.eta_forward);
+                let (y_ddot_b, tau_t_b) = rigid(i_h, hip.eta_back);
+                let back = (w_h * tau_t_f).lt(zero);
+                let y_ddot = V::select(back, y_ddot_b, y_ddot_f);
+                let tau_t = V::select(back, tau_t_b, tau_t_f);
+                (i_h, tau_t, y_ddot, zero, alpha * y_dot)
+            } else {
+                let (i_h, forward_h) = hip.symmetric(i_h_cmd, w_h);
+                let eta = V::select(forward_h, hip.eta_forward, hip.eta_back);
+                let (y_ddot, tau_t) = rigid(i_h, eta);
+                (i_h, tau_t, y_ddot, zero, alpha * y_dot)
+            }
+        };
+        let f_y = pose.alpha * tau_t + pose.beta * tau_s;
+        let f_x = pose.fx_t * tau_t + pose.fx_s * tau_s;
+
+        // 3. The end of a stance: liftoff, an invalid pose, or t_max.
+        let liftoff = s.k.ge(one) & f_y.le(zero);
+        let timeout = s.k.gt(last_step);
+        let invalid = !valid | extended;
+        if V::bits(!(invalid | timeout)) & 1 != 0 {
+            recorder.record(s.k.lane(0) as u32, V::bits(liftoff) & 1 != 0, || Sample {
+                t: t.lane(0),
+                y: s.y.lane(0),
+                y_dot: s.y_dot.lane(0),
+                theta_t: pose.theta_t.lane(0),
+                theta_s: pose.theta_s.lane(0),
+                theta_k: s.theta_k.lane(0),
+                theta_h: (if SEA { s.theta_h } else { pose.theta_t }).lane(0),
+                tau_t: tau_t.lane(0),
+                tau_s: tau_s.lane(0),
+                f_x: f_x.lane(0),
+                f_y: f_y.lane(0),
+                i_h_cmd: i_h_cmd.lane(0),
+                i_h: i_h.lane(0),
+                i_k_cmd: i_k_cmd.lane(0),
+                i_k: i_k.lane(0),
+            });
+        }
+        let ended = V::bits(invalid | liftoff | timeout);
+        if ended != 0 {
+            let (valid, extended, liftoff, timeout) = (
+                V::bits(valid),
+                V::bits(extended),
+                V::bits(liftoff),
+                V::bits(timeout),
+            );
+            for i in (0..V::LANES).filter(|i| ended & (1 << i) != 0) {
+                let bit = 1 << i;
+                let lane = state.lane(i);
+                let (reason, t, y_min) = if timeout & bit != 0 {
+                    (EndReason::Timeout, f64::from(STEPS) * DT, lane.y_min)
+                } else if valid & bit == 0 {
+                    (EndReason::Collapse, t.lane(i), y_min.lane(i))
+                } else if extended & bit != 0 {
+                    (EndReason::Extension, t.lane(i), y_min.lane(i))
+                } else {
+                    debug_assert!(liftoff & bit != 0);
+                    (EndReason::Liftoff, t.lane(i), y_min.lane(i))
+                };
+                if lanes.active[i] {
+                    out[lanes.slot[i]] = finish(reason, t, &lane, y_min);
+                }
+                let next = lanes.refill(i);
+                state.set_lane(i, &next.initial);
+            }
+            if !lanes.active.iter().any(|&active| active) {
+                return;
+            }
+            (consts, hip, knee) = gather(&lanes);
+            // The other lanes repeat this step: same inputs, same bits.
+            continue;
+        }
+
+        // 4. Penalty clocks and energy over [t, t + Δt).
+        state.y_min = y_min;
+        state.slip = s.slip + V::select(f_x.abs().gt(mu * f_y), dt, zero);
+        state.stop = s.stop + V::select(pose.psi.lt(psi_min), dt, zero);
+        state.thigh = s.thigh + V::select(pose.theta_t.gt(theta_max), dt, zero);
+        state.shank = s.shank + V::select(pose.theta_s.lt(theta_min), dt, zero);
+        state.energy = s.energy + dt * (tau_t * hip_rate + tau_s * s.omega_k);
+
+        // 5. Explicit Euler.
+        state.y = s.y + dt * s.y_dot;
+        state.y_dot = s.y_dot + dt * y_ddot;
+        state.theta_k = s.theta_k + dt * s.omega_k;
+        state.omega_k = s.omega_k + dt * omega_k_dot;
+        if SEA {
+            state.theta_h = s.theta_h + dt * s.omega_h;
+            state.omega_h = s.omega_h + dt * omega_h_dot;
+        }
+        state.k = s.k + one;
+    }
+}
+
+/// [`run`] on four AVX2 lanes.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub(super) unsafe fn run_avx2<const CENTRED: bool, const SEA: bool, const PRINTED: bool>(
+    legs: &[&Leg],
+    out: &mut [Jump],
+) {
+    run::<super::lanes::avx2::F64x4, CENTRED, SEA, PRINTED, ()>(legs, out, &mut ());
+}
+
+/// [`run`] on eight AVX-512 lanes.
+///
+/// # Safety
+/// The CPU must support AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+pub(super) unsafe fn run_avx512<const CENTRED: bool, const SEA: bool, const PRINTED: bool>(
+    legs: &[&Leg],
+    out: &mut [Jump],
+) {
+    run::<super::lanes::avx512::F64x8, CENTRED, SEA, PRINTED, ()>(legs, out, &mut ());
+}

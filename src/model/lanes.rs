@@ -1,0 +1,517 @@
+//! Lane-parallel `f64` arithmetic for the stance kernel: the kernel is written once over
+//! [`Real`], and runs on plain `f64` (one jump) or on [`avx2::F64x4`] (four jumps in lock-step).
+//!
+//! Every operation here is an IEEE-754 operation that rounds the same in a vector lane as in a
+//! scalar register (add, sub, mul, div, sqrt, compare, select, sign flips; never a fused
+//! multiply-add), so one jump gives the same bits whichever lane width computes it.
+//! [`acos`] is written from those operations for the same reason: libm's `acos` is a scalar
+//! call with no vector form.
+
+use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+
+/// The widest lane type's width.
+pub(crate) const MAX_LANES: usize = 8;
+
+/// One or more `f64` lanes.
+pub(crate) trait Real:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    /// A per-lane truth value.
+    type Mask: Copy
+        + BitAnd<Output = Self::Mask>
+        + BitOr<Output = Self::Mask>
+        + Not<Output = Self::Mask>;
+    /// Number of lanes (at most [`MAX_LANES`]).
+    const LANES: usize;
+    /// Every lane `x`.
+    fn splat(x: f64) -> Self;
+    /// Lane `i` is `f(i)`.
+    fn from_fn(f: impl FnMut(usize) -> f64) -> Self;
+    /// Lane `i`.
+    fn lane(self, i: usize) -> f64;
+    /// `self` with lane `i` replaced by `x`.
+    fn with_lane(self, i: usize, x: f64) -> Self;
+    /// Correctly rounded square root.
+    fn sqrt(self) -> Self;
+    /// |x| (clears the sign bit).
+    fn abs(self) -> Self;
+    /// `self < other` (false for NaN).
+    fn lt(self, other: Self) -> Self::Mask;
+    /// `self <= other` (false for NaN).
+    fn le(self, other: Self) -> Self::Mask;
+    /// `self > other` (false for NaN).
+    fn gt(self, other: Self) -> Self::Mask;
+    /// `self >= other` (false for NaN).
+    fn ge(self, other: Self) -> Self::Mask;
+    /// `yes` where `mask` holds, else `no`.
+    fn select(mask: Self::Mask, yes: Self, no: Self) -> Self;
+    /// Bit `i` set where lane `i` of `mask` holds.
+    fn bits(mask: Self::Mask) -> u32;
+}
+
+impl Real for f64 {
+    type Mask = bool;
+    const LANES: usize = 1;
+
+    #[inline(always)]
+    fn splat(x: f64) -> f64 {
+        x
+    }
+    #[inline(always)]
+    fn from_fn(mut f: impl FnMut(usize) -> f64) -> f64 {
+        f(0)
+    }
+    #[inline(always)]
+    fn lane(self, _: usize) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn with_lane(self, _: usize, x: f64) -> f64 {
+        x
+    }
+    #[inline(always)]
+    fn sqrt(self) -> f64 {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn abs(self) -> f64 {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn lt(self, other: f64) -> bool {
+        self < other
+    }
+    #[inline(always)]
+    fn le(self, other: f64) -> bool {
+        self <= other
+    }
+    #[inline(always)]
+    fn gt(self, other: f64) -> bool {
+        self > other
+    }
+    #[inline(always)]
+    fn ge(self, other: f64) -> bool {
+        self >= other
+    }
+    #[inline(always)]
+    fn select(mask: bool, yes: f64, no: f64) -> f64 {
+        if mask { yes } else { no }
+    }
+    #[inline(always)]
+    fn bits(mask: bool) -> u32 {
+        u32::from(mask)
+    }
+}
+
+/// arccos on [−1, 1], within 3.5 ulp (SLEEF's `xacos` kernel with separate multiply and add):
+/// acos d = π/2 − asin d for |d| < ½, else 2·asin √((1 − |d|)/2), asin by a degree-11
+/// polynomial in x² (Estrin's scheme, short dependency chains). NaN outside [−1, 1].
+#[allow(clippy::excessive_precision, reason = "SLEEF's coefficients, as published")]
+#[inline(always)]
+pub(crate) fn acos<V: Real>(d: V) -> V {
+    let (zero, half, one) = (V::splat(0.0), V::splat(0.5), V::splat(1.0));
+    let a = d.abs();
+    let small = a.lt(half);
+    let x2 = V::select(small, d * d, (one - a) * half);
+    let x = V::select(small, a, x2.sqrt());
+    let x4 = x2 * x2;
+    let x8 = x4 * x4;
+    let x16 = x8 * x8;
+    let c = |k: f64| V::splat(k);
+    let poly2 = |x: V, c1: f64, c0: f64| x * c(c1) + c(c0);
+    // POLY4(x, x², c3..c0), POLY8(x, x², x⁴, c7..c0), POLY12(x, x², x⁴, x⁸, cb..c0) of SLEEF,
+    // evaluated at x = x2.
+    let p4 = |c3, c2, c1, c0| x4 * poly2(x2, c3, c2) + poly2(x2, c1, c0);
+    let high = p4(
+        0.316_158_765_065_393_462_8e-1,
+        -0.158_191_824_332_999_664_3e-1,
+        0.192_904_547_726_791_067_4e-1,
+        0.660_607_747_627_717_061_0e-2,
+    );
+    let mid = p4(
+        0.121_536_052_557_737_733_1e-1,
+        0.138_871_518_450_160_921_8e-1,
+        0.173_595_699_122_361_460_4e-1,
+        0.223_717_618_193_204_834_1e-1,
+    );
+    let low = p4(
+        0.303_819_592_803_813_223_7e-1,
+        0.446_428_568_137_710_243_8e-1,
+        0.750_000_000_037_858_161_1e-1,
+        0.166_666_666_666_649_754_3,
+    );
+    let u = x16 * high + (x8 * mid + low);
+    let u = u * (x2 * x);
+    let negative = d.lt(zero);
+    let signed = |v: V| V::select(negative, -v, v);
+    let near_zero = V::splat(std::f64::consts::FRAC_PI_2) - (signed(x) + signed(u));
+    let far = (x + u) * V::splat(2.0);
+    let r = V::select(small, near_zero, far);
+    V::select(!small & negative, V::splat(std::f64::consts::PI) - r, r)
+}
+
+/// Four `f64` lanes in one AVX register. Values of this type exist only inside functions
+/// compiled with `#[target_feature(enable = "avx2")]`, which are called only after
+/// `is_x86_feature_detected!("avx2")`; every method is `#[inline(always)]` so that it is
+/// compiled inside them.
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod avx2 {
+    use std::arch::x86_64::*;
+    use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+
+    use super::Real;
+
+    /// Four lanes of `f64`.
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct F64x4(__m256d);
+
+    /// Four lane masks (all bits set or clear).
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct M64x4(__m256d);
+
+    macro_rules! binary {
+        ($trait:ident, $method:ident, $intrinsic:ident, $ty:ident) => {
+            impl $trait for $ty {
+                type Output = $ty;
+                #[inline(always)]
+                fn $method(self, other: $ty) -> $ty {
+                    // SAFETY: see the module documentation (AVX is available).
+                    $ty(unsafe { $intrinsic(self.0, other.0) })
+                }
+            }
+        };
+    }
+    binary!(Add, add, _mm256_add_pd, F64x4);
+    binary!(Sub, sub, _mm256_sub_pd, F64x4);
+    binary!(Mul, mul, _mm256_mul_pd, F64x4);
+    binary!(Div, div, _mm256_div_pd, F64x4);
+    binary!(BitAnd, bitand, _mm256_and_pd, M64x4);
+    binary!(BitOr, bitor, _mm256_or_pd, M64x4);
+
+    impl Neg for F64x4 {
+        type Output = F64x4;
+        #[inline(always)]
+        fn neg(self) -> F64x4 {
+            // SAFETY: see the module documentation.
+            F64x4(unsafe { _mm256_xor_pd(self.0, _mm256_set1_pd(-0.0)) })
+        }
+    }
+
+    impl Not for M64x4 {
+        type Output = M64x4;
+        #[inline(always)]
+        fn not(self) -> M64x4 {
+            // SAFETY: see the module documentation.
+            M64x4(unsafe { _mm256_xor_pd(self.0, _mm256_castsi256_pd(_mm256_set1_epi64x(-1))) })
+        }
+    }
+
+    impl F64x4 {
+        #[inline(always)]
+        fn to_array(self) -> [f64; 4] {
+            let mut out = [0.0; 4];
+            // SAFETY: `out` has room for four f64; AVX is available.
+            unsafe { _mm256_storeu_pd(out.as_mut_ptr(), self.0) };
+            out
+        }
+        #[inline(always)]
+        fn from_array(lanes: [f64; 4]) -> F64x4 {
+            // SAFETY: `lanes` holds four f64; AVX is available.
+            F64x4(unsafe { _mm256_loadu_pd(lanes.as_ptr()) })
+        }
+    }
+
+    impl Real for F64x4 {
+        type Mask = M64x4;
+        const LANES: usize = 4;
+
+        #[inline(always)]
+        fn splat(x: f64) -> F64x4 {
+            // SAFETY: see the module documentation.
+            F64x4(unsafe { _mm256_set1_pd(x) })
+        }
+        #[inline(always)]
+        fn from_fn(f: impl FnMut(usize) -> f64) -> F64x4 {
+            F64x4::from_array(std::array::from_fn(f))
+        }
+        #[inline(always)]
+        fn lane(self, i: usize) -> f64 {
+            self.to_array()[i]
+        }
+        #[inline(always)]
+        fn with_lane(self, i: usize, x: f64) -> F64x4 {
+            let mut lanes = self.to_array();
+            lanes[i] = x;
+            F64x4::from_array(lanes)
+        }
+        #[inline(always)]
+        fn sqrt(self) -> F64x4 {
+            // SAFETY: see the module documentation.
+            F64x4(unsafe { _mm256_sqrt_pd(self.0) })
+        }
+        #[inline(always)]
+        fn abs(self) -> F64x4 {
+            // SAFETY: see the module documentation.
+            F64x4(unsafe { _mm256_andnot_pd(_mm256_set1_pd(-0.0), self.0) })
+        }
+        #[inline(always)]
+        fn lt(self, other: F64x4) -> M64x4 {
+            // SAFETY: see the module documentation.
+            M64x4(unsafe { _mm256_cmp_pd::<_CMP_LT_OQ>(self.0, other.0) })
+        }
+        #[inline(always)]
+        fn le(self, other: F64x4) -> M64x4 {
+            // SAFETY: see the module documentation.
+            M64x4(unsafe { _mm256_cmp_pd::<_CMP_LE_OQ>(self.0, other.0) })
+        }
+        #[inline(always)]
+        fn gt(self, other: F64x4) -> M64x4 {
+            // SAFETY: see the module documentation.
+            M64x4(unsafe { _mm256_cmp_pd::<_CMP_GT_OQ>(self.0, other.0) })
+        }
+        #[inline(always)]
+        fn ge(self, other: F64x4) -> M64x4 {
+            // SAFETY: see the module documentation.
+            M64x4(unsafe { _mm256_cmp_pd::<_CMP_GE_OQ>(self.0, other.0) })
+        }
+        #[inline(always)]
+        fn select(mask: M64x4, yes: F64x4, no: F64x4) -> F64x4 {
+            // SAFETY: see the module documentation.
+            F64x4(unsafe { _mm256_blendv_pd(no.0, yes.0, mask.0) })
+        }
+        #[inline(always)]
+        fn bits(mask: M64x4) -> u32 {
+            // SAFETY: see the module documentation.
+            let bits = unsafe { _mm256_movemask_pd(mask.0) };
+            bits.cast_unsigned()
+        }
+    }
+}
+
+/// Eight `f64` lanes in one AVX-512 register, under the same rules as [`avx2`]
+/// (`avx512f` instead of `avx2`).
+#[cfg(target_arch = "x86_64")]
+pub(crate) mod avx512 {
+    use std::arch::x86_64::*;
+    use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+
+    use super::Real;
+
+    /// Eight lanes of `f64`.
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct F64x8(__m512d);
+
+    /// Eight lane masks, one bit each.
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct M64x8(__mmask8);
+
+    macro_rules! binary {
+        ($trait:ident, $method:ident, $intrinsic:ident) => {
+            impl $trait for F64x8 {
+                type Output = F64x8;
+                #[inline(always)]
+                fn $method(self, other: F64x8) -> F64x8 {
+                    // SAFETY: see the module documentation (AVX-512F is available).
+                    F64x8(unsafe { $intrinsic(self.0, other.0) })
+                }
+            }
+        };
+    }
+    binary!(Add, add, _mm512_add_pd);
+    binary!(Sub, sub, _mm512_sub_pd);
+    binary!(Mul, mul, _mm512_mul_pd);
+    binary!(Div, div, _mm512_div_pd);
+
+    impl BitAnd for M64x8 {
+        type Output = M64x8;
+        #[inline(always)]
+        fn bitand(self, other: M64x8) -> M64x8 {
+            M64x8(self.0 & other.0)
+        }
+    }
+    impl BitOr for M64x8 {
+        type Output = M64x8;
+        #[inline(always)]
+        fn bitor(self, other: M64x8) -> M64x8 {
+            M64x8(self.0 | other.0)
+        }
+    }
+    impl Not for M64x8 {
+        type Output = M64x8;
+        #[inline(always)]
+        fn not(self) -> M64x8 {
+            M64x8(!self.0)
+        }
+    }
+
+    impl Neg for F64x8 {
+        type Output = F64x8;
+        #[inline(always)]
+        fn neg(self) -> F64x8 {
+            // SAFETY: see the module documentation.
+            F64x8(unsafe {
+                _mm512_castsi512_pd(_mm512_xor_si512(
+                    _mm512_castpd_si512(self.0),
+                    _mm512_set1_epi64(i64::MIN),
+                ))
+            })
+        }
+    }
+
+    impl F64x8 {
+        #[inline(always)]
+        fn to_array(self) -> [f64; 8] {
+            let mut out = [0.0; 8];
+            // SAFETY: `out` has room for eight f64; AVX-512F is available.
+            unsafe { _mm512_storeu_pd(out.as_mut_ptr(), self.0) };
+            out
+        }
+        #[inline(always)]
+        fn from_array(lanes: [f64; 8]) -> F64x8 {
+            // SAFETY: `lanes` holds eight f64; AVX-512F is available.
+            F64x8(unsafe { _mm512_loadu_pd(lanes.as_ptr()) })
+        }
+    }
+
+    impl Real for F64x8 {
+        type Mask = M64x8;
+        const LANES: usize = 8;
+
+        #[inline(always)]
+        fn splat(x: f64) -> F64x8 {
+            // SAFETY: see the module documentation.
+            F64x8(unsafe { _mm512_set1_pd(x) })
+        }
+        #[inline(always)]
+        fn from_fn(f: impl FnMut(usize) -> f64) -> F64x8 {
+            F64x8::from_array(std::array::from_fn(f))
+        }
+        #[inline(always)]
+        fn lane(self, i: usize) -> f64 {
+            self.to_array()[i]
+        }
+        #[inline(always)]
+        fn with_lane(self, i: usize, x: f64) -> F64x8 {
+            let mut lanes = self.to_array();
+            lanes[i] = x;
+            F64x8::from_array(lanes)
+        }
+        #[inline(always)]
+        fn sqrt(self) -> F64x8 {
+            // SAFETY: see the module documentation.
+            F64x8(unsafe { _mm512_sqrt_pd(self.0) })
+        }
+        #[inline(always)]
+        fn abs(self) -> F64x8 {
+            // SAFETY: see the module documentation.
+            F64x8(unsafe { _mm512_abs_pd(self.0) })
+        }
+        #[inline(always)]
+        fn lt(self, other: F64x8) -> M64x8 {
+            // SAFETY: see the module documentation.
+            M64x8(unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, other.0) })
+        }
+        #[inline(always)]
+        fn le(self, other: F64x8) -> M64x8 {
+            // SAFETY: see the module documentation.
+            M64x8(unsafe { _mm512_cmp_pd_mask::<_CMP_LE_OQ>(self.0, other.0) })
+        }
+        #[inline(always)]
+        fn gt(self, other: F64x8) -> M64x8 {
+            // SAFETY: see the module documentation.
+            M64x8(unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.0, other.0) })
+        }
+        #[inline(always)]
+        fn ge(self, other: F64x8) -> M64x8 {
+            // SAFETY: see the module documentation.
+            M64x8(unsafe { _mm512_cmp_pd_mask::<_CMP_GE_OQ>(self.0, other.0) })
+        }
+        #[inline(always)]
+        fn select(mask: M64x8, yes: F64x8, no: F64x8) -> F64x8 {
+            // SAFETY: see the module documentation.
+            F64x8(unsafe { _mm512_mask_blend_pd(mask.0, no.0, yes.0) })
+        }
+        #[inline(always)]
+        fn bits(mask: M64x8) -> u32 {
+            u32::from(mask.0)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::acos;
+
+    /// Distance in units in the last place between two finite doubles of the same sign.
+    fn ulps(a: f64, b: f64) -> u64 {
+        (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs()
+    }
+
+    #[test]
+    fn acos_is_within_a_few_ulp_of_libm() {
+        let mut worst = (0, 0.0);
+        let n = 200_000;
+        for k in 0..=n {
+            let d = -1.0 + 2.0 * f64::from(k) / f64::from(n);
+            let e = ulps(acos(d), d.acos());
+            if e > worst.0 {
+                worst = (e, d);
+            }
+        }
+        assert!(worst.0 <= 4, "acos off by {} ulp at {}", worst.0, worst.1);
+        assert_eq!(acos(1.0), 0.0);
+        assert_eq!(acos(-1.0), std::f64::consts::PI);
+        assert!(acos(1.5).is_nan() && acos(f64::NAN).is_nan());
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx512_lanes_equal_scalar_bits() {
+        use super::Real;
+        use super::avx512::F64x8;
+        if !std::arch::is_x86_feature_detected!("avx512f") {
+            return;
+        }
+        #[target_feature(enable = "avx512f")]
+        fn lanes(x: [f64; 8]) -> [f64; 8] {
+            let v = acos(F64x8::from_fn(|i| x[i]));
+            std::array::from_fn(|i| v.lane(i))
+        }
+        for k in 0..5_000 {
+            let x: [f64; 8] = std::array::from_fn(|i| -1.0 + f64::from(k * 8 + i as i32) * 5.0e-5);
+            // SAFETY: AVX-512F was detected above.
+            let v = unsafe { lanes(x) };
+            for i in 0..8 {
+                assert_eq!(v[i].to_bits(), acos(x[i]).to_bits(), "lane {i} at {}", x[i]);
+            }
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_lanes_equal_scalar_bits() {
+        use super::Real;
+        use super::avx2::F64x4;
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        #[target_feature(enable = "avx2")]
+        fn lanes(x: [f64; 4]) -> [f64; 4] {
+            let v = acos(F64x4::from_fn(|i| x[i]));
+            std::array::from_fn(|i| v.lane(i))
+        }
+        for k in 0..10_000 {
+            let x: [f64; 4] = std::array::from_fn(|i| -1.0 + f64::from(k * 4 + i as i32) * 5.0e-5);
+            // SAFETY: AVX2 was detected above.
+            let v = unsafe { lanes(x) };
+            for i in 0..4 {
+                assert_eq!(v[i].to_bits(), acos(x[i]).to_bits(), "lane {i} at {}", x[i]);
+            }
+        }
+    }
+}
