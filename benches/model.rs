@@ -2,8 +2,11 @@
 //! threads.
 //!
 //! Run: `cargo bench --bench model -- --warm-up-time 1 --measurement-time 3`.
-//! `jump/<preset>` reports the time of one `model::simulate` (validation + stance) and, as its
-//! throughput, integration steps per second; `batch/threads/<n>` reports jumps per second.
+//! `jump/<preset>` reports the time of one `model::simulate` (validation + stance: one jump on
+//! its own, scalar) and, as its throughput, integration steps per second; `lanes/<preset>/<w>`
+//! the same for 64 copies through `simulate_batch` at lane width `auto` (AVX-512: 8, AVX2: 4),
+//! `four` and `scalar`; `batch/threads/<n>` reports jumps per second of GA-like chunks of 64
+//! mixed genomes through `simulate_batch` on n threads.
 
 use std::hint::black_box;
 
@@ -11,7 +14,7 @@ use criterion::{
     BenchmarkId, Criterion, SamplingMode, Throughput, criterion_group, criterion_main,
 };
 use evojump::model::params::DT;
-use evojump::model::{Genome, Lanes, Leg, Variant, simulate, simulate_batch_with};
+use evojump::model::{Genome, Lanes, Leg, Variant, simulate, simulate_batch, simulate_batch_with};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -139,8 +142,16 @@ fn mixed_genomes(count: usize) -> Vec<Genome> {
         .collect()
 }
 
-fn fitness_of(genome: &Genome) -> f64 {
-    simulate(genome, Variant::Default).map_or(0.0, |jump| jump.fitness(false))
+/// What the GA does with a chunk of genomes: validate, simulate as one batch (vector lanes).
+fn fitness_of_chunk(genomes: &[Genome]) -> Vec<f64> {
+    let legs: Vec<Leg> = genomes
+        .iter()
+        .filter_map(|genome| Leg::new(genome, Variant::Default).ok())
+        .collect();
+    simulate_batch(&legs)
+        .iter()
+        .map(|jump| jump.fitness(false))
+        .collect()
 }
 
 fn bench_batch(c: &mut Criterion) {
@@ -163,7 +174,14 @@ fn bench_batch(c: &mut Criterion) {
             BenchmarkId::new("threads", threads),
             &genomes,
             |b, genomes| {
-                b.iter(|| pool.install(|| genomes.par_iter().map(fitness_of).collect::<Vec<f64>>()))
+                b.iter(|| {
+                    pool.install(|| {
+                        genomes
+                            .par_chunks(64)
+                            .flat_map_iter(fitness_of_chunk)
+                            .collect::<Vec<f64>>()
+                    })
+                })
             },
         );
     }

@@ -734,3 +734,28 @@ fn the_ga_on_a_problem_is_the_same_with_and_without_the_cli_runner() {
     assert_eq!(results[2].best_generation, best.generation);
     assert_eq!(results[2].best_genome, problem.describe(&best.genome));
 }
+
+#[test]
+fn batch_evaluation_gives_the_same_trial_as_one_genome_at_a_time() {
+    // The problem's batch fitness (vector lanes, both hip kinds mixed in one batch) against
+    // the per-genome closure (one scalar jump each): the whole trial state, bit for bit.
+    for preset in ["actuator", "profile1-noslip"] {
+        let spec = spec(&format!(
+            r#"{{"preset":"{preset}","trials":1,"seed":4,"ga":{{"population":40,"generations":8}}}}"#
+        ));
+        let problem = &spec.problem;
+        let ga = Ga::new(spec.ga, problem.bounds()).unwrap();
+        let batch = ga.run_trial(spec.seed, 0, problem, |_, _| {});
+        let single = ga.run_trial(
+            spec.seed,
+            0,
+            &|genome: &[f64]| problem.fitness(genome),
+            |_, _| {},
+        );
+        assert_eq!(
+            serde_json::to_string(&batch).unwrap(),
+            serde_json::to_string(&single).unwrap(),
+            "{preset}"
+        );
+    }
+}

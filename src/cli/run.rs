@@ -85,13 +85,12 @@ pub fn run_trials(
 ) -> anyhow::Result<Vec<TrialResult>> {
     let problem = &spec.problem;
     let ga = Ga::new(spec.ga, problem.bounds()).context("building the GA")?;
-    let fitness = |genome: &[f64]| problem.fitness(genome);
     let results = (0..spec.trials)
         .into_par_iter()
         .map(|trial| {
             let mut records = Vec::with_capacity(spec.ga.generations as usize);
             let mut evaluations_before = 0;
-            let state = ga.run_trial(spec.seed, trial, &fitness, |output, _| {
+            let state = ga.run_trial(spec.seed, trial, problem, |output, _| {
                 progress(
                     output.record.evaluations - evaluations_before,
                     output.record.best_fitness,

@@ -1,7 +1,8 @@
 //! OPTIMISER: the adaptive genetic algorithm of the paper (Section III), MATLAB GA toolbox
 //! conventions where the paper is silent. Knows nothing of legs, SQL or HTTP.
 //!
-//! The roles follow argmin: a fitness function `Fn(&[f64]) -> f64` (maximised), the solver
+//! The roles follow argmin: a [`Fitness`] (maximised; any `Fn(&[f64]) -> f64`, or a
+//! batch evaluator such as the leg problem's vector kernel), the solver
 //! [`Ga`] that moves a [`TrialState`] forward one generation per [`Ga::step`], and an
 //! executor (the worker or `evojump run`) that owns the loop, the records and checkpoints.
 //!
@@ -21,6 +22,27 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 pub use settings::{GaSettings, SettingsError};
+
+/// What the GA maximises, asked a batch at a time so that an evaluator can share work across
+/// genomes (the leg problem runs them in vector lanes). Must be pure: the same genome always
+/// gets the same fitness, whatever else is in its batch.
+pub trait Fitness: Sync {
+    /// The fitness of each genome, in order (NaN counts as the worst).
+    fn fitness_batch(&self, genomes: &[&[f64]]) -> Vec<f64>;
+}
+
+impl<F> Fitness for F
+where
+    F: Fn(&[f64]) -> f64 + Sync,
+{
+    fn fitness_batch(&self, genomes: &[&[f64]]) -> Vec<f64> {
+        genomes.iter().map(|genome| self(genome)).collect()
+    }
+}
+
+/// Smallest batch the parallel GA hands one task: enough for a vector evaluator to keep its
+/// lanes full.
+const MIN_BATCH: usize = 32;
 
 /// One gene of the search box: a closed range, optionally integer-valued (e.g. ρ ∈ {0, 1}).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -256,7 +278,7 @@ impl Ga {
     /// breed W(k + 1) into `state`. Call only while `!state.is_finished(..)`.
     pub fn step<F>(&self, state: &mut TrialState, fitness: &F) -> StepOutput
     where
-        F: Fn(&[f64]) -> f64 + Sync,
+        F: Fitness + ?Sized,
     {
         let k = state.generation;
         let settings = &self.settings;
@@ -265,12 +287,25 @@ impl Ga {
         let pending: Vec<usize> = (0..state.population.len())
             .filter(|&i| state.population[i].fitness.is_none())
             .collect();
-        let score = |&i: &usize| sanitise(fitness(&state.population[i].genome));
+        let genomes: Vec<&[f64]> = pending
+            .iter()
+            .map(|&i| state.population[i].genome.as_slice())
+            .collect();
         let scores: Vec<f64> = if self.parallel {
-            pending.par_iter().map(score).collect()
+            let batch = MIN_BATCH.max(genomes.len().div_ceil(rayon::current_num_threads()));
+            genomes
+                .par_chunks(batch)
+                .flat_map_iter(|chunk| fitness.fitness_batch(chunk))
+                .collect()
         } else {
-            pending.iter().map(score).collect()
+            fitness.fitness_batch(&genomes)
         };
+        assert_eq!(
+            scores.len(),
+            genomes.len(),
+            "a fitness batch returned the wrong count"
+        );
+        let scores = scores.into_iter().map(sanitise);
         for (&i, score) in pending.iter().zip(scores) {
             state.population[i].fitness = Some(score);
         }
@@ -440,7 +475,7 @@ impl Ga {
     /// the worker drives [`Ga::step`] itself to checkpoint between generations.
     pub fn run_trial<F, O>(&self, seed: u64, trial: u32, fitness: &F, mut observe: O) -> TrialState
     where
-        F: Fn(&[f64]) -> f64 + Sync,
+        F: Fitness + ?Sized,
         O: FnMut(&StepOutput, &TrialState),
     {
         let mut state = self.start(seed, trial);

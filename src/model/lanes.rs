@@ -111,7 +111,10 @@ impl Real for f64 {
 /// arccos on [−1, 1], within 3.5 ulp (SLEEF's `xacos` kernel with separate multiply and add):
 /// acos d = π/2 − asin d for |d| < ½, else 2·asin √((1 − |d|)/2), asin by a degree-11
 /// polynomial in x² (Estrin's scheme, short dependency chains). NaN outside [−1, 1].
-#[allow(clippy::excessive_precision, reason = "SLEEF's coefficients, as published")]
+#[allow(
+    clippy::excessive_precision,
+    reason = "SLEEF's coefficients, as published"
+)]
 #[inline(always)]
 pub(crate) fn acos<V: Real>(d: V) -> V {
     let (zero, half, one) = (V::splat(0.0), V::splat(0.5), V::splat(1.0));

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::ga::GeneBounds;
+use crate::ga::{Fitness, GeneBounds};
 use crate::model::{self, EndReason, Genome, Variant};
 
 /// A model parameter that a search can evolve or fix.
@@ -219,6 +219,26 @@ impl Evaluation {
     }
 }
 
+/// A batch is simulated by [`model::simulate_batch`] (vector lanes); each fitness is the
+/// same bits as [`Problem::fitness`] alone.
+impl Fitness for Problem {
+    fn fitness_batch(&self, genomes: &[&[f64]]) -> Vec<f64> {
+        let mut scores = vec![0.0; genomes.len()];
+        let mut legs = Vec::with_capacity(genomes.len());
+        let mut simulated = Vec::with_capacity(genomes.len());
+        for (index, genome) in genomes.iter().enumerate() {
+            if let Ok(leg) = model::Leg::new(&self.decode(genome), self.model) {
+                legs.push(leg);
+                simulated.push(index);
+            }
+        }
+        for (index, jump) in simulated.into_iter().zip(model::simulate_batch(&legs)) {
+            scores[index] = jump.fitness(self.enforce_slip);
+        }
+        scores
+    }
+}
+
 impl Problem {
     /// The free genes' ranges in genome order, for the GA.
     pub fn bounds(&self) -> Vec<GeneBounds> {
@@ -298,10 +318,7 @@ impl Problem {
     /// The GA's fitness: Eq. 11 of the simulated jump, 0 for a genome the model rejects
     /// (e.g. a start height at which the leg is already fully extended).
     pub fn fitness(&self, genome: &[f64]) -> f64 {
-        match model::simulate(&self.decode(genome), self.model) {
-            Ok(jump) => jump.fitness(self.enforce_slip),
-            Err(_) => 0.0,
-        }
+        self.fitness_batch(&[genome])[0]
     }
 
     /// Every parameter of a GA genome with its unit and range, for results.

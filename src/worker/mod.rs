@@ -416,7 +416,7 @@ pub fn compute(
     mut state: TrialState,
 ) -> Result<ComputedGeneration, WorkerError> {
     let problem = &spec.problem;
-    let output = ga.step(&mut state, &|genome: &[f64]| problem.fitness(genome));
+    let output = ga.step(&mut state, problem);
     let checkpoint_json = serde_json::to_string(&state)
         .map_err(|e| WorkerError::Task(format!("checkpoint does not serialise: {e}")))?;
     let best = state
