@@ -39,11 +39,13 @@ fn query_number<T: std::str::FromStr>(
 
 async fn job_row(state: &AppState, id: &str) -> Result<JobRow, ApiError> {
     let id = parse_id(id, "job")?;
-    state
+    let job = state
         .store
         .job(id)
         .await?
-        .ok_or_else(|| ApiError::NotFound(format!("no job with id {id}")))
+        .ok_or_else(|| ApiError::NotFound(format!("no job with id {id}")))?;
+    state.observed_status(job.id, job.status);
+    Ok(job)
 }
 
 fn progress(job: &JobRow, trials: &[TrialRow]) -> Progress {
@@ -89,6 +91,7 @@ fn best_trial(trials: &[TrialRow]) -> Option<&TrialRow> {
 }
 
 fn job_view(state: &AppState, job: &JobRow, trials: &[TrialRow]) -> Result<JobView, ApiError> {
+    state.observed_status(job.id, job.status);
     let spec = state.spec(job)?;
     let base = format!("/jobs/{}", job.id);
     Ok(JobView {
@@ -294,6 +297,9 @@ pub async fn get_best(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<BestView>, ApiError> {
+    if let Some(view) = state.cached_best_view(parse_id(&id, "job")?) {
+        return Ok(Json(view));
+    }
     let job = job_row(&state, &id).await?;
     let spec = state.spec(&job)?;
     let trials = state.store.trials(job.id).await?;
@@ -301,11 +307,13 @@ pub async fn get_best(
         Some(trial) => best_genome(&state, &spec, trial)?,
         None => None,
     };
-    Ok(Json(BestView {
+    let view = BestView {
         job_id: job.id,
         status: job.status,
         best,
-    }))
+    };
+    state.cache_best_view(&view);
+    Ok(Json(view))
 }
 
 /// The time series of the best jump.

@@ -23,7 +23,7 @@ use tower_http::timeout::TimeoutLayer;
 use utoipa::OpenApi;
 
 use crate::problem::{JobRequest, JobSpec};
-use crate::store::{JobRow, Store};
+use crate::store::{JobRow, JobStatus, Store};
 use crate::worker::WorkerStats;
 use error::ApiError;
 
@@ -47,7 +47,16 @@ pub struct AppState {
     specs: Arc<Mutex<HashMap<i64, Arc<JobSpec>>>>,
     /// Simulated best genomes by (job, trial, generation found): immutable too.
     bests: Arc<Mutex<HashMap<BestKey, views::BestGenome>>>,
+    /// `GET /jobs/{id}/best` responses by job, with when they were read (see
+    /// [`AppState::cached_best_view`]).
+    best_views: Arc<Mutex<HashMap<i64, (Instant, views::BestView)>>>,
 }
+
+/// How long a running job's `/best` response is served again before it is read afresh.
+/// Polling clients cannot tell (a generation takes about a millisecond, and a poll's answer
+/// is at most this much older than the request); under load it turns a database read per
+/// request into one per interval.
+pub const BEST_VIEW_TTL: Duration = Duration::from_millis(20);
 
 /// (job, trial, generation that found the best).
 type BestKey = (i64, u32, u32);
@@ -66,6 +75,40 @@ impl AppState {
             started: Instant::now(),
             specs: Arc::default(),
             bests: Arc::default(),
+            best_views: Arc::default(),
+        }
+    }
+
+    /// The `/best` response of job `id` if one was read less than [`BEST_VIEW_TTL`] ago, or
+    /// at any time once the job had ended (an ended job's best never changes).
+    pub(crate) fn cached_best_view(&self, id: i64) -> Option<views::BestView> {
+        let cache = self.best_views.lock().unwrap_or_else(|p| p.into_inner());
+        cache
+            .get(&id)
+            .filter(|(read, view)| view.status.is_final() || read.elapsed() < BEST_VIEW_TTL)
+            .map(|(_, view)| view.clone())
+    }
+
+    pub(crate) fn cache_best_view(&self, view: &views::BestView) {
+        let mut cache = self.best_views.lock().unwrap_or_else(|p| p.into_inner());
+        if cache.len() >= BEST_CACHE_LIMIT {
+            cache.clear();
+        }
+        cache.insert(view.job_id, (Instant::now(), view.clone()));
+    }
+
+    /// This process saw job `job` in `status`: once it has ended, a `/best` response cached
+    /// while it ran must not be served again (so a client that saw the end anywhere sees it
+    /// in `/best` too).
+    pub(crate) fn observed_status(&self, job: i64, status: JobStatus) {
+        if status.is_final() {
+            let mut cache = self.best_views.lock().unwrap_or_else(|p| p.into_inner());
+            if cache
+                .get(&job)
+                .is_some_and(|(_, view)| !view.status.is_final())
+            {
+                cache.remove(&job);
+            }
         }
     }
 

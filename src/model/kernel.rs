@@ -304,6 +304,18 @@ impl<'a> Lanes<'a> {
     }
 }
 
+/// The per-lane constants of the legs the lanes hold. (A function, not a closure, so that it
+/// is inlined into the vector kernel and compiled with its target features.)
+#[inline(always)]
+fn gather<V: Real>(lanes: &Lanes) -> (Consts<V>, Drive<V>, Drive<V>) {
+    let prepared = lanes.prepared();
+    (
+        Consts::gather(&prepared.map(|p| &p.consts)),
+        Drive::gather(&prepared.map(|p| &p.hip)),
+        Drive::gather(&prepared.map(|p| &p.knee)),
+    )
+}
+
 /// Simulate `legs` (all of one kind: foot centred or not, hip SEA or rigid, variant printed
 /// or not) into `out`, `V::LANES` at a time. `recorder` sees lane 0 (use it with one leg).
 #[inline(always)]
@@ -319,15 +331,7 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
         return;
     }
     let mut lanes = Lanes::new(legs, V::LANES);
-    let gather = |lanes: &Lanes| {
-        let prepared = lanes.prepared();
-        (
-            Consts::<V>::gather(&prepared.map(|p| &p.consts)),
-            Drive::<V>::gather(&prepared.map(|p| &p.hip)),
-            Drive::<V>::gather(&prepared.map(|p| &p.knee)),
-        )
-    };
-    let (mut consts, mut hip, mut knee) = gather(&lanes);
+    let (mut consts, mut hip, mut knee) = gather::<V>(&lanes);
     let mut state = State::<V>::gather(&lanes.prepared().map(|p| &p.initial));
 
     let (zero, one) = (V::splat(0.0), V::splat(1.0));
@@ -497,7 +501,7 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
             if !lanes.active.iter().any(|&active| active) {
                 return;
             }
-            (consts, hip, knee) = gather(&lanes);
+            (consts, hip, knee) = gather::<V>(&lanes);
             // The other lanes repeat this step: same inputs, same bits.
             continue;
         }

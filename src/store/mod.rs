@@ -58,6 +58,14 @@ pub enum JobStatus {
 }
 
 impl JobStatus {
+    /// Done, cancelled or failed: the job will never change again.
+    pub fn is_final(self) -> bool {
+        matches!(
+            self,
+            JobStatus::Done | JobStatus::Cancelled | JobStatus::Failed
+        )
+    }
+
     /// Every status.
     pub const ALL: [JobStatus; 5] = [
         JobStatus::Queued,

@@ -3,6 +3,7 @@
 //! instead of failing on a lock upgrade. Several worker processes can share one file.
 
 use std::str::FromStr;
+use std::sync::Arc;
 use std::time::Duration;
 
 use async_trait::async_trait;
@@ -26,7 +27,7 @@ pub struct SqliteStore {
     /// instead of in SQLite's busy handler, which sleeps with back-off (milliseconds each
     /// time) and left the in-process workers idle. Other processes still meet the busy
     /// timeout.
-    write_lock: std::sync::Arc<tokio::sync::Mutex<()>>,
+    write_lock: Arc<tokio::sync::Mutex<()>>,
 }
 
 const JOB_COLUMNS: &str = "id, name, summary, spec, seed, trials, generations, population, \
@@ -43,20 +44,42 @@ super::row_decoders!(SqliteRow);
 
 /// Copy the write-ahead log into the database file every 200 ms, off the writers' path.
 /// PASSIVE never blocks readers or writers; it stops when the pool is closed.
-async fn checkpoint_wal(pool: SqlitePool) {
+async fn checkpoint_wal(pool: SqlitePool, write_lock: Arc<tokio::sync::Mutex<()>>) {
     let mut ticker = tokio::time::interval(Duration::from_millis(200));
     while !pool.is_closed() {
         ticker.tick().await;
-        if let Err(error) = sqlx::query("PRAGMA wal_checkpoint(PASSIVE)")
-            .execute(&pool)
-            .await
-        {
+        if let Err(error) = checkpoint_once(&pool, &write_lock).await {
             if pool.is_closed() {
                 return;
             }
             tracing::warn!(%error, "WAL checkpoint failed");
         }
     }
+}
+
+/// WAL frames (4 KiB pages) past which the checkpointer truncates the WAL.
+const WAL_TRUNCATE_FRAMES: i64 = 4096;
+
+/// One checkpoint: PASSIVE (never blocks anyone); and when the WAL has grown past
+/// [`WAL_TRUNCATE_FRAMES`] — under a steady stream of writes a PASSIVE checkpoint never
+/// catches up with the WAL's end, so SQLite never restarts it and the file grows without
+/// bound — a TRUNCATE under this process's writer lock, which waits for readers and resets
+/// the WAL to empty.
+async fn checkpoint_once(
+    pool: &SqlitePool,
+    write_lock: &tokio::sync::Mutex<()>,
+) -> Result<(), sqlx::Error> {
+    let row = sqlx::query("PRAGMA wal_checkpoint(PASSIVE)")
+        .fetch_one(pool)
+        .await?;
+    let frames: i64 = row.try_get(1)?;
+    if frames > WAL_TRUNCATE_FRAMES {
+        let _writer = write_lock.lock().await;
+        sqlx::query("PRAGMA wal_checkpoint(TRUNCATE)")
+            .execute(pool)
+            .await?;
+    }
+    Ok(())
 }
 
 impl SqliteStore {
@@ -77,11 +100,9 @@ impl SqliteStore {
             .connect_with(options)
             .await?;
         sqlx::migrate!("./migrations/sqlite").run(&pool).await?;
-        tokio::spawn(checkpoint_wal(pool.clone()));
-        Ok(SqliteStore {
-            pool,
-            write_lock: Default::default(),
-        })
+        let write_lock = Arc::default();
+        tokio::spawn(checkpoint_wal(pool.clone(), Arc::clone(&write_lock)));
+        Ok(SqliteStore { pool, write_lock })
     }
 
     /// End a queued or running job with `status` and cancel its unfinished trials, inside
@@ -141,6 +162,100 @@ impl SqliteStore {
             return Ok(WriteOutcome::LeaseLost);
         }
         Ok(WriteOutcome::Written)
+    }
+}
+
+/// One generation's whole write transaction as one statement batch: one round trip to the
+/// connection's thread instead of six. The fence is in the `UPDATE`'s `WHERE` (lease attempt,
+/// trial running, job not cancelled or failed, and only the next generation); the two inserts
+/// run only when it matched (`changes() = 1` chains through them), and the batch's one row
+/// says whether the last of them wrote (1) or the write was fenced off (0). (Not the
+/// driver's rows-affected: SQLite's change counter carries over into BEGIN and COMMIT.)
+///
+/// Parameters: ?1 job, ?2 trial, ?3 generation, ?4 the checkpoint, ?5 attempt,
+/// ?6 evaluations, ?7 lease expiry, ?8–?10 the trial's new best (or NULLs), ?11–?19 the
+/// generation row, ?20 now. All statements share them by number. sqlx-sqlite treats an index
+/// a statement skips as a positional parameter and stops binding once those run past the
+/// argument count, so the order matters: the checkpoint insert comes last and uses ?1–?4
+/// without a gap.
+const GENERATION_BATCH: &str = "BEGIN IMMEDIATE; \
+    UPDATE trials SET generations_done = ?3 + 1, evaluations = ?6, lease_expires_at = ?7, \
+      best_fitness = COALESCE(?8, best_fitness), best_genome = COALESCE(?9, best_genome), \
+      best_generation = COALESCE(?10, best_generation) \
+      WHERE job_id = ?1 AND trial = ?2 AND attempt = ?5 AND generations_done = ?3 \
+      AND status = 'running' \
+      AND (SELECT status FROM jobs WHERE id = ?1) NOT IN ('cancelled', 'failed'); \
+    INSERT INTO generations (job_id, trial, generation, best_fitness, mean_fitness, \
+      worst_fitness, diversity, mode, p_c, p_m, sigma, best_genome, evaluations, created_at) \
+      SELECT ?1, ?2, ?3, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?6, ?20 \
+      WHERE changes() = 1; \
+    INSERT INTO checkpoints (job_id, trial, generation, state) \
+      SELECT ?1, ?2, ?3 + 1, ?4 WHERE changes() = 1 \
+      ON CONFLICT (job_id, trial) DO UPDATE SET generation = excluded.generation, \
+      state = excluded.state; \
+    SELECT changes(); \
+    COMMIT;";
+
+impl SqliteStore {
+    /// `write_generation` without recorded evaluations, in one round trip
+    /// ([`GENERATION_BATCH`]). The caller holds the writer lock.
+    async fn write_generation_batch(
+        &self,
+        claim: &Claim,
+        write: &GenerationWrite<'_>,
+        lease: Duration,
+        now: i64,
+    ) -> Result<WriteOutcome, StoreError> {
+        let record = write.record;
+        let mut conn = self.pool.acquire().await?;
+        let result = sqlx::query(GENERATION_BATCH)
+            .bind(claim.job_id)
+            .bind(i64::from(claim.trial))
+            .bind(i64::from(record.generation))
+            .bind(&write.checkpoint_json)
+            .bind(i64::from(claim.attempt))
+            .bind(record.evaluations as i64)
+            .bind(now + lease_ms(lease))
+            .bind(write.best.map(|b| b.0))
+            .bind(write.best.map(|b| genome_json(b.1)))
+            .bind(write.best.map(|b| i64::from(b.2)))
+            .bind(record.best_fitness)
+            .bind(record.mean_fitness)
+            .bind(record.worst_fitness)
+            .bind(record.diversity)
+            .bind(record.mode.as_str())
+            .bind(record.p_c)
+            .bind(record.p_m)
+            .bind(record.sigma)
+            .bind(genome_json(&record.best_genome))
+            .bind(now)
+            // fetch_all, not fetch_one: every statement up to COMMIT must run.
+            .fetch_all(&mut *conn)
+            .await
+            .and_then(|rows| match rows.as_slice() {
+                [row] => row.try_get::<i64, _>(0),
+                _ => Ok(-1),
+            });
+        match result {
+            Ok(1) => Ok(WriteOutcome::Written),
+            Ok(0) => {
+                // Fenced off; nothing was written. Say why: a live lease whose
+                // generation count moved on has been lost all the same.
+                match Self::fence(&mut conn, claim).await? {
+                    WriteOutcome::Written => Ok(WriteOutcome::LeaseLost),
+                    outcome => Ok(outcome),
+                }
+            }
+            Ok(other) => Err(StoreError::Corrupt(format!(
+                "a generation write reported {other} (expected 1 or 0)"
+            ))),
+            Err(error) => {
+                // A statement failed inside the batch: undo whatever it began. (With no
+                // transaction open, ROLLBACK fails harmlessly.)
+                let _ = sqlx::query("ROLLBACK").execute(&mut *conn).await;
+                Err(error.into())
+            }
+        }
     }
 }
 
@@ -359,6 +474,9 @@ impl Store for SqliteStore {
         let record = write.record;
         let now = now_ms();
         let _writer = self.write_lock.lock().await;
+        if write.evaluations.is_none() {
+            return self.write_generation_batch(claim, write, lease, now).await;
+        }
         let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
         let fence = Self::fence(&mut tx, claim).await?;
         if fence != WriteOutcome::Written {

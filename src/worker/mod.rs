@@ -5,7 +5,7 @@
 
 use std::collections::HashMap;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::Duration;
 
 use tokio::sync::{Notify, watch};
@@ -26,10 +26,6 @@ pub struct WorkerConfig {
     pub heartbeat: Duration,
     /// How long to wait for new work when the queue is empty.
     pub poll: Duration,
-    /// Evaluate each population on the rayon pool. Off when this process runs at least one
-    /// worker per simulation thread: then each worker keeps one core busy with its own
-    /// trial, without waking the pool every generation.
-    pub parallel_population: bool,
 }
 
 impl WorkerConfig {
@@ -40,7 +36,6 @@ impl WorkerConfig {
             lease,
             heartbeat: lease / 3,
             poll: Duration::from_millis(500),
-            parallel_population: true,
         }
     }
 }
@@ -65,6 +60,34 @@ pub struct WorkerStats {
     pub trials_completed: AtomicU64,
     /// Leases lost (another worker took over, or the lease expired).
     pub leases_lost: AtomicU64,
+    /// Trials running in this process now.
+    pub trials_running: AtomicUsize,
+}
+
+impl WorkerStats {
+    /// Whether a trial should spread its population over the rayon pool: only while this
+    /// process runs fewer trials than it has simulation threads (e.g. one worker, or the
+    /// last trials of a job). Otherwise each trial keeps one core busy on its own thread,
+    /// without waking the pool every generation. The results are the same bits either way.
+    fn spread_population(&self) -> bool {
+        self.trials_running.load(Ordering::Relaxed) < rayon::current_num_threads()
+    }
+}
+
+/// Counts a trial as running while it lives.
+struct RunningTrial(Arc<WorkerStats>);
+
+impl RunningTrial {
+    fn start(stats: &Arc<WorkerStats>) -> RunningTrial {
+        stats.trials_running.fetch_add(1, Ordering::Relaxed);
+        RunningTrial(stats.clone())
+    }
+}
+
+impl Drop for RunningTrial {
+    fn drop(&mut self) {
+        self.0.trials_running.fetch_sub(1, Ordering::Relaxed);
+    }
 }
 
 /// Why a worker stopped with an error.
@@ -78,23 +101,25 @@ pub enum WorkerError {
     Task(String),
 }
 
-/// A job ready to run: its validated spec and GA.
+/// A job ready to run: its validated spec and GA, in both forms (population on the rayon
+/// pool, or on the trial's own thread).
 #[derive(Debug)]
 struct PreparedJob {
     spec: Arc<JobSpec>,
     ga: Arc<Ga>,
+    sequential: Arc<Ga>,
 }
 
-fn prepare(spec_json: &str, parallel: bool) -> Result<PreparedJob, String> {
+fn prepare(spec_json: &str) -> Result<PreparedJob, String> {
     let request: JobRequest =
         serde_json::from_str(spec_json).map_err(|e| format!("stored spec does not parse: {e}"))?;
     let spec = request
         .validate(0)
         .map_err(|e| format!("stored spec no longer validates: {e}"))?;
     let ga = Ga::new(spec.ga, spec.problem.bounds()).map_err(|e| format!("GA settings: {e}"))?;
-    let ga = if parallel { ga } else { ga.sequential() };
     Ok(PreparedJob {
         spec: Arc::new(spec),
+        sequential: Arc::new(ga.clone().sequential()),
         ga: Arc::new(ga),
     })
 }
@@ -188,7 +213,7 @@ impl Worker {
         let Some(row) = self.store.job(job_id).await? else {
             return Ok(None);
         };
-        match prepare(&row.spec_json, self.config.parallel_population) {
+        match prepare(&row.spec_json) {
             Ok(job) => {
                 let job = Arc::new(job);
                 self.jobs.insert(job_id, job.clone());
@@ -293,11 +318,21 @@ impl TrialRun {
     /// k + 1 is written before k is known to be; if k's write is refused, k + 1 is dropped.
     fn generations(self, mut state: TrialState) -> Result<(TrialEnd, u32), WorkerError> {
         lower_thread_priority();
+        let _running = RunningTrial::start(&self.stats);
         let mut in_flight: Option<(
             tokio::task::JoinHandle<Result<WriteOutcome, StoreError>>,
             u64,
         )> = None;
         let mut written = state.generation;
+        // Where the thread's time goes, for the trial's closing log line.
+        let (mut computing, mut waiting) = (Duration::ZERO, Duration::ZERO);
+        let log_times = |computing: Duration, waiting: Duration| {
+            tracing::debug!(
+                compute_ms = computing.as_millis() as u64,
+                wait_ms = waiting.as_millis() as u64,
+                "trial run: time computing and waiting for writes"
+            );
+        };
         loop {
             let stop = if state.is_finished(self.job.ga.settings()) {
                 Some(None)
@@ -313,16 +348,25 @@ impl TrialRun {
                 Some(_) => None,
                 None => {
                     let before = state.evaluations;
-                    let computed = compute(&self.job.spec, &self.job.ga, state)?;
+                    let started = std::time::Instant::now();
+                    let ga = if self.stats.spread_population() {
+                        &self.job.ga
+                    } else {
+                        &self.job.sequential
+                    };
+                    let computed = compute(&self.job.spec, ga, state)?;
+                    computing += started.elapsed();
                     state = computed.state;
                     Some((computed.write, state.evaluations - before))
                 }
             };
             if let Some((write, evaluations)) = in_flight.take() {
+                let started = std::time::Instant::now();
                 let outcome = self
                     .runtime
                     .block_on(write)
                     .map_err(|e| WorkerError::Task(e.to_string()))??;
+                waiting += started.elapsed();
                 match outcome {
                     WriteOutcome::Written => {
                         written += 1;
@@ -337,6 +381,7 @@ impl TrialRun {
             }
             match (stop, next_write) {
                 (Some(None), _) => {
+                    log_times(computing, waiting);
                     let end = match self
                         .runtime
                         .block_on(self.store.complete_trial(&self.claim))?
@@ -500,11 +545,8 @@ pub fn spawn_pool(
 ) -> Vec<tokio::task::JoinHandle<Result<(), WorkerError>>> {
     (0..count)
         .map(|index| {
-            let worker = Worker::new(
-                store.clone(),
-                WorkerConfig::new(index, lease),
-                stats.clone(),
-            );
+            let config = WorkerConfig::new(index, lease);
+            let worker = Worker::new(store.clone(), config, stats.clone());
             tokio::spawn(worker.run(shutdown.clone(), wake.clone()))
         })
         .collect()
