@@ -297,23 +297,34 @@ pub async fn get_best(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<BestView>, ApiError> {
-    if let Some(view) = state.cached_best_view(parse_id(&id, "job")?) {
+    let job_id = parse_id(&id, "job")?;
+    if let Some(view) = state.cached_best_view(job_id) {
         return Ok(Json(view));
     }
-    let job = job_row(&state, &id).await?;
-    let spec = state.spec(&job)?;
-    let trials = state.store.trials(job.id).await?;
-    let best = match best_trial(&trials) {
-        Some(trial) => best_genome(&state, &spec, trial)?,
-        None => None,
+    let read = async {
+        let job = job_row(&state, &id).await?;
+        let spec = state.spec(&job)?;
+        let trials = state.store.trials(job.id).await?;
+        let best = match best_trial(&trials) {
+            Some(trial) => best_genome(&state, &spec, trial)?,
+            None => None,
+        };
+        Ok::<_, ApiError>(BestView {
+            job_id: job.id,
+            status: job.status,
+            best,
+        })
     };
-    let view = BestView {
-        job_id: job.id,
-        status: job.status,
-        best,
-    };
-    state.cache_best_view(&view);
-    Ok(Json(view))
+    match read.await {
+        Ok(view) => {
+            state.cache_best_view(&view);
+            Ok(Json(view))
+        }
+        Err(error) => {
+            state.best_view_failed(job_id);
+            Err(error)
+        }
+    }
 }
 
 /// The time series of the best jump.

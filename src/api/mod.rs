@@ -49,7 +49,16 @@ pub struct AppState {
     bests: Arc<Mutex<HashMap<BestKey, views::BestGenome>>>,
     /// `GET /jobs/{id}/best` responses by job, with when they were read (see
     /// [`AppState::cached_best_view`]).
-    best_views: Arc<Mutex<HashMap<i64, (Instant, views::BestView)>>>,
+    best_views: Arc<Mutex<HashMap<i64, CachedBestView>>>,
+}
+
+/// A `/best` response as read at `read`.
+#[derive(Debug)]
+struct CachedBestView {
+    read: Instant,
+    view: views::BestView,
+    /// Since when a request has been reading a fresh one.
+    refreshing: Option<Instant>,
 }
 
 /// How long a running job's `/best` response is served again before it is read afresh.
@@ -79,14 +88,24 @@ impl AppState {
         }
     }
 
-    /// The `/best` response of job `id` if one was read less than [`BEST_VIEW_TTL`] ago, or
-    /// at any time once the job had ended (an ended job's best never changes).
+    /// The `/best` response of job `id` to serve without reading the database: one read
+    /// less than [`BEST_VIEW_TTL`] ago, or at any age once the job had ended (an ended job's
+    /// best never changes), or — while another request is already reading a fresh one — the
+    /// last one read (so that an expiring entry costs one read, not one per waiting client).
+    /// `None` means: read it, and hand it to [`AppState::cache_best_view`].
     pub(crate) fn cached_best_view(&self, id: i64) -> Option<views::BestView> {
-        let cache = self.best_views.lock().unwrap_or_else(|p| p.into_inner());
-        cache
-            .get(&id)
-            .filter(|(read, view)| view.status.is_final() || read.elapsed() < BEST_VIEW_TTL)
-            .map(|(_, view)| view.clone())
+        let mut cache = self.best_views.lock().unwrap_or_else(|p| p.into_inner());
+        let entry = cache.get_mut(&id)?;
+        let fresh = entry.view.status.is_final() || entry.read.elapsed() < BEST_VIEW_TTL;
+        // A reader that has not answered within a second (dropped, or stuck) is given up on.
+        let being_read = entry
+            .refreshing
+            .is_some_and(|since| since.elapsed() < Duration::from_secs(1));
+        if fresh || being_read {
+            return Some(entry.view.clone());
+        }
+        entry.refreshing = Some(Instant::now());
+        None
     }
 
     pub(crate) fn cache_best_view(&self, view: &views::BestView) {
@@ -94,7 +113,20 @@ impl AppState {
         if cache.len() >= BEST_CACHE_LIMIT {
             cache.clear();
         }
-        cache.insert(view.job_id, (Instant::now(), view.clone()));
+        let entry = CachedBestView {
+            read: Instant::now(),
+            view: view.clone(),
+            refreshing: None,
+        };
+        cache.insert(view.job_id, entry);
+    }
+
+    /// A read of job `id`'s `/best` failed: let the next request try again.
+    pub(crate) fn best_view_failed(&self, id: i64) {
+        let mut cache = self.best_views.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(entry) = cache.get_mut(&id) {
+            entry.refreshing = None;
+        }
     }
 
     /// This process saw job `job` in `status`: once it has ended, a `/best` response cached
@@ -105,7 +137,7 @@ impl AppState {
             let mut cache = self.best_views.lock().unwrap_or_else(|p| p.into_inner());
             if cache
                 .get(&job)
-                .is_some_and(|(_, view)| !view.status.is_final())
+                .is_some_and(|entry| !entry.view.status.is_final())
             {
                 cache.remove(&job);
             }

@@ -3,6 +3,7 @@
 use std::sync::Arc;
 
 use anyhow::Context;
+use axum::serve::ListenerExt;
 use tokio::sync::{Notify, watch};
 use tracing::info;
 
@@ -88,6 +89,13 @@ pub async fn serve(args: &ServeArgs) -> anyhow::Result<()> {
     info!(%address, workers, database = %args.db.database, auth = state.token.is_some(), "serving");
     // The one line on stdout: scripts and tests read the URL from it.
     println!("evojump listening on http://{address}");
+    // TCP_NODELAY: without it a response written in two segments waits for the client's
+    // delayed ACK (up to 40 ms) — that was the p99 of /best under load.
+    let listener = listener.tap_io(|stream| {
+        if let Err(error) = stream.set_nodelay(true) {
+            tracing::debug!(%error, "TCP_NODELAY not set on a connection");
+        }
+    });
     axum::serve(listener, api::app_with(state, &options))
         .with_graceful_shutdown(async move {
             shutdown_signal().await;
