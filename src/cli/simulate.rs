@@ -6,7 +6,7 @@ use rayon::prelude::*;
 
 use super::UsageError;
 use crate::config::SimulateArgs;
-use crate::model::{Genome, Leg, Trajectory, Variant};
+use crate::model::{self, Genome, Leg, Trajectory, Variant};
 use crate::problem::{Evaluation, published};
 
 /// Parse one genome from JSON; the error names the field.
@@ -97,9 +97,11 @@ fn run_batch(path: &str, args: &SimulateArgs) -> Result<(), UsageError> {
         let genome = parse_genome(line).map_err(at_line)?;
         legs.push(leg(&genome, args.model).map_err(at_line)?);
     }
+    // Chunks in parallel, each through the batch kernel (vector lanes); order is kept.
     let results: Vec<Evaluation> = legs
-        .par_iter()
-        .map(|leg| Evaluation::of(&leg.simulate(), args.enforce_slip))
+        .par_chunks(64)
+        .flat_map_iter(model::simulate_batch)
+        .map(|jump| Evaluation::of(&jump, args.enforce_slip))
         .collect();
     let stdout = std::io::stdout();
     let mut out = BufWriter::new(stdout.lock());

@@ -1,0 +1,141 @@
+//! `evojump simulate` as a user runs it: the real binary, its stdout, stderr and exit code.
+
+use std::io::Write;
+use std::process::{Command, Output, Stdio};
+
+fn simulate(args: &[&str], stdin: Option<&str>) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_evojump"))
+        .arg("simulate")
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the binary starts");
+    if let Some(input) = stdin {
+        child
+            .stdin
+            .take()
+            .expect("stdin is piped")
+            .write_all(input.as_bytes())
+            .expect("stdin takes the input");
+    }
+    child.wait_with_output().expect("the binary exits")
+}
+
+fn json(output: &Output) -> serde_json::Value {
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    serde_json::from_slice(&output.stdout).expect("stdout is one JSON object")
+}
+
+/// Exit code 2, nothing on stdout, one stderr line that contains `needle`.
+fn rejected(output: &Output, needle: &str) {
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "stderr: {stderr}");
+    assert!(
+        output.stdout.is_empty(),
+        "stdout: {}",
+        String::from_utf8_lossy(&output.stdout)
+    );
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
+    assert!(stderr.contains(needle), "{needle:?} not in: {stderr}");
+}
+
+#[test]
+fn a_preset_and_the_same_genome_give_the_published_jump() {
+    let preset = json(&simulate(&["--preset", "crouch"], None));
+    let genome = json(&simulate(
+        &[
+            "--genome",
+            r#"{"y_b0": 0.119, "i_h": [-7.5], "i_k": [12.0]}"#,
+        ],
+        None,
+    ));
+    assert_eq!(preset, genome);
+    let height = preset["height"].as_f64().unwrap();
+    assert!((height - 0.67109).abs() < 5e-4, "height {height}");
+    assert_eq!(preset["end_reason"], "liftoff");
+    for key in ["slip", "knee_stop", "thigh_max", "shank_min"] {
+        assert!(preset["penalties"][key].is_f64(), "penalties.{key}");
+    }
+    let stdin = json(&simulate(
+        &["--genome", "-"],
+        Some(r#"{"y_b0": 0.119, "i_h": [-7.5], "i_k": [12.0]}"#),
+    ));
+    assert_eq!(stdin, preset);
+}
+
+#[test]
+fn bad_genomes_exit_2_naming_the_field() {
+    let cases = [
+        (r#"{"y_b0": 0.12"#, "JSON"),
+        (r#"{"y_b0": 0.12, "foo": 1}"#, "field `foo`"),
+        (r#"{"i_h": [-7.5], "i_k": [12.0]}"#, "y_b0"),
+        (r#"{"y_b0": 0.12, "i_h": [-7.5, 1.0], "i_k": [12.0]}"#, "field `i_h`"),
+        (r#"{"y_b0": 1e999}"#, "field `y_b0`"),
+        (r#"{"y_b0": NaN}"#, "JSON"),
+        (r#"{"y_b0": 0.5}"#, "field `y_b0`"),
+        (r#"[1, 2]"#, "object"),
+    ];
+    for (genome, needle) in cases {
+        rejected(&simulate(&["--genome", genome], None), needle);
+    }
+}
+
+#[test]
+fn a_jsonl_batch_gives_one_line_per_genome_in_order_as_single_runs_do() {
+    // Mixed kinds (rigid and SEA hips, centred and offset feet, several profiles) so that the
+    // batch kernel groups and refills lanes; each line must equal its single run.
+    let mut lines = Vec::new();
+    for k in 0..24 {
+        let y_b0 = 0.11 + 0.005 * f64::from(k % 7);
+        let rho = k % 3 == 0;
+        let x_f0 = if k % 5 == 0 { 0.01 } else { 0.0 };
+        let knee = 6.0 + f64::from(k % 4) * 2.0;
+        lines.push(if rho {
+            format!(
+                r#"{{"y_b0": {y_b0}, "x_f0": {x_f0}, "rho": 1, "n_h": 77.6, "n_k": 77.5, "K_t": 54.5, "K_s": 54.7}}"#
+            )
+        } else {
+            format!(
+                r#"{{"y_b0": {y_b0}, "x_f0": {x_f0}, "i_h": [1.0, -7.5], "t_h": [0.1], "i_k": [{knee}, 12.0], "t_k": [0.1]}}"#
+            )
+        });
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("genomes.jsonl");
+    std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+    let output = simulate(&["--genomes", path.to_str().unwrap()], None);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let batch: Vec<serde_json::Value> = String::from_utf8(output.stdout)
+        .unwrap()
+        .lines()
+        .map(|line| serde_json::from_str(line).unwrap())
+        .collect();
+    assert_eq!(batch.len(), lines.len());
+    for (line, result) in lines.iter().zip(&batch) {
+        assert_eq!(
+            &json(&simulate(&["--genome", line], None)),
+            result,
+            "{line}"
+        );
+    }
+}
+
+#[test]
+fn a_bad_line_in_a_batch_names_its_line_and_prints_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("genomes.jsonl");
+    std::fs::write(&path, "{\"y_b0\": 0.12}\n{\"y_b0\": 0.12, \"bar\": 2}\n").unwrap();
+    let output = simulate(&["--genomes", path.to_str().unwrap()], None);
+    rejected(&output, "line 2");
+    rejected(&output, "bar");
+}
