@@ -1349,3 +1349,54 @@ async fn with_a_token_writes_need_the_bearer_token_and_reads_do_not() {
     assert_eq!(cancelled.status, StatusCode::OK, "{}", cancelled.text());
     assert_eq!(api.job_total().await, 1);
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn concurrent_best_requests_share_reads_and_never_answer_older_than_the_request() {
+    let api = Api::new(None).await;
+    let id = api.submit(&small_job(21)).await;
+    let uri = format!("/jobs/{id}/best");
+    // Many at once while queued: all answer, all the same.
+    let replies = futures_join(&api, &uri, 40).await;
+    assert!(
+        replies
+            .iter()
+            .all(|r| r["status"] == "queued" && r["best"].is_null())
+    );
+    // One trial written behind the API's back: the very next request sees it.
+    api.run_trials(1).await;
+    let after = api.get_json(&uri).await;
+    assert_eq!(after["status"], "running", "{after}");
+    assert_eq!(after["best"]["trial"], 0, "{after}");
+    let replies = futures_join(&api, &uri, 40).await;
+    assert!(
+        replies.iter().all(|r| *r == after),
+        "concurrent answers differ"
+    );
+    api.run_all().await;
+    let done = api.get_json(&uri).await;
+    assert_eq!(done["status"], "done", "{done}");
+}
+
+/// `count` concurrent GETs of `uri` on clones of the router.
+async fn futures_join(api: &Api, uri: &str, count: usize) -> Vec<Value> {
+    let tasks: Vec<_> = (0..count)
+        .map(|_| {
+            let router = api.router.clone();
+            let uri = uri.to_string();
+            tokio::spawn(async move {
+                let request = Request::builder().uri(&uri).body(Body::empty()).unwrap();
+                let response = router.oneshot(request).await.unwrap();
+                assert_eq!(response.status(), StatusCode::OK);
+                let body = axum::body::to_bytes(response.into_body(), usize::MAX)
+                    .await
+                    .unwrap();
+                serde_json::from_slice::<Value>(&body).unwrap()
+            })
+        })
+        .collect();
+    let mut out = Vec::with_capacity(count);
+    for task in tasks {
+        out.push(task.await.unwrap());
+    }
+    out
+}

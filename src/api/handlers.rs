@@ -44,7 +44,6 @@ async fn job_row(state: &AppState, id: &str) -> Result<JobRow, ApiError> {
         .job(id)
         .await?
         .ok_or_else(|| ApiError::NotFound(format!("no job with id {id}")))?;
-    state.observed_status(job.id, job.status);
     Ok(job)
 }
 
@@ -91,7 +90,6 @@ fn best_trial(trials: &[TrialRow]) -> Option<&TrialRow> {
 }
 
 fn job_view(state: &AppState, job: &JobRow, trials: &[TrialRow]) -> Result<JobView, ApiError> {
-    state.observed_status(job.id, job.status);
     let spec = state.spec(job)?;
     let base = format!("/jobs/{}", job.id);
     Ok(JobView {
@@ -298,10 +296,7 @@ pub async fn get_best(
     Path(id): Path<String>,
 ) -> Result<Json<BestView>, ApiError> {
     let job_id = parse_id(&id, "job")?;
-    if let Some(view) = state.cached_best_view(job_id) {
-        return Ok(Json(view));
-    }
-    let read = async {
+    let read = || async {
         let job = job_row(&state, &id).await?;
         let spec = state.spec(&job)?;
         let trials = state.store.trials(job.id).await?;
@@ -309,22 +304,13 @@ pub async fn get_best(
             Some(trial) => best_genome(&state, &spec, trial)?,
             None => None,
         };
-        Ok::<_, ApiError>(BestView {
+        Ok(BestView {
             job_id: job.id,
             status: job.status,
             best,
         })
     };
-    match read.await {
-        Ok(view) => {
-            state.cache_best_view(&view);
-            Ok(Json(view))
-        }
-        Err(error) => {
-            state.best_view_failed(job_id);
-            Err(error)
-        }
-    }
+    Ok(Json(state.best_view(job_id, read).await?))
 }
 
 /// The time series of the best jump.

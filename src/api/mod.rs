@@ -23,7 +23,7 @@ use tower_http::timeout::TimeoutLayer;
 use utoipa::OpenApi;
 
 use crate::problem::{JobRequest, JobSpec};
-use crate::store::{JobRow, JobStatus, Store};
+use crate::store::{JobRow, Store};
 use crate::worker::WorkerStats;
 use error::ApiError;
 
@@ -47,25 +47,23 @@ pub struct AppState {
     specs: Arc<Mutex<HashMap<i64, Arc<JobSpec>>>>,
     /// Simulated best genomes by (job, trial, generation found): immutable too.
     bests: Arc<Mutex<HashMap<BestKey, views::BestGenome>>>,
-    /// `GET /jobs/{id}/best` responses by job, with when they were read (see
-    /// [`AppState::cached_best_view`]).
-    best_views: Arc<Mutex<HashMap<i64, CachedBestView>>>,
+    /// Reads of `GET /jobs/{id}/best` by job, shared by concurrent requests (see
+    /// [`AppState::best_view`]).
+    best_reads: Arc<Mutex<HashMap<i64, BestReads>>>,
+    /// Wakes requests waiting for a `/best` read.
+    best_read_done: Arc<Notify>,
 }
 
-/// A `/best` response as read at `read`.
-#[derive(Debug)]
-struct CachedBestView {
-    read: Instant,
-    view: views::BestView,
-    /// Since when a request has been reading a fresh one.
-    refreshing: Option<Instant>,
+/// The `/best` reads of one job.
+#[derive(Debug, Default)]
+struct BestReads {
+    /// Reads started so far; the one in flight, if any, is number `started`.
+    started: u64,
+    /// A read is in flight.
+    reading: bool,
+    /// The latest successful read: its number and response.
+    latest: Option<(u64, views::BestView)>,
 }
-
-/// How long a running job's `/best` response is served again before it is read afresh.
-/// Polling clients cannot tell (a generation takes about a millisecond, and a poll's answer
-/// is at most this much older than the request); under load it turns a database read per
-/// request into one per interval.
-pub const BEST_VIEW_TTL: Duration = Duration::from_millis(20);
 
 /// (job, trial, generation that found the best).
 type BestKey = (i64, u32, u32);
@@ -84,63 +82,68 @@ impl AppState {
             started: Instant::now(),
             specs: Arc::default(),
             bests: Arc::default(),
-            best_views: Arc::default(),
+            best_reads: Arc::default(),
+            best_read_done: Arc::new(Notify::new()),
         }
     }
 
-    /// The `/best` response of job `id` to serve without reading the database: one read
-    /// less than [`BEST_VIEW_TTL`] ago, or at any age once the job had ended (an ended job's
-    /// best never changes), or — while another request is already reading a fresh one — the
-    /// last one read (so that an expiring entry costs one read, not one per waiting client).
-    /// `None` means: read it, and hand it to [`AppState::cache_best_view`].
-    pub(crate) fn cached_best_view(&self, id: i64) -> Option<views::BestView> {
-        let mut cache = self.best_views.lock().unwrap_or_else(|p| p.into_inner());
-        let entry = cache.get_mut(&id)?;
-        let fresh = entry.view.status.is_final() || entry.read.elapsed() < BEST_VIEW_TTL;
-        // A reader that has not answered within a second (dropped, or stuck) is given up on.
-        let being_read = entry
-            .refreshing
-            .is_some_and(|since| since.elapsed() < Duration::from_secs(1));
-        if fresh || being_read {
-            return Some(entry.view.clone());
-        }
-        entry.refreshing = Some(Instant::now());
-        None
-    }
-
-    pub(crate) fn cache_best_view(&self, view: &views::BestView) {
-        let mut cache = self.best_views.lock().unwrap_or_else(|p| p.into_inner());
-        if cache.len() >= BEST_CACHE_LIMIT {
-            cache.clear();
-        }
-        let entry = CachedBestView {
-            read: Instant::now(),
-            view: view.clone(),
-            refreshing: None,
-        };
-        cache.insert(view.job_id, entry);
-    }
-
-    /// A read of job `id`'s `/best` failed: let the next request try again.
-    pub(crate) fn best_view_failed(&self, id: i64) {
-        let mut cache = self.best_views.lock().unwrap_or_else(|p| p.into_inner());
-        if let Some(entry) = cache.get_mut(&id) {
-            entry.refreshing = None;
-        }
-    }
-
-    /// This process saw job `job` in `status`: once it has ended, a `/best` response cached
-    /// while it ran must not be served again (so a client that saw the end anywhere sees it
-    /// in `/best` too).
-    pub(crate) fn observed_status(&self, job: i64, status: JobStatus) {
-        if status.is_final() {
-            let mut cache = self.best_views.lock().unwrap_or_else(|p| p.into_inner());
-            if cache
-                .get(&job)
-                .is_some_and(|entry| !entry.view.status.is_final())
-            {
-                cache.remove(&job);
+    /// Job `id`'s `/best` response, from a read of the database that started after this call
+    /// did — so it is never older than the request — but shared: requests that arrive while a
+    /// read is in flight wait for the next one and all take its result, so 50 pollers cost
+    /// one read at a time, not 50. An ended job's response is kept: it never changes.
+    pub(crate) async fn best_view<F, Fut>(
+        &self,
+        id: i64,
+        read: F,
+    ) -> Result<views::BestView, ApiError>
+    where
+        F: Fn() -> Fut,
+        Fut: std::future::Future<Output = Result<views::BestView, ApiError>>,
+    {
+        let mut needed = None;
+        loop {
+            let notified = self.best_read_done.notified();
+            tokio::pin!(notified);
+            let number = {
+                let mut reads = self.best_reads.lock().unwrap_or_else(|p| p.into_inner());
+                if reads.len() >= BEST_CACHE_LIMIT && !reads.contains_key(&id) {
+                    reads.retain(|_, r| r.reading);
+                }
+                let job = reads.entry(id).or_default();
+                // The first read to start after this call.
+                let needed = *needed.get_or_insert(job.started + 1);
+                if let Some((number, view)) = &job.latest
+                    && (*number >= needed || view.status.is_final())
+                {
+                    return Ok(view.clone());
+                }
+                if job.reading {
+                    // Register before unlocking, so the end of the read cannot be missed.
+                    notified.as_mut().enable();
+                    None
+                } else {
+                    job.reading = true;
+                    job.started += 1;
+                    Some(job.started)
+                }
+            };
+            let Some(number) = number else {
+                notified.await;
+                continue;
+            };
+            // This request reads; the guard hands the turn on even if it is dropped midway.
+            let mut turn = ReadTurn {
+                state: self,
+                id,
+                number,
+                view: None,
+            };
+            let result = read().await;
+            if let Ok(view) = &result {
+                turn.view = Some(view.clone());
             }
+            drop(turn);
+            return result;
         }
     }
 
@@ -183,6 +186,33 @@ impl AppState {
         })?);
         cache.insert(job.id, spec.clone());
         Ok(spec)
+    }
+}
+
+/// The turn of the request reading a job's `/best`: when it ends (done, failed or dropped),
+/// it records the result, if any, and wakes the waiting requests.
+struct ReadTurn<'a> {
+    state: &'a AppState,
+    id: i64,
+    number: u64,
+    view: Option<views::BestView>,
+}
+
+impl Drop for ReadTurn<'_> {
+    fn drop(&mut self) {
+        {
+            let mut reads = self
+                .state
+                .best_reads
+                .lock()
+                .unwrap_or_else(|p| p.into_inner());
+            let job = reads.entry(self.id).or_default();
+            job.reading = false;
+            if let Some(view) = self.view.take() {
+                job.latest = Some((self.number, view));
+            }
+        }
+        self.state.best_read_done.notify_waiters();
     }
 }
 

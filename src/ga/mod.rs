@@ -12,6 +12,7 @@
 //! serialised after a generation resumes bit-identically.
 
 mod operators;
+mod packed;
 mod settings;
 
 use std::collections::HashMap;
@@ -161,7 +162,8 @@ pub struct Best {
 pub struct TrialState {
     /// The generation `population` is (the next to be evaluated).
     pub generation: u32,
-    /// The population W(k).
+    /// The population W(k) (serialised packed: see `packed.rs`).
+    #[serde(with = "packed")]
     pub population: Vec<Individual>,
     /// The trial's random stream, positioned after the last generation's draws.
     pub rng: ChaCha8Rng,

@@ -10,7 +10,7 @@ use async_trait::async_trait;
 use sqlx::sqlite::{
     SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteRow, SqliteSynchronous,
 };
-use sqlx::{QueryBuilder, Row, SqlitePool};
+use sqlx::{Connection, QueryBuilder, Row, SqliteConnection, SqlitePool};
 
 use super::{
     CancelOutcome, Claim, GenerationRow, GenerationWrite, JobRow, JobStatus, NewJob, Store,
@@ -26,8 +26,10 @@ pub struct SqliteStore {
     /// SQLite has one writer at a time. Writers of this process queue here, in order,
     /// instead of in SQLite's busy handler, which sleeps with back-off (milliseconds each
     /// time) and left the in-process workers idle. Other processes still meet the busy
-    /// timeout.
-    write_lock: Arc<tokio::sync::Mutex<()>>,
+    /// timeout. The lock holds the connection that generation writes use: always the same
+    /// one, so its page cache stays warm (a pooled connection's is reset whenever another
+    /// connection has written).
+    write_lock: Arc<tokio::sync::Mutex<SqliteConnection>>,
 }
 
 const JOB_COLUMNS: &str = "id, name, summary, spec, seed, trials, generations, population, \
@@ -44,7 +46,7 @@ super::row_decoders!(SqliteRow);
 
 /// Copy the write-ahead log into the database file every 200 ms, off the writers' path.
 /// PASSIVE never blocks readers or writers; it stops when the pool is closed.
-async fn checkpoint_wal(pool: SqlitePool, write_lock: Arc<tokio::sync::Mutex<()>>) {
+async fn checkpoint_wal(pool: SqlitePool, write_lock: Arc<tokio::sync::Mutex<SqliteConnection>>) {
     let mut ticker = tokio::time::interval(Duration::from_millis(200));
     while !pool.is_closed() {
         ticker.tick().await;
@@ -67,16 +69,16 @@ const WAL_TRUNCATE_FRAMES: i64 = 4096;
 /// the WAL to empty.
 async fn checkpoint_once(
     pool: &SqlitePool,
-    write_lock: &tokio::sync::Mutex<()>,
+    write_lock: &tokio::sync::Mutex<SqliteConnection>,
 ) -> Result<(), sqlx::Error> {
     let row = sqlx::query("PRAGMA wal_checkpoint(PASSIVE)")
         .fetch_one(pool)
         .await?;
     let frames: i64 = row.try_get(1)?;
     if frames > WAL_TRUNCATE_FRAMES {
-        let _writer = write_lock.lock().await;
+        let mut writer = write_lock.lock().await;
         sqlx::query("PRAGMA wal_checkpoint(TRUNCATE)")
-            .execute(pool)
+            .execute(&mut *writer)
             .await?;
     }
     Ok(())
@@ -97,10 +99,11 @@ impl SqliteStore {
         let pool = SqlitePoolOptions::new()
             .max_connections(8)
             .acquire_timeout(Duration::from_secs(30))
-            .connect_with(options)
+            .connect_with(options.clone())
             .await?;
         sqlx::migrate!("./migrations/sqlite").run(&pool).await?;
-        let write_lock = Arc::default();
+        let writer = SqliteConnection::connect_with(&options).await?;
+        let write_lock = Arc::new(tokio::sync::Mutex::new(writer));
         tokio::spawn(checkpoint_wal(pool.clone(), Arc::clone(&write_lock)));
         Ok(SqliteStore { pool, write_lock })
     }
@@ -198,16 +201,15 @@ const GENERATION_BATCH: &str = "BEGIN IMMEDIATE; \
 
 impl SqliteStore {
     /// `write_generation` without recorded evaluations, in one round trip
-    /// ([`GENERATION_BATCH`]). The caller holds the writer lock.
+    /// ([`GENERATION_BATCH`]), on the writer connection (the caller holds its lock).
     async fn write_generation_batch(
-        &self,
+        conn: &mut SqliteConnection,
         claim: &Claim,
         write: &GenerationWrite<'_>,
         lease: Duration,
         now: i64,
     ) -> Result<WriteOutcome, StoreError> {
         let record = write.record;
-        let mut conn = self.pool.acquire().await?;
         let result = sqlx::query(GENERATION_BATCH)
             .bind(claim.job_id)
             .bind(i64::from(claim.trial))
@@ -241,7 +243,7 @@ impl SqliteStore {
             Ok(0) => {
                 // Fenced off; nothing was written. Say why: a live lease whose
                 // generation count moved on has been lost all the same.
-                match Self::fence(&mut conn, claim).await? {
+                match Self::fence(conn, claim).await? {
                     WriteOutcome::Written => Ok(WriteOutcome::LeaseLost),
                     outcome => Ok(outcome),
                 }
@@ -473,9 +475,9 @@ impl Store for SqliteStore {
     ) -> Result<WriteOutcome, StoreError> {
         let record = write.record;
         let now = now_ms();
-        let _writer = self.write_lock.lock().await;
+        let mut writer = self.write_lock.lock().await;
         if write.evaluations.is_none() {
-            return self.write_generation_batch(claim, write, lease, now).await;
+            return Self::write_generation_batch(&mut writer, claim, write, lease, now).await;
         }
         let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
         let fence = Self::fence(&mut tx, claim).await?;

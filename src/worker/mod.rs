@@ -313,99 +313,122 @@ impl TrialRun {
     /// The generation loop of one claim, on a blocking thread; returns how it ended and the
     /// generations written.
     ///
-    /// Pipelined: generation k + 1 is computed while generation k is being written, so the
-    /// core never waits for the database. At most one write is in flight, and nothing of
-    /// k + 1 is written before k is known to be; if k's write is refused, k + 1 is dropped.
+    /// Pipelined: this thread computes generations and queues their writes; a writer task
+    /// writes them in order, each only once the one before it was written, and stops at
+    /// the first refusal (lease lost, job cancelled) or error, dropping what is queued after
+    /// it. Up to [`WRITE_QUEUE`] computed generations wait, so the core only waits for the
+    /// database when it is that far ahead. Nothing is lost by dropping them: they were never
+    /// written, and a resume recomputes them from the last checkpoint, bit for bit.
     fn generations(self, mut state: TrialState) -> Result<(TrialEnd, u32), WorkerError> {
         lower_thread_priority();
         let _running = RunningTrial::start(&self.stats);
-        let mut in_flight: Option<(
-            tokio::task::JoinHandle<Result<WriteOutcome, StoreError>>,
-            u64,
-        )> = None;
-        let mut written = state.generation;
+        let first = state.generation;
+        let (queue, pending) = tokio::sync::mpsc::channel(WRITE_QUEUE);
+        let stopped = Arc::new(AtomicBool::new(false));
+        let writer = self.runtime.spawn(write_queue(
+            self.store.clone(),
+            self.claim.clone(),
+            self.lease,
+            self.stats.clone(),
+            pending,
+            stopped.clone(),
+        ));
         // Where the thread's time goes, for the trial's closing log line.
         let (mut computing, mut waiting) = (Duration::ZERO, Duration::ZERO);
-        let log_times = |computing: Duration, waiting: Duration| {
-            tracing::debug!(
-                compute_ms = computing.as_millis() as u64,
-                wait_ms = waiting.as_millis() as u64,
-                "trial run: time computing and waiting for writes"
-            );
-        };
-        loop {
-            let stop = if state.is_finished(self.job.ga.settings()) {
-                Some(None)
+        let end = loop {
+            if state.is_finished(self.job.ga.settings()) {
+                break None;
             } else if *self.shutdown.borrow() {
-                Some(Some(TrialEnd::Released))
+                break Some(TrialEnd::Released);
             } else if self.lost.load(Ordering::Relaxed) {
-                Some(Some(TrialEnd::LeaseLost))
-            } else {
-                None
-            };
-            // Compute the next generation (unless stopping) while the previous one is written.
-            let next_write = match stop {
-                Some(_) => None,
-                None => {
-                    let before = state.evaluations;
-                    let started = std::time::Instant::now();
-                    let ga = if self.stats.spread_population() {
-                        &self.job.ga
-                    } else {
-                        &self.job.sequential
-                    };
-                    let computed = compute(&self.job.spec, ga, state)?;
-                    computing += started.elapsed();
-                    state = computed.state;
-                    Some((computed.write, state.evaluations - before))
-                }
-            };
-            if let Some((write, evaluations)) = in_flight.take() {
-                let started = std::time::Instant::now();
-                let outcome = self
-                    .runtime
-                    .block_on(write)
-                    .map_err(|e| WorkerError::Task(e.to_string()))??;
-                waiting += started.elapsed();
-                match outcome {
-                    WriteOutcome::Written => {
-                        written += 1;
-                        self.stats.generations.fetch_add(1, Ordering::Relaxed);
-                        self.stats
-                            .evaluations
-                            .fetch_add(evaluations, Ordering::Relaxed);
-                    }
-                    WriteOutcome::LeaseLost => return Ok((TrialEnd::LeaseLost, written)),
-                    WriteOutcome::Cancelled => return Ok((TrialEnd::Cancelled, written)),
-                }
+                break Some(TrialEnd::LeaseLost);
+            } else if stopped.load(Ordering::Relaxed) {
+                // The writer stopped; its outcome says why.
+                break Some(TrialEnd::LeaseLost);
             }
-            match (stop, next_write) {
-                (Some(None), _) => {
-                    log_times(computing, waiting);
-                    let end = match self
-                        .runtime
-                        .block_on(self.store.complete_trial(&self.claim))?
-                    {
-                        WriteOutcome::Written => TrialEnd::Completed,
-                        WriteOutcome::LeaseLost => TrialEnd::LeaseLost,
-                        WriteOutcome::Cancelled => TrialEnd::Cancelled,
-                    };
-                    return Ok((end, written));
-                }
-                (Some(Some(end)), _) => return Ok((end, written)),
-                (None, Some((write, evaluations))) => {
-                    let (store, claim, lease) =
-                        (self.store.clone(), self.claim.clone(), self.lease);
-                    in_flight = Some((
-                        self.runtime
-                            .spawn(async move { write.persist(&store, &claim, lease).await }),
-                        evaluations,
-                    ));
-                }
-                (None, None) => unreachable!("a generation is computed unless stopping"),
+            let before = state.evaluations;
+            let started = std::time::Instant::now();
+            let ga = if self.stats.spread_population() {
+                &self.job.ga
+            } else {
+                &self.job.sequential
+            };
+            let computed = compute(&self.job.spec, ga, state)?;
+            state = computed.state;
+            let queued = std::time::Instant::now();
+            computing += queued - started;
+            let sent = queue.blocking_send((computed.write, state.evaluations - before));
+            waiting += queued.elapsed();
+            if sent.is_err() {
+                break Some(TrialEnd::LeaseLost);
+            }
+        };
+        // Let the writer finish what is queued, and hear how it ended.
+        drop(queue);
+        let drained = std::time::Instant::now();
+        let (refused, written) = self
+            .runtime
+            .block_on(writer)
+            .map_err(|e| WorkerError::Task(e.to_string()))??;
+        tracing::debug!(
+            compute_ms = computing.as_millis() as u64,
+            queue_full_ms = waiting.as_millis() as u64,
+            drain_ms = drained.elapsed().as_millis() as u64,
+            "trial run: time computing, waiting for queue space, and draining"
+        );
+        let written = first + written;
+        match (refused, end) {
+            (Some(WriteOutcome::Cancelled), _) => Ok((TrialEnd::Cancelled, written)),
+            (Some(_), _) => Ok((TrialEnd::LeaseLost, written)),
+            (None, Some(end)) => Ok((end, written)),
+            (None, None) => {
+                let end = match self
+                    .runtime
+                    .block_on(self.store.complete_trial(&self.claim))?
+                {
+                    WriteOutcome::Written => TrialEnd::Completed,
+                    WriteOutcome::LeaseLost => TrialEnd::LeaseLost,
+                    WriteOutcome::Cancelled => TrialEnd::Cancelled,
+                };
+                Ok((end, written))
             }
         }
     }
+}
+
+/// Computed generations that may wait for their write (see [`TrialRun::generations`]).
+const WRITE_QUEUE: usize = 4;
+
+/// The writer of one trial run: writes the queued generations in order and returns the first
+/// refusal (or none) with the number written. Sets `stopped` when it stops early.
+async fn write_queue(
+    store: Arc<dyn Store>,
+    claim: Claim,
+    lease: Duration,
+    stats: Arc<WorkerStats>,
+    mut pending: tokio::sync::mpsc::Receiver<(PendingWrite, u64)>,
+    stopped: Arc<AtomicBool>,
+) -> Result<(Option<WriteOutcome>, u32), StoreError> {
+    let mut written = 0;
+    while let Some((write, evaluations)) = pending.recv().await {
+        let outcome = write.persist(&store, &claim, lease).await;
+        match outcome {
+            Ok(WriteOutcome::Written) => {
+                written += 1;
+                stats.generations.fetch_add(1, Ordering::Relaxed);
+                stats.evaluations.fetch_add(evaluations, Ordering::Relaxed);
+            }
+            Ok(refused) => {
+                stopped.store(true, Ordering::Relaxed);
+                return Ok((Some(refused), written));
+            }
+            Err(error) => {
+                stopped.store(true, Ordering::Relaxed);
+                return Err(error);
+            }
+        }
+    }
+    Ok((None, written))
 }
 
 /// One computed generation: the state after it, and what must be written for it.

@@ -1,0 +1,147 @@
+//! The population inside a serialised [`TrialState`](super::TrialState): every genome and
+//! fitness as the little-endian bytes of its `f64`s, in base64. Exact like the decimal form
+//! (bits are bits), but it takes a fraction of the time to write and 40 % fewer bytes — and
+//! a checkpoint is written every generation. Reading accepts the plain form too (a list of
+//! `{"genome", "fitness"}`), which older checkpoints and irregular populations use.
+
+use base64::Engine as _;
+use base64::engine::general_purpose::STANDARD;
+use serde::de::Error as _;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+use super::Individual;
+
+/// `individuals` records of `genes` genome values and one fitness (NaN: not yet known).
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Packed {
+    genes: usize,
+    individuals: usize,
+    data: String,
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum AnyForm {
+    Packed(Packed),
+    Plain(Vec<Individual>),
+}
+
+pub(super) fn serialize<S: Serializer>(
+    population: &[Individual],
+    serializer: S,
+) -> Result<S::Ok, S::Error> {
+    let genes = population.first().map_or(0, |i| i.genome.len());
+    // NaN stands for "unknown", so a NaN fitness (the GA never keeps one) or genomes of
+    // different lengths take the plain form.
+    let regular = population
+        .iter()
+        .all(|i| i.genome.len() == genes && !i.fitness.is_some_and(f64::is_nan));
+    if !regular {
+        return population.serialize(serializer);
+    }
+    let mut bytes = Vec::with_capacity(population.len() * (genes + 1) * 8);
+    for individual in population {
+        for value in &individual.genome {
+            bytes.extend_from_slice(&value.to_le_bytes());
+        }
+        bytes.extend_from_slice(&individual.fitness.unwrap_or(f64::NAN).to_le_bytes());
+    }
+    Packed {
+        genes,
+        individuals: population.len(),
+        data: STANDARD.encode(bytes),
+    }
+    .serialize(serializer)
+}
+
+pub(super) fn deserialize<'de, D: Deserializer<'de>>(
+    deserializer: D,
+) -> Result<Vec<Individual>, D::Error> {
+    let packed = match AnyForm::deserialize(deserializer)? {
+        AnyForm::Plain(population) => return Ok(population),
+        AnyForm::Packed(packed) => packed,
+    };
+    let bytes = STANDARD
+        .decode(packed.data.as_bytes())
+        .map_err(|e| D::Error::custom(format!("population data is not base64: {e}")))?;
+    let record = (packed.genes + 1) * 8;
+    if packed.individuals.checked_mul(record) != Some(bytes.len()) {
+        return Err(D::Error::custom(format!(
+            "population data holds {} bytes, not {} individuals of {} genes",
+            bytes.len(),
+            packed.individuals,
+            packed.genes
+        )));
+    }
+    let value = |chunk: &[u8]| {
+        let mut word = [0; 8];
+        word.copy_from_slice(chunk);
+        f64::from_le_bytes(word)
+    };
+    Ok(bytes
+        .chunks_exact(record)
+        .map(|chunk| {
+            let mut values: Vec<f64> = chunk.chunks_exact(8).map(value).collect();
+            let fitness = values.pop().filter(|f| !f.is_nan());
+            Individual {
+                genome: values,
+                fitness,
+            }
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::Individual;
+
+    #[derive(serde::Serialize, serde::Deserialize, PartialEq, Debug)]
+    struct Holder {
+        #[serde(with = "super")]
+        population: Vec<Individual>,
+    }
+
+    fn population() -> Vec<Individual> {
+        vec![
+            Individual {
+                genome: vec![0.1, -0.0, f64::MAX, 5e-324],
+                fitness: Some(f64::NEG_INFINITY),
+            },
+            Individual {
+                genome: vec![1.0 / 3.0, 2.0, 3.0, 4.0],
+                fitness: None,
+            },
+        ]
+    }
+
+    #[test]
+    fn packed_round_trip_is_bit_exact_and_reads_the_plain_form() {
+        let holder = Holder {
+            population: population(),
+        };
+        let json = serde_json::to_string(&holder).unwrap();
+        assert!(json.contains("\"data\""), "{json}");
+        let back: Holder = serde_json::from_str(&json).unwrap();
+        let bits = |h: &Holder| -> Vec<Vec<u64>> {
+            h.population
+                .iter()
+                .map(|i| i.genome.iter().map(|g| g.to_bits()).collect())
+                .collect()
+        };
+        assert_eq!(bits(&back), bits(&holder));
+        assert_eq!(back, holder);
+        // The plain form of older checkpoints still reads.
+        let plain = r#"{"population":[{"genome":[0.5,1.5],"fitness":0.25},{"genome":[1.0,2.0],"fitness":null}]}"#;
+        let old: Holder = serde_json::from_str(plain).unwrap();
+        assert_eq!(old.population[0].fitness, Some(0.25));
+        assert_eq!(old.population[1].fitness, None);
+        // Damaged data is an error, not a panic.
+        for bad in [
+            r#"{"population":{"genes":2,"individuals":3,"data":"AAAA"}}"#,
+            r#"{"population":{"genes":2,"individuals":1,"data":"!!"}}"#,
+        ] {
+            assert!(serde_json::from_str::<Holder>(bad).is_err(), "{bad}");
+        }
+    }
+}
