@@ -47,7 +47,7 @@ super::row_decoders!(SqliteRow);
 /// Copy the write-ahead log into the database file every 200 ms, off the writers' path.
 /// PASSIVE never blocks readers or writers; it stops when the pool is closed.
 async fn checkpoint_wal(pool: SqlitePool, write_lock: Arc<tokio::sync::Mutex<SqliteConnection>>) {
-    let mut ticker = tokio::time::interval(Duration::from_millis(200));
+    let mut ticker = tokio::time::interval(Duration::from_millis(500));
     while !pool.is_closed() {
         ticker.tick().await;
         if let Err(error) = checkpoint_once(&pool, &write_lock).await {
@@ -60,7 +60,7 @@ async fn checkpoint_wal(pool: SqlitePool, write_lock: Arc<tokio::sync::Mutex<Sql
 }
 
 /// WAL frames (4 KiB pages) past which the checkpointer truncates the WAL.
-const WAL_TRUNCATE_FRAMES: i64 = 4096;
+const WAL_TRUNCATE_FRAMES: i64 = 16_384;
 
 /// One checkpoint: PASSIVE (never blocks anyone); and when the WAL has grown past
 /// [`WAL_TRUNCATE_FRAMES`] — under a steady stream of writes a PASSIVE checkpoint never
@@ -77,9 +77,15 @@ async fn checkpoint_once(
     let frames: i64 = row.try_get(1)?;
     if frames > WAL_TRUNCATE_FRAMES {
         let mut writer = write_lock.lock().await;
+        let started = std::time::Instant::now();
         sqlx::query("PRAGMA wal_checkpoint(TRUNCATE)")
             .execute(&mut *writer)
             .await?;
+        tracing::debug!(
+            frames,
+            micros = started.elapsed().as_micros() as u64,
+            "WAL truncated"
+        );
     }
     Ok(())
 }

@@ -397,7 +397,7 @@ impl TrialRun {
 }
 
 /// Computed generations that may wait for their write (see [`TrialRun::generations`]).
-const WRITE_QUEUE: usize = 4;
+const WRITE_QUEUE: usize = 32;
 
 /// The writer of one trial run: writes the queued generations in order and returns the first
 /// refusal (or none) with the number written. Sets `stopped` when it stops early.
