@@ -396,8 +396,11 @@ impl TrialRun {
     }
 }
 
-/// Computed generations that may wait for their write (see [`TrialRun::generations`]).
-const WRITE_QUEUE: usize = 32;
+/// Computed generations that may wait for their write (see [`TrialRun::generations`]). Small
+/// on purpose: a worker killed mid-trial loses the work of at most this many generations plus
+/// the one it is computing (design §8: "at most the generation in flight"); a deeper queue
+/// (32) measured no faster.
+const WRITE_QUEUE: usize = 2;
 
 /// The writer of one trial run: writes the queued generations in order and returns the first
 /// refusal (or none) with the number written. Sets `stopped` when it stops early.
