@@ -335,6 +335,7 @@ impl TrialRun {
         ));
         // Where the thread's time goes, for the trial's closing log line.
         let (mut computing, mut waiting) = (Duration::ZERO, Duration::ZERO);
+        let mut spread = 0u32;
         let end = loop {
             if state.is_finished(self.job.ga.settings()) {
                 break None;
@@ -349,6 +350,7 @@ impl TrialRun {
             let before = state.evaluations;
             let started = std::time::Instant::now();
             let ga = if self.stats.spread_population() {
+                spread += 1;
                 &self.job.ga
             } else {
                 &self.job.sequential
@@ -374,6 +376,7 @@ impl TrialRun {
             compute_ms = computing.as_millis() as u64,
             queue_full_ms = waiting.as_millis() as u64,
             drain_ms = drained.elapsed().as_millis() as u64,
+            spread_generations = spread,
             "trial run: time computing, waiting for queue space, and draining"
         );
         let written = first + written;
