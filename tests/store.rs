@@ -365,3 +365,65 @@ async fn cancelling_stops_writes_and_releasing_makes_a_trial_claimable_again() {
         );
     }
 }
+
+#[tokio::test]
+async fn recorded_evaluations_are_written_with_their_generation_or_not_at_all() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("evaluations.db");
+    let store = evojump::store::open(&format!("sqlite://{}", path.display()))
+        .await
+        .expect("open SQLite");
+    store.create_job(&job(1)).await.expect("create");
+    let claim = store
+        .claim_trial("a", LONG)
+        .await
+        .unwrap()
+        .expect("a trial");
+    let evaluated: Vec<(Vec<f64>, f64)> = (0..1500)
+        .map(|i| (vec![f64::from(i), -0.5], f64::from(i) / 1500.0))
+        .collect();
+    let write_with = |generation: u32| {
+        let record = record(generation);
+        let evaluated = evaluated.clone();
+        let store = store.clone();
+        let claim = claim.clone();
+        async move {
+            let write = GenerationWrite {
+                record: &record,
+                checkpoint_json: "{}".into(),
+                best: None,
+                evaluations: Some(&evaluated),
+            };
+            store
+                .write_generation(&claim, &write, LONG)
+                .await
+                .expect("write")
+        }
+    };
+    assert_eq!(write_with(0).await, WriteOutcome::Written);
+    // Generation 0 again is fenced off: its evaluations are not written twice.
+    assert_eq!(write_with(0).await, WriteOutcome::LeaseLost);
+    assert_eq!(write_with(1).await, WriteOutcome::Written);
+    let generations = store
+        .generations(claim.job_id, Some(claim.trial), None)
+        .await
+        .unwrap();
+    assert_eq!(generations.len(), 2);
+
+    let pool = sqlx::SqlitePool::connect(&format!("sqlite://{}", path.display()))
+        .await
+        .expect("read the file");
+    let counts: Vec<(i64, i64, f64)> = sqlx::query_as(
+        "SELECT generation, COUNT(*), SUM(fitness) FROM evaluations GROUP BY generation ORDER BY generation",
+    )
+    .fetch_all(&pool)
+    .await
+    .expect("count");
+    let sum: f64 = evaluated.iter().map(|(_, f)| f).sum();
+    assert_eq!(counts.len(), 2, "{counts:?}");
+    for (generation, (g, count, total)) in counts.into_iter().enumerate() {
+        assert_eq!(g, generation as i64);
+        assert_eq!(count, 1500);
+        assert!((total - sum).abs() < 1e-9, "{total} vs {sum}");
+    }
+}

@@ -187,28 +187,37 @@ impl SqliteStore {
 /// a statement skips as a positional parameter and stops binding once those run past the
 /// argument count, so the order matters: the checkpoint insert comes last and uses ?1–?4
 /// without a gap.
-const GENERATION_BATCH: &str = "BEGIN IMMEDIATE; \
-    UPDATE trials SET generations_done = ?3 + 1, evaluations = ?6, lease_expires_at = ?7, \
-      best_fitness = COALESCE(?8, best_fitness), best_genome = COALESCE(?9, best_genome), \
-      best_generation = COALESCE(?10, best_generation) \
-      WHERE job_id = ?1 AND trial = ?2 AND attempt = ?5 AND generations_done = ?3 \
-      AND status = 'running' \
-      AND (SELECT status FROM jobs WHERE id = ?1) NOT IN ('cancelled', 'failed'); \
-    INSERT INTO generations (job_id, trial, generation, best_fitness, mean_fitness, \
-      worst_fitness, diversity, mode, p_c, p_m, sigma, best_genome, evaluations, created_at) \
-      SELECT ?1, ?2, ?3, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?6, ?20 \
-      WHERE changes() = 1; \
-    INSERT INTO checkpoints (job_id, trial, generation, state) \
-      SELECT ?1, ?2, ?3 + 1, ?4 WHERE changes() = 1 \
-      ON CONFLICT (job_id, trial) DO UPDATE SET generation = excluded.generation, \
-      state = excluded.state; \
-    SELECT changes(); \
-    COMMIT;";
+macro_rules! generation_statements {
+    () => {
+        "UPDATE trials SET generations_done = ?3 + 1, evaluations = ?6, lease_expires_at = ?7, \
+          best_fitness = COALESCE(?8, best_fitness), best_genome = COALESCE(?9, best_genome), \
+          best_generation = COALESCE(?10, best_generation) \
+          WHERE job_id = ?1 AND trial = ?2 AND attempt = ?5 AND generations_done = ?3 \
+          AND status = 'running' \
+          AND (SELECT status FROM jobs WHERE id = ?1) NOT IN ('cancelled', 'failed'); \
+        INSERT INTO generations (job_id, trial, generation, best_fitness, mean_fitness, \
+          worst_fitness, diversity, mode, p_c, p_m, sigma, best_genome, evaluations, created_at) \
+          SELECT ?1, ?2, ?3, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?6, ?20 \
+          WHERE changes() = 1; \
+        INSERT INTO checkpoints (job_id, trial, generation, state) \
+          SELECT ?1, ?2, ?3 + 1, ?4 WHERE changes() = 1 \
+          ON CONFLICT (job_id, trial) DO UPDATE SET generation = excluded.generation, \
+          state = excluded.state; \
+        SELECT changes();"
+    };
+}
+
+/// The generation's transaction, committed: the usual case.
+const GENERATION_BATCH: &str = concat!("BEGIN IMMEDIATE; ", generation_statements!(), " COMMIT;");
+
+/// The same, left open for the evaluations the job records.
+const GENERATION_OPEN: &str = concat!("BEGIN IMMEDIATE; ", generation_statements!());
 
 impl SqliteStore {
-    /// `write_generation` without recorded evaluations, in one round trip
-    /// ([`GENERATION_BATCH`]), on the writer connection (the caller holds its lock).
-    async fn write_generation_batch(
+    /// One generation's write on the writer connection (the caller holds its lock): one
+    /// round trip ([`GENERATION_BATCH`]), or, when the job records evaluations, the same
+    /// statements in an open transaction ([`GENERATION_OPEN`]), the evaluations, and COMMIT.
+    async fn write_generation_on(
         conn: &mut SqliteConnection,
         claim: &Claim,
         write: &GenerationWrite<'_>,
@@ -216,7 +225,11 @@ impl SqliteStore {
         now: i64,
     ) -> Result<WriteOutcome, StoreError> {
         let record = write.record;
-        let result = sqlx::query(GENERATION_BATCH)
+        let sql = match write.evaluations {
+            None => GENERATION_BATCH,
+            Some(_) => GENERATION_OPEN,
+        };
+        let result = sqlx::query(sql)
             .bind(claim.job_id)
             .bind(i64::from(claim.trial))
             .bind(i64::from(record.generation))
@@ -237,13 +250,23 @@ impl SqliteStore {
             .bind(record.sigma)
             .bind(genome_json(&record.best_genome))
             .bind(now)
-            // fetch_all, not fetch_one: every statement up to COMMIT must run.
+            // fetch_all, not fetch_one: every statement must run.
             .fetch_all(&mut *conn)
             .await
             .and_then(|rows| match rows.as_slice() {
                 [row] => row.try_get::<i64, _>(0),
                 _ => Ok(-1),
             });
+        let result = match (result, write.evaluations) {
+            (Ok(1), Some(evaluations)) => {
+                match Self::insert_evaluations(conn, claim, record.generation, evaluations).await {
+                    Ok(()) => sqlx::query("COMMIT").execute(&mut *conn).await.map(|_| 1),
+                    Err(error) => Err(error),
+                }
+            }
+            (Ok(0), Some(_)) => sqlx::query("ROLLBACK").execute(&mut *conn).await.map(|_| 0),
+            (result, _) => result,
+        };
         match result {
             Ok(1) => Ok(WriteOutcome::Written),
             Ok(0) => {
@@ -264,6 +287,34 @@ impl SqliteStore {
                 Err(error.into())
             }
         }
+    }
+
+    /// The evaluated individuals of one generation, inside the caller's transaction.
+    async fn insert_evaluations(
+        conn: &mut SqliteConnection,
+        claim: &Claim,
+        generation: u32,
+        evaluations: &[(Vec<f64>, f64)],
+    ) -> Result<(), sqlx::Error> {
+        // 6 binds per row; stay well under SQLite's bind limit.
+        for (chunk_index, chunk) in evaluations.chunks(1000).enumerate() {
+            let mut insert = QueryBuilder::new(
+                "INSERT INTO evaluations (job_id, trial, generation, individual, genome, fitness) ",
+            );
+            insert.push_values(
+                chunk.iter().enumerate(),
+                |mut row, (i, (genome, fitness))| {
+                    row.push_bind(claim.job_id)
+                        .push_bind(i64::from(claim.trial))
+                        .push_bind(i64::from(generation))
+                        .push_bind((chunk_index * 1000 + i) as i64)
+                        .push_bind(genome_json(genome))
+                        .push_bind(*fitness);
+                },
+            );
+            insert.build().execute(&mut *conn).await?;
+        }
+        Ok(())
     }
 }
 
@@ -479,94 +530,9 @@ impl Store for SqliteStore {
         write: &GenerationWrite<'_>,
         lease: Duration,
     ) -> Result<WriteOutcome, StoreError> {
-        let record = write.record;
         let now = now_ms();
         let mut writer = self.write_lock.lock().await;
-        if write.evaluations.is_none() {
-            return Self::write_generation_batch(&mut writer, claim, write, lease, now).await;
-        }
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let fence = Self::fence(&mut tx, claim).await?;
-        if fence != WriteOutcome::Written {
-            tx.rollback().await?;
-            return Ok(fence);
-        }
-        // Only the next generation may be written: no gaps, no duplicates.
-        let progressed = sqlx::query(
-            "UPDATE trials SET generations_done = ?4 + 1, evaluations = ?5, lease_expires_at = ?6, \
-             best_fitness = COALESCE(?7, best_fitness), best_genome = COALESCE(?8, best_genome), \
-             best_generation = COALESCE(?9, best_generation) \
-             WHERE job_id = ?1 AND trial = ?2 AND attempt = ?3 AND generations_done = ?4",
-        )
-        .bind(claim.job_id)
-        .bind(i64::from(claim.trial))
-        .bind(i64::from(claim.attempt))
-        .bind(i64::from(record.generation))
-        .bind(record.evaluations as i64)
-        .bind(now + lease_ms(lease))
-        .bind(write.best.map(|b| b.0))
-        .bind(write.best.map(|b| genome_json(b.1)))
-        .bind(write.best.map(|b| i64::from(b.2)))
-        .execute(&mut *tx)
-        .await?;
-        if progressed.rows_affected() != 1 {
-            tx.rollback().await?;
-            return Ok(WriteOutcome::LeaseLost);
-        }
-        sqlx::query(
-            "INSERT INTO generations (job_id, trial, generation, best_fitness, mean_fitness, \
-             worst_fitness, diversity, mode, p_c, p_m, sigma, best_genome, evaluations, created_at) \
-             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14)",
-        )
-        .bind(claim.job_id)
-        .bind(i64::from(claim.trial))
-        .bind(i64::from(record.generation))
-        .bind(record.best_fitness)
-        .bind(record.mean_fitness)
-        .bind(record.worst_fitness)
-        .bind(record.diversity)
-        .bind(record.mode.as_str())
-        .bind(record.p_c)
-        .bind(record.p_m)
-        .bind(record.sigma)
-        .bind(genome_json(&record.best_genome))
-        .bind(record.evaluations as i64)
-        .bind(now)
-        .execute(&mut *tx)
-        .await?;
-        sqlx::query(
-            "INSERT INTO checkpoints (job_id, trial, generation, state) VALUES (?1, ?2, ?3, ?4) \
-             ON CONFLICT (job_id, trial) DO UPDATE SET generation = excluded.generation, \
-             state = excluded.state",
-        )
-        .bind(claim.job_id)
-        .bind(i64::from(claim.trial))
-        .bind(i64::from(record.generation) + 1)
-        .bind(&write.checkpoint_json)
-        .execute(&mut *tx)
-        .await?;
-        if let Some(evaluations) = write.evaluations {
-            // 6 binds per row; stay well under SQLite's bind limit.
-            for (chunk_index, chunk) in evaluations.chunks(1000).enumerate() {
-                let mut insert = QueryBuilder::new(
-                    "INSERT INTO evaluations (job_id, trial, generation, individual, genome, fitness) ",
-                );
-                insert.push_values(
-                    chunk.iter().enumerate(),
-                    |mut row, (i, (genome, fitness))| {
-                        row.push_bind(claim.job_id)
-                            .push_bind(i64::from(claim.trial))
-                            .push_bind(i64::from(record.generation))
-                            .push_bind((chunk_index * 1000 + i) as i64)
-                            .push_bind(genome_json(genome))
-                            .push_bind(*fitness);
-                    },
-                );
-                insert.build().execute(&mut *tx).await?;
-            }
-        }
-        tx.commit().await?;
-        Ok(WriteOutcome::Written)
+        Self::write_generation_on(&mut writer, claim, write, lease, now).await
     }
 
     async fn complete_trial(&self, claim: &Claim) -> Result<WriteOutcome, StoreError> {
