@@ -65,15 +65,16 @@ pub(super) fn deserialize<'de, D: Deserializer<'de>>(
     let bytes = STANDARD
         .decode(packed.data.as_bytes())
         .map_err(|e| D::Error::custom(format!("population data is not base64: {e}")))?;
-    let record = (packed.genes + 1) * 8;
-    if packed.individuals.checked_mul(record) != Some(bytes.len()) {
+    let record = packed.genes.checked_add(1).and_then(|n| n.checked_mul(8));
+    let expected = record.and_then(|r| packed.individuals.checked_mul(r));
+    let Some(record) = record.filter(|_| expected == Some(bytes.len())) else {
         return Err(D::Error::custom(format!(
             "population data holds {} bytes, not {} individuals of {} genes",
             bytes.len(),
             packed.individuals,
             packed.genes
         )));
-    }
+    };
     let value = |chunk: &[u8]| {
         let mut word = [0; 8];
         word.copy_from_slice(chunk);
@@ -140,6 +141,8 @@ mod tests {
         for bad in [
             r#"{"population":{"genes":2,"individuals":3,"data":"AAAA"}}"#,
             r#"{"population":{"genes":2,"individuals":1,"data":"!!"}}"#,
+            r#"{"population":{"genes":2305843009213693951,"individuals":5,"data":""}}"#,
+            r#"{"population":{"genes":18446744073709551615,"individuals":0,"data":""}}"#,
         ] {
             assert!(serde_json::from_str::<Holder>(bad).is_err(), "{bad}");
         }

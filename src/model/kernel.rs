@@ -246,7 +246,7 @@ struct Lanes<'a> {
     legs: &'a [&'a Leg],
     /// The leg index of each lane.
     slot: [usize; MAX_LANES],
-    /// Whether the lane's result is wanted (an idle lane repeats a finished leg).
+    /// Whether the lane's result is wanted (an idle lane shadows an active one).
     active: [bool; MAX_LANES],
     hip_step: [usize; MAX_LANES],
     knee_step: [usize; MAX_LANES],
@@ -276,17 +276,26 @@ impl<'a> Lanes<'a> {
         self.slot.map(|slot| &self.legs[slot].prepared)
     }
 
-    /// Load the next leg into lane `i`, or replay its leg as an idle lane when none is left.
-    fn refill(&mut self, i: usize) -> &'a Prepared {
-        if self.next < self.legs.len() {
-            self.slot[i] = self.next;
-            self.next += 1;
-        } else {
+    /// Load the next leg into lane `i`; `None` (and the lane idle) when none is left.
+    fn refill(&mut self, i: usize) -> Option<&'a Prepared> {
+        if self.next >= self.legs.len() {
             self.active[i] = false;
+            return None;
         }
+        self.slot[i] = self.next;
+        self.next += 1;
         self.hip_step[i] = 0;
         self.knee_step[i] = 0;
-        &self.legs[self.slot[i]].prepared
+        Some(&self.legs[self.slot[i]].prepared)
+    }
+
+    /// Make idle lane `i` a copy of lane `leader` (its leg and profile position; the caller
+    /// copies the state). An idle lane computes what its leader computes, so it ends when
+    /// the leader does and never on its own.
+    fn shadow(&mut self, i: usize, leader: usize) {
+        self.slot[i] = self.slot[leader];
+        self.hip_step[i] = self.hip_step[leader];
+        self.knee_step[i] = self.knee_step[leader];
     }
 
     /// Advance lane `i`'s profiles to time `t` (`t >= t_j` switches to step j + 1).
@@ -495,11 +504,19 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
                 if lanes.active[i] {
                     out[lanes.slot[i]] = finish(reason, t, &lane, y_min);
                 }
-                let next = lanes.refill(i);
-                state.set_lane(i, &next.initial);
+                if let Some(next) = lanes.refill(i) {
+                    state.set_lane(i, &next.initial);
+                }
             }
-            if !lanes.active.iter().any(|&active| active) {
+            let Some(leader) = (0..V::LANES).find(|&i| lanes.active[i]) else {
                 return;
+            };
+            let led = state.lane(leader);
+            for i in 0..V::LANES {
+                if !lanes.active[i] {
+                    lanes.shadow(i, leader);
+                    state.set_lane(i, &led);
+                }
             }
             (consts, hip, knee) = gather::<V>(&lanes);
             // The other lanes repeat this step: same inputs, same bits.

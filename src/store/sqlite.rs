@@ -264,7 +264,12 @@ impl SqliteStore {
                     Err(error) => Err(error),
                 }
             }
-            (Ok(0), Some(_)) => sqlx::query("ROLLBACK").execute(&mut *conn).await.map(|_| 0),
+            (Ok(1), None) => Ok(1),
+            // Written nothing, or something unexpected: end the open transaction first.
+            (Ok(other), Some(_)) => sqlx::query("ROLLBACK")
+                .execute(&mut *conn)
+                .await
+                .map(|_| other),
             (result, _) => result,
         };
         match result {

@@ -336,6 +336,7 @@ impl TrialRun {
         // Where the thread's time goes, for the trial's closing log line.
         let (mut computing, mut waiting) = (Duration::ZERO, Duration::ZERO);
         let mut spread = 0u32;
+        let mut failure = None;
         let end = loop {
             if state.is_finished(self.job.ga.settings()) {
                 break None;
@@ -355,7 +356,13 @@ impl TrialRun {
             } else {
                 &self.job.sequential
             };
-            let computed = compute(&self.job.spec, ga, state)?;
+            let computed = match compute(&self.job.spec, ga, state) {
+                Ok(computed) => computed,
+                Err(error) => {
+                    failure = Some(error);
+                    break Some(TrialEnd::LeaseLost);
+                }
+            };
             state = computed.state;
             let queued = std::time::Instant::now();
             computing += queued - started;
@@ -380,6 +387,10 @@ impl TrialRun {
             "trial run: time computing, waiting for queue space, and draining"
         );
         let written = first + written;
+        if let Some(error) = failure {
+            // What was computed before the failure is written; then the trial run ends.
+            return Err(error);
+        }
         match (refused, end) {
             (Some(WriteOutcome::Cancelled), _) => Ok((TrialEnd::Cancelled, written)),
             (Some(_), _) => Ok((TrialEnd::LeaseLost, written)),
@@ -400,9 +411,10 @@ impl TrialRun {
 }
 
 /// Computed generations that may wait for their write (see [`TrialRun::generations`]). Small
-/// on purpose: a worker killed mid-trial loses the work of at most this many generations plus
-/// the one it is computing (design §8: "at most the generation in flight"); a deeper queue
-/// (32) measured no faster.
+/// on purpose: a worker killed mid-trial loses the work of at most this many queued
+/// generations, the one being written and the one being computed (design §8: "at most the
+/// generation in flight"; nothing is lost from the results, which resume recomputes bit for
+/// bit); a deeper queue (32) measured no faster.
 const WRITE_QUEUE: usize = 2;
 
 /// The writer of one trial run: writes the queued generations in order and returns the first
