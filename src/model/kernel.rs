@@ -7,6 +7,7 @@
 //! scalar one. Every lane computes exactly the operations the scalar loop computes, so a jump
 //! gives the same bits in any lane width (tests/model_reference.rs checks it).
 
+use super::genome::Profile;
 use super::kinematics::{self, PoseV};
 use super::lanes::{MAX_LANES, Real};
 use super::params::{C_COLLAPSE, C_EXTENDED, DT, G, MU, PSI_MIN, STEPS, THETA_MAX, THETA_MIN};
@@ -17,7 +18,7 @@ use super::sim::{EndReason, Jump, Leg, Recorder, Sample};
 macro_rules! lane_struct {
     ($(#[$meta:meta])* $name:ident { $($(#[$field_meta:meta])* $field:ident),* $(,)? }) => {
         $(#[$meta])*
-        #[derive(Debug, Clone, Copy, Default)]
+        #[derive(Debug, Clone, Copy)]
         pub(super) struct $name<V> {
             $($(#[$field_meta])* pub(super) $field: V,)*
         }
@@ -159,8 +160,8 @@ impl<V: Real> Drive<V> {
     }
 }
 
-/// Everything the kernel keeps of a [`Leg`].
-#[derive(Debug, Clone, Default)]
+/// Everything the kernel keeps of a [`Leg`] besides its profiles.
+#[derive(Debug, Clone)]
 pub(super) struct Prepared {
     pub(super) consts: Consts<f64>,
     pub(super) hip: Drive<f64>,
@@ -168,40 +169,49 @@ pub(super) struct Prepared {
     pub(super) initial: State<f64>,
 }
 
-impl Prepared {
-    pub(super) fn new(leg: &Leg, hip: Drive<f64>, knee: Drive<f64>) -> Prepared {
+impl Consts<f64> {
+    /// A leg's constants; n_h²·J and n_h²·B come from its hip drive.
+    pub(super) fn new(x_f0: f64, k_s: f64, k_t: f64, body_mass: f64, hip: &Drive<f64>) -> Self {
+        Consts {
+            x_f0,
+            k_s,
+            k_t,
+            body_mass,
+            weight: body_mass * G,
+            n2_j: hip.ratio * hip.ratio * hip.inertia,
+            n2_b: hip.ratio * hip.ratio * hip.damping,
+        }
+    }
+}
+
+impl State<f64> {
+    /// The state at k = 0: at rest at (y_b0, θ_k0, θ_h0), the profiles at their first current.
+    pub(super) fn initial(
+        y_b0: f64,
+        theta_k0: f64,
+        theta_h0: f64,
+        hip: &Profile,
+        knee: &Profile,
+    ) -> Self {
         let first = |times: &[f64]| times.first().copied().unwrap_or(f64::INFINITY);
-        Prepared {
-            consts: Consts {
-                x_f0: leg.x_f0,
-                k_s: leg.k_s,
-                k_t: leg.k_t,
-                body_mass: leg.body_mass,
-                weight: leg.body_mass * G,
-                n2_j: hip.ratio * hip.ratio * hip.inertia,
-                n2_b: hip.ratio * hip.ratio * hip.damping,
-            },
-            hip,
-            knee,
-            initial: State {
-                y: leg.y_b0,
-                y_dot: 0.0,
-                theta_k: leg.theta_k0,
-                omega_k: 0.0,
-                theta_h: leg.theta_h0,
-                omega_h: 0.0,
-                k: 0.0,
-                y_min: f64::INFINITY,
-                slip: 0.0,
-                stop: 0.0,
-                thigh: 0.0,
-                shank: 0.0,
-                energy: 0.0,
-                i_h_cmd: leg.hip_profile.currents[0],
-                i_k_cmd: leg.knee_profile.currents[0],
-                next_h: first(&leg.hip_profile.times),
-                next_k: first(&leg.knee_profile.times),
-            },
+        State {
+            y: y_b0,
+            y_dot: 0.0,
+            theta_k: theta_k0,
+            omega_k: 0.0,
+            theta_h: theta_h0,
+            omega_h: 0.0,
+            k: 0.0,
+            y_min: f64::INFINITY,
+            slip: 0.0,
+            stop: 0.0,
+            thigh: 0.0,
+            shank: 0.0,
+            energy: 0.0,
+            i_h_cmd: hip.currents[0],
+            i_k_cmd: knee.currents[0],
+            next_h: first(&hip.times),
+            next_k: first(&knee.times),
         }
     }
 }
@@ -301,7 +311,7 @@ impl<'a> Lanes<'a> {
     /// Advance lane `i`'s profiles to time `t` (`t >= t_j` switches to step j + 1).
     fn advance(&mut self, i: usize, t: f64, s: &mut State<f64>) {
         let leg = self.legs[self.slot[i]];
-        let next = |profile: &super::Profile, step: &mut usize| {
+        let next = |profile: &Profile, step: &mut usize| {
             while *step < profile.times.len() && t >= profile.times[*step] {
                 *step += 1;
             }

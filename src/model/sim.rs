@@ -1,9 +1,26 @@
 //! One simulated jump (`model-spec.md` §4–7): a validated [`Leg`] and its Euler time loop.
 
 use super::genome::{Checked, Genome, GenomeError, Profile, Variant};
-use super::kernel::{self, Drive, Prepared};
+use super::kernel::{self, Consts, Drive, Prepared, State};
 use super::kinematics::{self, Invalid};
 use super::params::{DT, G, L, Plant};
+
+/// `f::<pre…, CENTRED, SEA, PRINTED, post…>(args)` for a kind index of [`Leg::kind`]: the
+/// one place that maps a leg's kind onto the kernel's monomorphised instances.
+macro_rules! by_kind {
+    ($kind:expr, $($f:ident)::+, [$($pre:ty),*], [$($post:ty),*], ($($arg:expr),*)) => {
+        match $kind {
+            0 => $($f)::+::<$($pre,)* false, false, false $(, $post)*>($($arg),*),
+            1 => $($f)::+::<$($pre,)* true, false, false $(, $post)*>($($arg),*),
+            2 => $($f)::+::<$($pre,)* false, true, false $(, $post)*>($($arg),*),
+            3 => $($f)::+::<$($pre,)* true, true, false $(, $post)*>($($arg),*),
+            4 => $($f)::+::<$($pre,)* false, false, true $(, $post)*>($($arg),*),
+            5 => $($f)::+::<$($pre,)* true, false, true $(, $post)*>($($arg),*),
+            6 => $($f)::+::<$($pre,)* false, true, true $(, $post)*>($($arg),*),
+            _ => $($f)::+::<$($pre,)* true, true, true $(, $post)*>($($arg),*),
+        }
+    };
+}
 
 /// How a simulated stance ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -202,17 +219,10 @@ impl Recorder for Trajectory {
 #[derive(Debug, Clone)]
 pub struct Leg {
     variant: Variant,
-    pub(super) body_mass: f64,
-    pub(super) x_f0: f64,
-    pub(super) y_b0: f64,
     rho: u8,
-    pub(super) k_t: f64,
-    pub(super) k_s: f64,
     pub(super) hip_profile: Profile,
     pub(super) knee_profile: Profile,
-    pub(super) theta_k0: f64,
-    pub(super) theta_h0: f64,
-    /// The loop's constants and initial state (filled by `with_plant`).
+    /// The loop's constants and initial state.
     pub(super) prepared: Prepared,
 }
 
@@ -275,26 +285,32 @@ impl Leg {
         } else {
             pose.theta_t
         };
-        let mut leg = Leg {
+        let hip = Drive::new(checked.hip, checked.n_h);
+        let prepared = Prepared {
+            consts: Consts::new(
+                checked.x_f0,
+                checked.k_s,
+                checked.k_t,
+                plant.body_mass,
+                &hip,
+            ),
+            initial: State::initial(
+                checked.y_b0,
+                theta_k0,
+                theta_h0,
+                &hip_profile,
+                &knee_profile,
+            ),
+            hip,
+            knee: Drive::new(knee_motor, checked.n_k),
+        };
+        Ok(Leg {
             variant,
-            body_mass: plant.body_mass,
-            x_f0: checked.x_f0,
-            y_b0: checked.y_b0,
             rho: checked.rho,
-            k_t: checked.k_t,
-            k_s: checked.k_s,
             hip_profile,
             knee_profile,
-            theta_k0,
-            theta_h0,
-            prepared: Prepared::default(),
-        };
-        leg.prepared = Prepared::new(
-            &leg,
-            Drive::new(checked.hip, checked.n_h),
-            Drive::new(knee_motor, checked.n_k),
-        );
-        Ok(leg)
+            prepared,
+        })
     }
 
     /// Simulate the stance without recording: the GA's hot path.
@@ -307,42 +323,22 @@ impl Leg {
         let mut out = [Jump::UNSET];
         let legs = [self];
         // Monomorphise the structural choices so the step loop has no branch on them.
-        match self.kind() {
-            (true, false, false) => {
-                kernel::run::<f64, true, false, false, R>(&legs, &mut out, recorder)
-            }
-            (true, true, false) => {
-                kernel::run::<f64, true, true, false, R>(&legs, &mut out, recorder)
-            }
-            (false, false, false) => {
-                kernel::run::<f64, false, false, false, R>(&legs, &mut out, recorder)
-            }
-            (false, true, false) => {
-                kernel::run::<f64, false, true, false, R>(&legs, &mut out, recorder)
-            }
-            (true, false, true) => {
-                kernel::run::<f64, true, false, true, R>(&legs, &mut out, recorder)
-            }
-            (true, true, true) => {
-                kernel::run::<f64, true, true, true, R>(&legs, &mut out, recorder)
-            }
-            (false, false, true) => {
-                kernel::run::<f64, false, false, true, R>(&legs, &mut out, recorder)
-            }
-            (false, true, true) => {
-                kernel::run::<f64, false, true, true, R>(&legs, &mut out, recorder)
-            }
-        }
+        by_kind!(
+            self.kind(),
+            kernel::run,
+            [f64],
+            [R],
+            (&legs, &mut out, recorder)
+        );
         out[0]
     }
 
-    /// (foot centred, hip SEA, variant `as_printed`): what the kernel is monomorphised over.
-    fn kind(&self) -> (bool, bool, bool) {
-        (
-            self.x_f0 == 0.0,
-            self.rho == 1,
-            self.variant == Variant::AsPrinted,
-        )
+    /// What the kernel is monomorphised over, as an index: bit 0 foot centred, bit 1 hip
+    /// SEA, bit 2 variant `as_printed` (see [`by_kind!`]).
+    fn kind(&self) -> usize {
+        usize::from(self.prepared.consts.x_f0 == 0.0)
+            | usize::from(self.rho == 1) << 1
+            | usize::from(self.variant == Variant::AsPrinted) << 2
     }
 }
 
@@ -411,9 +407,7 @@ pub fn simulate_batch_with(legs: &[Leg], lanes: Lanes) -> Vec<Jump> {
     // Group by kind; each group runs through its own monomorphised kernel.
     let mut groups: [Vec<usize>; 8] = Default::default();
     for (index, leg) in legs.iter().enumerate() {
-        let (centred, sea, printed) = leg.kind();
-        groups[usize::from(centred) | usize::from(sea) << 1 | usize::from(printed) << 2]
-            .push(index);
+        groups[leg.kind()].push(index);
     }
     for (kind, indices) in groups.iter().enumerate().filter(|(_, g)| !g.is_empty()) {
         let group: Vec<&Leg> = indices.iter().map(|&i| &legs[i]).collect();
@@ -426,30 +420,16 @@ pub fn simulate_batch_with(legs: &[Leg], lanes: Lanes) -> Vec<Jump> {
     out
 }
 
-/// The vector kernel of kind `kind` (bit 0 centred, bit 1 SEA, bit 2 printed) at a width
+/// The vector kernel of kind `kind` ([`Leg::kind`]) at a width
 /// that [`Lanes::width`] found the CPU to support.
 #[cfg(target_arch = "x86_64")]
 fn run_vector(kind: usize, width: Width, legs: &[&Leg], out: &mut [Jump]) {
-    macro_rules! dispatch {
-        ($run:ident) => {
-            match kind {
-                0 => $run::<false, false, false>(legs, out),
-                1 => $run::<true, false, false>(legs, out),
-                2 => $run::<false, true, false>(legs, out),
-                3 => $run::<true, true, false>(legs, out),
-                4 => $run::<false, false, true>(legs, out),
-                5 => $run::<true, false, true>(legs, out),
-                6 => $run::<false, true, true>(legs, out),
-                _ => $run::<true, true, true>(legs, out),
-            }
-        };
-    }
     use kernel::{run_avx2, run_avx512};
     // SAFETY: `width` comes from `Lanes::width`, which checked the CPU's features.
     unsafe {
         match width {
-            Width::Eight => dispatch!(run_avx512),
-            Width::Four => dispatch!(run_avx2),
+            Width::Eight => by_kind!(kind, run_avx512, [], [], (legs, out)),
+            Width::Four => by_kind!(kind, run_avx2, [], [], (legs, out)),
             Width::One => unreachable!("the scalar width never reaches the vector kernels"),
         }
     }

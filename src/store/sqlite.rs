@@ -264,7 +264,6 @@ impl SqliteStore {
                     Err(error) => Err(error),
                 }
             }
-            (Ok(1), None) => Ok(1),
             // Written nothing, or something unexpected: end the open transaction first.
             (Ok(other), Some(_)) => sqlx::query("ROLLBACK")
                 .execute(&mut *conn)
