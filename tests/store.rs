@@ -84,10 +84,10 @@ async fn write(store: &Arc<dyn Store>, claim: &Claim, generation: u32) -> WriteO
     let record = record(generation);
     let genome = record.best_genome.clone();
     let write = GenerationWrite {
-        record: &record,
         checkpoint_json: format!("{{\"generation\": {}}}", generation + 1),
-        best: Some((record.best_fitness, &genome, generation)),
+        best: Some((record.best_fitness, genome, generation)),
         evaluations: None,
+        record,
     };
     store
         .write_generation(claim, &write, Duration::from_secs(30))
@@ -389,10 +389,10 @@ async fn recorded_evaluations_are_written_with_their_generation_or_not_at_all() 
         let claim = claim.clone();
         async move {
             let write = GenerationWrite {
-                record: &record,
+                record,
                 checkpoint_json: "{}".into(),
                 best: None,
-                evaluations: Some(&evaluated),
+                evaluations: Some(evaluated),
             };
             store
                 .write_generation(&claim, &write, LONG)

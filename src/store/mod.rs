@@ -28,9 +28,15 @@ pub enum StoreError {
     /// The database refused or failed.
     #[error("database error: {0}")]
     Database(#[from] sqlx::Error),
+    /// The SQLite writer connection refused or failed.
+    #[error("database error: {0}")]
+    Sqlite(#[from] rusqlite::Error),
     /// A migration failed.
     #[error("migration failed: {0}")]
     Migration(#[from] sqlx::migrate::MigrateError),
+    /// A blocking database task panicked or was cancelled.
+    #[error("database task failed: {0}")]
+    Task(String),
     /// A stored value does not parse.
     #[error("corrupt stored data: {0}")]
     Corrupt(String),
@@ -247,15 +253,22 @@ pub struct Claim {
 
 /// Everything one generation writes, in one transaction.
 #[derive(Debug, Clone)]
-pub struct GenerationWrite<'a> {
+pub struct GenerationWrite {
     /// The generation's record.
-    pub record: &'a GenerationRecord,
+    pub record: GenerationRecord,
     /// The GA state after the generation, as JSON.
     pub checkpoint_json: String,
     /// The trial's best so far: (fitness, genome, generation).
-    pub best: Option<(f64, &'a [f64], u32)>,
+    pub best: Option<(f64, Vec<f64>, u32)>,
     /// Every evaluated individual (genome, fitness), when the job records them.
-    pub evaluations: Option<&'a [(Vec<f64>, f64)]>,
+    pub evaluations: Option<Vec<(Vec<f64>, f64)>>,
+}
+
+impl GenerationWrite {
+    /// The best genome as JSON, when there is one.
+    pub(crate) fn best_genome_json(&self) -> Option<String> {
+        self.best.as_ref().map(|best| genome_json(&best.1))
+    }
 }
 
 /// What a fenced write did.
@@ -339,9 +352,21 @@ pub trait Store: Send + Sync + std::fmt::Debug {
     async fn write_generation(
         &self,
         claim: &Claim,
-        write: &GenerationWrite<'_>,
+        write: &GenerationWrite,
         lease: Duration,
     ) -> Result<WriteOutcome, StoreError>;
+    /// The same write from a blocking thread (a worker's simulation thread), waiting for
+    /// it. The default runs [`Store::write_generation`] on `runtime`; SQLite writes on the
+    /// calling thread itself, with no hand-off to another thread.
+    fn write_generation_blocking(
+        &self,
+        runtime: &tokio::runtime::Handle,
+        claim: &Claim,
+        write: &GenerationWrite,
+        lease: Duration,
+    ) -> Result<WriteOutcome, StoreError> {
+        runtime.block_on(self.write_generation(claim, write, lease))
+    }
     /// Mark a fully written trial done, and its job done when it was the last; fenced.
     async fn complete_trial(&self, claim: &Claim) -> Result<WriteOutcome, StoreError>;
     /// Give a lease back (the trial becomes pending, its checkpoint stays); fenced.

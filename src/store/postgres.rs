@@ -307,10 +307,10 @@ impl Store for PostgresStore {
     async fn write_generation(
         &self,
         claim: &Claim,
-        write: &GenerationWrite<'_>,
+        write: &GenerationWrite,
         lease: Duration,
     ) -> Result<WriteOutcome, StoreError> {
-        let record = write.record;
+        let record = &write.record;
         let mut tx = self.pool.begin().await?;
         let fence = Self::fence(&mut tx, claim).await?;
         if fence != WriteOutcome::Written {
@@ -330,9 +330,9 @@ impl Store for PostgresStore {
         .bind(i64::from(record.generation))
         .bind(record.evaluations as i64)
         .bind(lease_ms(lease))
-        .bind(write.best.map(|b| b.0))
-        .bind(write.best.map(|b| genome_json(b.1)))
-        .bind(write.best.map(|b| i64::from(b.2)))
+        .bind(write.best.as_ref().map(|b| b.0))
+        .bind(write.best_genome_json())
+        .bind(write.best.as_ref().map(|b| i64::from(b.2)))
         .execute(&mut *tx)
         .await?;
         if progressed.rows_affected() != 1 {
@@ -370,7 +370,7 @@ impl Store for PostgresStore {
         .bind(&write.checkpoint_json)
         .execute(&mut *tx)
         .await?;
-        if let Some(evaluations) = write.evaluations {
+        if let Some(evaluations) = &write.evaluations {
             // 6 binds per row; PostgreSQL allows 65 535 per statement.
             for (chunk_index, chunk) in evaluations.chunks(1000).enumerate() {
                 let mut insert = QueryBuilder::new(

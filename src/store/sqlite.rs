@@ -1,16 +1,25 @@
 //! The SQLite backend: one file in WAL mode, busy timeout, foreign keys on; write
 //! transactions start with `BEGIN IMMEDIATE` so concurrent writers queue on the busy timeout
 //! instead of failing on a lock upgrade. Several worker processes can share one file.
+//!
+//! Two drivers on the one file, each where it serves: the sqlx pool for reads, migrations
+//! and the API's writes (async), and one synchronous rusqlite connection, the *writer*, for
+//! the workers' hot path — a generation's transaction and a trial's completion. A worker's
+//! simulation thread writes its generation itself (tens of microseconds). Through sqlx the
+//! same write went to the connection's own thread and streamed a result back per statement,
+//! each one a thread wake-up: 52 000–62 000 context switches per paper-scale job, against
+//! about 1 000 for `evojump run`. Both link the same SQLite (one `libsqlite3-sys`).
 
 use std::str::FromStr;
 use std::sync::Arc;
 use std::time::Duration;
 
 use async_trait::async_trait;
+use rusqlite::{OptionalExtension, TransactionBehavior, params};
 use sqlx::sqlite::{
     SqliteConnectOptions, SqliteJournalMode, SqlitePoolOptions, SqliteRow, SqliteSynchronous,
 };
-use sqlx::{Connection, QueryBuilder, Row, SqliteConnection, SqlitePool};
+use sqlx::{Row, SqlitePool};
 
 use super::{
     CancelOutcome, Claim, GenerationRow, GenerationWrite, JobRow, JobStatus, NewJob, Store,
@@ -26,10 +35,10 @@ pub struct SqliteStore {
     /// SQLite has one writer at a time. Writers of this process queue here, in order,
     /// instead of in SQLite's busy handler, which sleeps with back-off (milliseconds each
     /// time) and left the in-process workers idle. Other processes still meet the busy
-    /// timeout. The lock holds the connection that generation writes use: always the same
+    /// timeout. The lock holds the writer connection (see the module docs): always the same
     /// one, so its page cache stays warm (a pooled connection's is reset whenever another
-    /// connection has written).
-    write_lock: Arc<tokio::sync::Mutex<SqliteConnection>>,
+    /// connection has written). Writes through the pool hold the lock as a token.
+    write_lock: Arc<tokio::sync::Mutex<rusqlite::Connection>>,
 }
 
 const JOB_COLUMNS: &str = "id, name, summary, spec, seed, trials, generations, population, \
@@ -44,9 +53,12 @@ fn lease_ms(lease: Duration) -> i64 {
 
 super::row_decoders!(SqliteRow);
 
-/// Copy the write-ahead log into the database file every 200 ms, off the writers' path.
+/// Copy the write-ahead log into the database file every 500 ms, off the writers' path.
 /// PASSIVE never blocks readers or writers; it stops when the pool is closed.
-async fn checkpoint_wal(pool: SqlitePool, write_lock: Arc<tokio::sync::Mutex<SqliteConnection>>) {
+async fn checkpoint_wal(
+    pool: SqlitePool,
+    write_lock: Arc<tokio::sync::Mutex<rusqlite::Connection>>,
+) {
     let mut ticker = tokio::time::interval(Duration::from_millis(500));
     while !pool.is_closed() {
         ticker.tick().await;
@@ -59,35 +71,218 @@ async fn checkpoint_wal(pool: SqlitePool, write_lock: Arc<tokio::sync::Mutex<Sql
     }
 }
 
-/// WAL frames (4 KiB pages) past which the checkpointer truncates the WAL.
-const WAL_TRUNCATE_FRAMES: i64 = 16_384;
+/// WAL frames (4 KiB pages) past which the checkpointer restarts the WAL.
+const WAL_RESTART_FRAMES: i64 = 16_384;
 
 /// One checkpoint: PASSIVE (never blocks anyone); and when the WAL has grown past
-/// [`WAL_TRUNCATE_FRAMES`] — under a steady stream of writes a PASSIVE checkpoint never
+/// [`WAL_RESTART_FRAMES`] — under a steady stream of writes a PASSIVE checkpoint never
 /// catches up with the WAL's end, so SQLite never restarts it and the file grows without
-/// bound — a TRUNCATE under this process's writer lock, which waits for readers and resets
-/// the WAL to empty.
+/// bound — a RESTART on the writer connection: it waits for readers, and the next write
+/// starts the WAL from its beginning again. The file keeps its size (about 64 MiB plus
+/// what half a second of writes adds) and is overwritten in place. TRUNCATE instead made
+/// every write after it extend the file again: a paper-scale job's writes took 1.35 s in
+/// all, against 0.6–0.7 s with RESTART.
 async fn checkpoint_once(
     pool: &SqlitePool,
-    write_lock: &tokio::sync::Mutex<SqliteConnection>,
-) -> Result<(), sqlx::Error> {
+    write_lock: &Arc<tokio::sync::Mutex<rusqlite::Connection>>,
+) -> Result<(), StoreError> {
     let row = sqlx::query("PRAGMA wal_checkpoint(PASSIVE)")
         .fetch_one(pool)
         .await?;
     let frames: i64 = row.try_get(1)?;
-    if frames > WAL_TRUNCATE_FRAMES {
-        let mut writer = write_lock.lock().await;
-        let started = std::time::Instant::now();
-        sqlx::query("PRAGMA wal_checkpoint(TRUNCATE)")
-            .execute(&mut *writer)
-            .await?;
-        tracing::debug!(
-            frames,
-            micros = started.elapsed().as_micros() as u64,
-            "WAL truncated"
-        );
+    if frames > WAL_RESTART_FRAMES {
+        on_writer(write_lock, move |writer| {
+            let started = std::time::Instant::now();
+            writer.query_row("PRAGMA wal_checkpoint(RESTART)", [], |_| Ok(()))?;
+            tracing::debug!(
+                frames,
+                micros = started.elapsed().as_micros() as u64,
+                "WAL restarted"
+            );
+            Ok(())
+        })
+        .await?;
     }
     Ok(())
+}
+
+/// Run `work` on the writer connection, on a blocking thread (from async code).
+async fn on_writer<T: Send + 'static>(
+    write_lock: &Arc<tokio::sync::Mutex<rusqlite::Connection>>,
+    work: impl FnOnce(&mut rusqlite::Connection) -> Result<T, StoreError> + Send + 'static,
+) -> Result<T, StoreError> {
+    let write_lock = Arc::clone(write_lock);
+    tokio::task::spawn_blocking(move || work(&mut write_lock.blocking_lock()))
+        .await
+        .map_err(|e| StoreError::Task(e.to_string()))?
+}
+
+/// Open the writer connection on the file sqlx opened (and put in WAL mode, which the file
+/// keeps), with the pool's settings.
+fn open_writer(
+    url: &str,
+    options: &SqliteConnectOptions,
+) -> Result<rusqlite::Connection, StoreError> {
+    let path = options.get_filename();
+    let name = path.to_string_lossy();
+    if name == ":memory:" || name.starts_with("file:sqlx-in-memory") {
+        // Each connection would have its own database: workers could not share it.
+        return Err(StoreError::Url(url.to_string()));
+    }
+    let writer = rusqlite::Connection::open_with_flags(
+        path,
+        rusqlite::OpenFlags::SQLITE_OPEN_READ_WRITE | rusqlite::OpenFlags::SQLITE_OPEN_NO_MUTEX,
+    )?;
+    writer.busy_timeout(BUSY_TIMEOUT)?;
+    writer.execute_batch(
+        "PRAGMA foreign_keys = ON; PRAGMA synchronous = NORMAL; PRAGMA wal_autocheckpoint = 0;",
+    )?;
+    Ok(writer)
+}
+
+/// How long a write waits for another process's write transaction.
+const BUSY_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// A generation's fenced progress: runs only for the lease's attempt, a running trial whose
+/// job is neither cancelled nor failed, and only as the next generation (?3 = generations
+/// done), so no generation is written twice or skipped. Extends the lease and records the
+/// trial's best.
+const PROGRESS_TRIAL: &str = "UPDATE trials SET generations_done = ?3 + 1, evaluations = ?5, \
+    lease_expires_at = ?6, best_fitness = COALESCE(?7, best_fitness), \
+    best_genome = COALESCE(?8, best_genome), best_generation = COALESCE(?9, best_generation) \
+    WHERE job_id = ?1 AND trial = ?2 AND attempt = ?4 AND generations_done = ?3 \
+    AND status = 'running' AND (SELECT status FROM jobs WHERE id = ?1) NOT IN ('cancelled', 'failed')";
+
+const INSERT_GENERATION: &str = "INSERT INTO generations (job_id, trial, generation, \
+    best_fitness, mean_fitness, worst_fitness, diversity, mode, p_c, p_m, sigma, best_genome, \
+    evaluations, created_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14)";
+
+const UPSERT_CHECKPOINT: &str = "INSERT INTO checkpoints (job_id, trial, generation, state) \
+    VALUES (?1, ?2, ?3, ?4) ON CONFLICT (job_id, trial) DO UPDATE SET \
+    generation = excluded.generation, state = excluded.state";
+
+const INSERT_EVALUATION: &str = "INSERT INTO evaluations (job_id, trial, generation, \
+    individual, genome, fitness) VALUES (?1, ?2, ?3, ?4, ?5, ?6)";
+
+/// Is this (job, trial, attempt) still leased and its job still running? Call inside a
+/// write transaction.
+fn fence(conn: &rusqlite::Connection, claim: &Claim) -> Result<WriteOutcome, StoreError> {
+    let row = conn
+        .prepare_cached(
+            "SELECT t.status, t.attempt, j.status FROM trials t JOIN jobs j ON j.id = t.job_id \
+             WHERE t.job_id = ?1 AND t.trial = ?2",
+        )?
+        .query_row(params![claim.job_id, claim.trial], |row| {
+            Ok((
+                row.get::<_, String>(0)?,
+                row.get::<_, i64>(1)?,
+                row.get::<_, String>(2)?,
+            ))
+        })
+        .optional()?;
+    Ok(match row {
+        None => WriteOutcome::LeaseLost,
+        Some((_, _, job)) if job == "cancelled" || job == "failed" => WriteOutcome::Cancelled,
+        Some((trial, attempt, _)) if trial != "running" || attempt != i64::from(claim.attempt) => {
+            WriteOutcome::LeaseLost
+        }
+        Some(_) => WriteOutcome::Written,
+    })
+}
+
+/// One generation's transaction on the writer connection: the fenced progress, then the
+/// generation row, the checkpoint and any recorded evaluations, committed together.
+fn write_generation_on(
+    conn: &mut rusqlite::Connection,
+    claim: &Claim,
+    write: &GenerationWrite,
+    lease: Duration,
+    now: i64,
+) -> Result<WriteOutcome, StoreError> {
+    let record = &write.record;
+    // Dropped without commit (any early return or error), the transaction rolls back.
+    let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+    let progressed = tx.prepare_cached(PROGRESS_TRIAL)?.execute(params![
+        claim.job_id,
+        claim.trial,
+        record.generation,
+        claim.attempt,
+        record.evaluations as i64,
+        now + lease_ms(lease),
+        write.best.as_ref().map(|b| b.0),
+        write.best_genome_json(),
+        write.best.as_ref().map(|b| b.2),
+    ])?;
+    if progressed != 1 {
+        // Fenced off; nothing is written. Say why: a live lease whose generation count
+        // moved on has been lost all the same.
+        return Ok(match fence(&tx, claim)? {
+            WriteOutcome::Written => WriteOutcome::LeaseLost,
+            outcome => outcome,
+        });
+    }
+    tx.prepare_cached(INSERT_GENERATION)?.execute(params![
+        claim.job_id,
+        claim.trial,
+        record.generation,
+        record.best_fitness,
+        record.mean_fitness,
+        record.worst_fitness,
+        record.diversity,
+        record.mode.as_str(),
+        record.p_c,
+        record.p_m,
+        record.sigma,
+        genome_json(&record.best_genome),
+        record.evaluations as i64,
+        now,
+    ])?;
+    tx.prepare_cached(UPSERT_CHECKPOINT)?.execute(params![
+        claim.job_id,
+        claim.trial,
+        record.generation + 1,
+        write.checkpoint_json,
+    ])?;
+    if let Some(evaluations) = &write.evaluations {
+        let mut insert = tx.prepare_cached(INSERT_EVALUATION)?;
+        for (individual, (genome, fitness)) in evaluations.iter().enumerate() {
+            insert.execute(params![
+                claim.job_id,
+                claim.trial,
+                record.generation,
+                individual as i64,
+                genome_json(genome),
+                fitness,
+            ])?;
+        }
+    }
+    tx.commit()?;
+    Ok(WriteOutcome::Written)
+}
+
+/// Mark a fully written trial done, and its job done when it was the last; fenced.
+fn complete_trial_on(
+    conn: &mut rusqlite::Connection,
+    claim: &Claim,
+    now: i64,
+) -> Result<WriteOutcome, StoreError> {
+    let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+    let fence = fence(&tx, claim)?;
+    if fence != WriteOutcome::Written {
+        return Ok(fence);
+    }
+    tx.prepare_cached(
+        "UPDATE trials SET status = 'done', lease_owner = NULL, lease_expires_at = NULL, \
+         finished_at = ?4 WHERE job_id = ?1 AND trial = ?2 AND attempt = ?3",
+    )?
+    .execute(params![claim.job_id, claim.trial, claim.attempt, now])?;
+    tx.prepare_cached(
+        "UPDATE jobs SET status = 'done', finished_at = ?2 WHERE id = ?1 AND status = 'running' \
+         AND NOT EXISTS (SELECT 1 FROM trials WHERE job_id = ?1 AND status <> 'done')",
+    )?
+    .execute(params![claim.job_id, now])?;
+    tx.commit()?;
+    Ok(WriteOutcome::Written)
 }
 
 impl SqliteStore {
@@ -97,7 +292,7 @@ impl SqliteStore {
             .create_if_missing(true)
             .journal_mode(SqliteJournalMode::Wal)
             .synchronous(SqliteSynchronous::Normal)
-            .busy_timeout(Duration::from_secs(10))
+            .busy_timeout(BUSY_TIMEOUT)
             .foreign_keys(true)
             // No checkpoint inside a writer's commit (each one copies and fsyncs up to 4 MB:
             // it gave generation writes a p99 of 10 ms); a background task checkpoints.
@@ -108,7 +303,7 @@ impl SqliteStore {
             .connect_with(options.clone())
             .await?;
         sqlx::migrate!("./migrations/sqlite").run(&pool).await?;
-        let writer = SqliteConnection::connect_with(&options).await?;
+        let writer = open_writer(url, &options)?;
         let write_lock = Arc::new(tokio::sync::Mutex::new(writer));
         tokio::spawn(checkpoint_wal(pool.clone(), Arc::clone(&write_lock)));
         Ok(SqliteStore { pool, write_lock })
@@ -141,183 +336,6 @@ impl SqliteStore {
         .bind(now)
         .execute(&mut *tx)
         .await?;
-        Ok(())
-    }
-
-    /// Is this (job, trial, attempt) still leased and its job still running? Call inside a
-    /// write transaction.
-    async fn fence(
-        tx: &mut sqlx::SqliteConnection,
-        claim: &Claim,
-    ) -> Result<WriteOutcome, StoreError> {
-        let row = sqlx::query(
-            "SELECT t.status AS trial_status, t.attempt, j.status AS job_status \
-             FROM trials t JOIN jobs j ON j.id = t.job_id WHERE t.job_id = ?1 AND t.trial = ?2",
-        )
-        .bind(claim.job_id)
-        .bind(i64::from(claim.trial))
-        .fetch_optional(&mut *tx)
-        .await?;
-        let Some(row) = row else {
-            return Ok(WriteOutcome::LeaseLost);
-        };
-        let job_status: String = row.try_get("job_status")?;
-        if job_status == "cancelled" || job_status == "failed" {
-            return Ok(WriteOutcome::Cancelled);
-        }
-        let trial_status: String = row.try_get("trial_status")?;
-        let attempt: i64 = row.try_get("attempt")?;
-        if trial_status != "running" || attempt != i64::from(claim.attempt) {
-            return Ok(WriteOutcome::LeaseLost);
-        }
-        Ok(WriteOutcome::Written)
-    }
-}
-
-/// One generation's whole write transaction as one statement batch: one round trip to the
-/// connection's thread instead of six. The fence is in the `UPDATE`'s `WHERE` (lease attempt,
-/// trial running, job not cancelled or failed, and only the next generation); the two inserts
-/// run only when it matched (`changes() = 1` chains through them), and the batch's one row
-/// says whether the last of them wrote (1) or the write was fenced off (0). (Not the
-/// driver's rows-affected: SQLite's change counter carries over into BEGIN and COMMIT.)
-///
-/// Parameters: ?1 job, ?2 trial, ?3 generation, ?4 the checkpoint, ?5 attempt,
-/// ?6 evaluations, ?7 lease expiry, ?8–?10 the trial's new best (or NULLs), ?11–?19 the
-/// generation row, ?20 now. All statements share them by number. sqlx-sqlite treats an index
-/// a statement skips as a positional parameter and stops binding once those run past the
-/// argument count, so the order matters: the checkpoint insert comes last and uses ?1–?4
-/// without a gap.
-macro_rules! generation_statements {
-    () => {
-        "UPDATE trials SET generations_done = ?3 + 1, evaluations = ?6, lease_expires_at = ?7, \
-          best_fitness = COALESCE(?8, best_fitness), best_genome = COALESCE(?9, best_genome), \
-          best_generation = COALESCE(?10, best_generation) \
-          WHERE job_id = ?1 AND trial = ?2 AND attempt = ?5 AND generations_done = ?3 \
-          AND status = 'running' \
-          AND (SELECT status FROM jobs WHERE id = ?1) NOT IN ('cancelled', 'failed'); \
-        INSERT INTO generations (job_id, trial, generation, best_fitness, mean_fitness, \
-          worst_fitness, diversity, mode, p_c, p_m, sigma, best_genome, evaluations, created_at) \
-          SELECT ?1, ?2, ?3, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?6, ?20 \
-          WHERE changes() = 1; \
-        INSERT INTO checkpoints (job_id, trial, generation, state) \
-          SELECT ?1, ?2, ?3 + 1, ?4 WHERE changes() = 1 \
-          ON CONFLICT (job_id, trial) DO UPDATE SET generation = excluded.generation, \
-          state = excluded.state; \
-        SELECT changes();"
-    };
-}
-
-/// The generation's transaction, committed: the usual case.
-const GENERATION_BATCH: &str = concat!("BEGIN IMMEDIATE; ", generation_statements!(), " COMMIT;");
-
-/// The same, left open for the evaluations the job records.
-const GENERATION_OPEN: &str = concat!("BEGIN IMMEDIATE; ", generation_statements!());
-
-impl SqliteStore {
-    /// One generation's write on the writer connection (the caller holds its lock): one
-    /// round trip ([`GENERATION_BATCH`]), or, when the job records evaluations, the same
-    /// statements in an open transaction ([`GENERATION_OPEN`]), the evaluations, and COMMIT.
-    async fn write_generation_on(
-        conn: &mut SqliteConnection,
-        claim: &Claim,
-        write: &GenerationWrite<'_>,
-        lease: Duration,
-        now: i64,
-    ) -> Result<WriteOutcome, StoreError> {
-        let record = write.record;
-        let sql = match write.evaluations {
-            None => GENERATION_BATCH,
-            Some(_) => GENERATION_OPEN,
-        };
-        let result = sqlx::query(sql)
-            .bind(claim.job_id)
-            .bind(i64::from(claim.trial))
-            .bind(i64::from(record.generation))
-            .bind(&write.checkpoint_json)
-            .bind(i64::from(claim.attempt))
-            .bind(record.evaluations as i64)
-            .bind(now + lease_ms(lease))
-            .bind(write.best.map(|b| b.0))
-            .bind(write.best.map(|b| genome_json(b.1)))
-            .bind(write.best.map(|b| i64::from(b.2)))
-            .bind(record.best_fitness)
-            .bind(record.mean_fitness)
-            .bind(record.worst_fitness)
-            .bind(record.diversity)
-            .bind(record.mode.as_str())
-            .bind(record.p_c)
-            .bind(record.p_m)
-            .bind(record.sigma)
-            .bind(genome_json(&record.best_genome))
-            .bind(now)
-            // fetch_all, not fetch_one: every statement must run.
-            .fetch_all(&mut *conn)
-            .await
-            .and_then(|rows| match rows.as_slice() {
-                [row] => row.try_get::<i64, _>(0),
-                _ => Ok(-1),
-            });
-        let result = match (result, write.evaluations) {
-            (Ok(1), Some(evaluations)) => {
-                match Self::insert_evaluations(conn, claim, record.generation, evaluations).await {
-                    Ok(()) => sqlx::query("COMMIT").execute(&mut *conn).await.map(|_| 1),
-                    Err(error) => Err(error),
-                }
-            }
-            // Written nothing, or something unexpected: end the open transaction first.
-            (Ok(other), Some(_)) => sqlx::query("ROLLBACK")
-                .execute(&mut *conn)
-                .await
-                .map(|_| other),
-            (result, _) => result,
-        };
-        match result {
-            Ok(1) => Ok(WriteOutcome::Written),
-            Ok(0) => {
-                // Fenced off; nothing was written. Say why: a live lease whose
-                // generation count moved on has been lost all the same.
-                match Self::fence(conn, claim).await? {
-                    WriteOutcome::Written => Ok(WriteOutcome::LeaseLost),
-                    outcome => Ok(outcome),
-                }
-            }
-            Ok(other) => Err(StoreError::Corrupt(format!(
-                "a generation write reported {other} (expected 1 or 0)"
-            ))),
-            Err(error) => {
-                // A statement failed inside the batch: undo whatever it began. (With no
-                // transaction open, ROLLBACK fails harmlessly.)
-                let _ = sqlx::query("ROLLBACK").execute(&mut *conn).await;
-                Err(error.into())
-            }
-        }
-    }
-
-    /// The evaluated individuals of one generation, inside the caller's transaction.
-    async fn insert_evaluations(
-        conn: &mut SqliteConnection,
-        claim: &Claim,
-        generation: u32,
-        evaluations: &[(Vec<f64>, f64)],
-    ) -> Result<(), sqlx::Error> {
-        // 6 binds per row; stay well under SQLite's bind limit.
-        for (chunk_index, chunk) in evaluations.chunks(1000).enumerate() {
-            let mut insert = QueryBuilder::new(
-                "INSERT INTO evaluations (job_id, trial, generation, individual, genome, fitness) ",
-            );
-            insert.push_values(
-                chunk.iter().enumerate(),
-                |mut row, (i, (genome, fitness))| {
-                    row.push_bind(claim.job_id)
-                        .push_bind(i64::from(claim.trial))
-                        .push_bind(i64::from(generation))
-                        .push_bind((chunk_index * 1000 + i) as i64)
-                        .push_bind(genome_json(genome))
-                        .push_bind(*fitness);
-                },
-            );
-            insert.build().execute(&mut *conn).await?;
-        }
         Ok(())
     }
 }
@@ -531,43 +549,39 @@ impl Store for SqliteStore {
     async fn write_generation(
         &self,
         claim: &Claim,
-        write: &GenerationWrite<'_>,
+        write: &GenerationWrite,
+        lease: Duration,
+    ) -> Result<WriteOutcome, StoreError> {
+        let (claim, write, now) = (claim.clone(), write.clone(), now_ms());
+        on_writer(&self.write_lock, move |writer| {
+            write_generation_on(writer, &claim, &write, lease, now)
+        })
+        .await
+    }
+
+    fn write_generation_blocking(
+        &self,
+        _runtime: &tokio::runtime::Handle,
+        claim: &Claim,
+        write: &GenerationWrite,
         lease: Duration,
     ) -> Result<WriteOutcome, StoreError> {
         let now = now_ms();
-        let mut writer = self.write_lock.lock().await;
-        Self::write_generation_on(&mut writer, claim, write, lease, now).await
+        write_generation_on(
+            &mut self.write_lock.blocking_lock(),
+            claim,
+            write,
+            lease,
+            now,
+        )
     }
 
     async fn complete_trial(&self, claim: &Claim) -> Result<WriteOutcome, StoreError> {
-        let now = now_ms();
-        let _writer = self.write_lock.lock().await;
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        let fence = Self::fence(&mut tx, claim).await?;
-        if fence != WriteOutcome::Written {
-            tx.rollback().await?;
-            return Ok(fence);
-        }
-        sqlx::query(
-            "UPDATE trials SET status = 'done', lease_owner = NULL, lease_expires_at = NULL, \
-             finished_at = ?4 WHERE job_id = ?1 AND trial = ?2 AND attempt = ?3",
-        )
-        .bind(claim.job_id)
-        .bind(i64::from(claim.trial))
-        .bind(i64::from(claim.attempt))
-        .bind(now)
-        .execute(&mut *tx)
-        .await?;
-        sqlx::query(
-            "UPDATE jobs SET status = 'done', finished_at = ?2 WHERE id = ?1 AND status = 'running' \
-             AND NOT EXISTS (SELECT 1 FROM trials WHERE job_id = ?1 AND status <> 'done')",
-        )
-        .bind(claim.job_id)
-        .bind(now)
-        .execute(&mut *tx)
-        .await?;
-        tx.commit().await?;
-        Ok(WriteOutcome::Written)
+        let (claim, now) = (claim.clone(), now_ms());
+        on_writer(&self.write_lock, move |writer| {
+            complete_trial_on(writer, &claim, now)
+        })
+        .await
     }
 
     async fn release_trial(&self, claim: &Claim) -> Result<(), StoreError> {

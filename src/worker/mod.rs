@@ -313,39 +313,23 @@ impl TrialRun {
     /// The generation loop of one claim, on a blocking thread; returns how it ended and the
     /// generations written.
     ///
-    /// Pipelined: this thread computes generations and queues their writes; a writer task
-    /// writes them in order, each only once the one before it was written, and stops at
-    /// the first refusal (lease lost, job cancelled) or error, dropping what is queued after
-    /// it. Up to [`WRITE_QUEUE`] computed generations wait, so the core only waits for the
-    /// database when it is that far ahead. Nothing is lost by dropping them: they were never
-    /// written, and a resume recomputes them from the last checkpoint, bit for bit.
+    /// Each generation is computed and then written from this same thread, fenced by the
+    /// lease, before the next one starts: nothing but the generation in flight is ever
+    /// lost, and with SQLite no other thread is woken for it (see
+    /// [`Store::write_generation_blocking`]).
     fn generations(self, mut state: TrialState) -> Result<(TrialEnd, u32), WorkerError> {
         lower_thread_priority();
         let _running = RunningTrial::start(&self.stats);
-        let first = state.generation;
-        let (queue, pending) = tokio::sync::mpsc::channel(WRITE_QUEUE);
-        let stopped = Arc::new(AtomicBool::new(false));
-        let writer = self.runtime.spawn(write_queue(
-            self.store.clone(),
-            self.claim.clone(),
-            self.lease,
-            self.stats.clone(),
-            pending,
-            stopped.clone(),
-        ));
         // Where the thread's time goes, for the trial's closing log line.
-        let (mut computing, mut waiting) = (Duration::ZERO, Duration::ZERO);
+        let (mut computing, mut writing) = (Duration::ZERO, Duration::ZERO);
         let mut spread = 0u32;
-        let mut failure = None;
+        let mut written = state.generation;
         let end = loop {
             if state.is_finished(self.job.ga.settings()) {
                 break None;
             } else if *self.shutdown.borrow() {
                 break Some(TrialEnd::Released);
             } else if self.lost.load(Ordering::Relaxed) {
-                break Some(TrialEnd::LeaseLost);
-            } else if stopped.load(Ordering::Relaxed) {
-                // The writer stopped; its outcome says why.
                 break Some(TrialEnd::LeaseLost);
             }
             let before = state.evaluations;
@@ -356,97 +340,48 @@ impl TrialRun {
             } else {
                 &self.job.sequential
             };
-            let computed = match compute(&self.job.spec, ga, state) {
-                Ok(computed) => computed,
-                Err(error) => {
-                    failure = Some(error);
-                    break Some(TrialEnd::LeaseLost);
+            let computed = compute(&self.job.spec, ga, state)?;
+            let computed_at = std::time::Instant::now();
+            computing += computed_at - started;
+            let outcome = self.store.write_generation_blocking(
+                &self.runtime,
+                &self.claim,
+                &computed.write,
+                self.lease,
+            )?;
+            writing += computed_at.elapsed();
+            match outcome {
+                WriteOutcome::Written => {
+                    written += 1;
+                    self.stats.generations.fetch_add(1, Ordering::Relaxed);
+                    self.stats
+                        .evaluations
+                        .fetch_add(computed.state.evaluations - before, Ordering::Relaxed);
                 }
-            };
-            state = computed.state;
-            let queued = std::time::Instant::now();
-            computing += queued - started;
-            let sent = queue.blocking_send((computed.write, state.evaluations - before));
-            waiting += queued.elapsed();
-            if sent.is_err() {
-                break Some(TrialEnd::LeaseLost);
+                WriteOutcome::LeaseLost => break Some(TrialEnd::LeaseLost),
+                WriteOutcome::Cancelled => break Some(TrialEnd::Cancelled),
             }
+            state = computed.state;
         };
-        // Let the writer finish what is queued, and hear how it ended.
-        drop(queue);
-        let drained = std::time::Instant::now();
-        let (refused, written) = self
-            .runtime
-            .block_on(writer)
-            .map_err(|e| WorkerError::Task(e.to_string()))??;
         tracing::debug!(
             compute_ms = computing.as_millis() as u64,
-            queue_full_ms = waiting.as_millis() as u64,
-            drain_ms = drained.elapsed().as_millis() as u64,
+            write_ms = writing.as_millis() as u64,
             spread_generations = spread,
-            "trial run: time computing, waiting for queue space, and draining"
+            "trial run: time computing and writing"
         );
-        let written = first + written;
-        if let Some(error) = failure {
-            // What was computed before the failure is written; then the trial run ends.
-            return Err(error);
-        }
-        match (refused, end) {
-            (Some(WriteOutcome::Cancelled), _) => Ok((TrialEnd::Cancelled, written)),
-            (Some(_), _) => Ok((TrialEnd::LeaseLost, written)),
-            (None, Some(end)) => Ok((end, written)),
-            (None, None) => {
-                let end = match self
-                    .runtime
-                    .block_on(self.store.complete_trial(&self.claim))?
-                {
-                    WriteOutcome::Written => TrialEnd::Completed,
-                    WriteOutcome::LeaseLost => TrialEnd::LeaseLost,
-                    WriteOutcome::Cancelled => TrialEnd::Cancelled,
-                };
-                Ok((end, written))
-            }
-        }
+        let end = match end {
+            Some(end) => end,
+            None => match self
+                .runtime
+                .block_on(self.store.complete_trial(&self.claim))?
+            {
+                WriteOutcome::Written => TrialEnd::Completed,
+                WriteOutcome::LeaseLost => TrialEnd::LeaseLost,
+                WriteOutcome::Cancelled => TrialEnd::Cancelled,
+            },
+        };
+        Ok((end, written))
     }
-}
-
-/// Computed generations that may wait for their write (see [`TrialRun::generations`]). Small
-/// on purpose: a worker killed mid-trial loses the work of at most this many queued
-/// generations, the one being written and the one being computed (design §8: "at most the
-/// generation in flight"; nothing is lost from the results, which resume recomputes bit for
-/// bit); a deeper queue (32) measured no faster.
-const WRITE_QUEUE: usize = 2;
-
-/// The writer of one trial run: writes the queued generations in order and returns the first
-/// refusal (or none) with the number written. Sets `stopped` when it stops early.
-async fn write_queue(
-    store: Arc<dyn Store>,
-    claim: Claim,
-    lease: Duration,
-    stats: Arc<WorkerStats>,
-    mut pending: tokio::sync::mpsc::Receiver<(PendingWrite, u64)>,
-    stopped: Arc<AtomicBool>,
-) -> Result<(Option<WriteOutcome>, u32), StoreError> {
-    let mut written = 0;
-    while let Some((write, evaluations)) = pending.recv().await {
-        let outcome = write.persist(&store, &claim, lease).await;
-        match outcome {
-            Ok(WriteOutcome::Written) => {
-                written += 1;
-                stats.generations.fetch_add(1, Ordering::Relaxed);
-                stats.evaluations.fetch_add(evaluations, Ordering::Relaxed);
-            }
-            Ok(refused) => {
-                stopped.store(true, Ordering::Relaxed);
-                return Ok((Some(refused), written));
-            }
-            Err(error) => {
-                stopped.store(true, Ordering::Relaxed);
-                return Err(error);
-            }
-        }
-    }
-    Ok((None, written))
 }
 
 /// One computed generation: the state after it, and what must be written for it.
@@ -455,43 +390,7 @@ pub struct ComputedGeneration {
     /// The GA state after the generation.
     pub state: TrialState,
     /// Its row, checkpoint and best, ready to write.
-    pub write: PendingWrite,
-}
-
-/// The owned contents of one generation's write transaction.
-#[derive(Debug)]
-pub struct PendingWrite {
-    record: crate::ga::GenerationRecord,
-    checkpoint_json: String,
-    best: Option<(f64, Vec<f64>, u32)>,
-    evaluations: Option<Vec<(Vec<f64>, f64)>>,
-}
-
-impl PendingWrite {
-    /// Write it, fenced by `claim`.
-    pub async fn persist(
-        &self,
-        store: &Arc<dyn Store>,
-        claim: &Claim,
-        lease: Duration,
-    ) -> Result<WriteOutcome, StoreError> {
-        let write = GenerationWrite {
-            record: &self.record,
-            checkpoint_json: self.checkpoint_json.clone(),
-            best: self
-                .best
-                .as_ref()
-                .map(|(fitness, genome, generation)| (*fitness, genome.as_slice(), *generation)),
-            evaluations: self.evaluations.as_deref(),
-        };
-        let started = std::time::Instant::now();
-        let outcome = store.write_generation(claim, &write, lease).await;
-        tracing::debug!(
-            micros = started.elapsed().as_micros() as u64,
-            "generation written"
-        );
-        outcome
-    }
+    pub write: GenerationWrite,
 }
 
 /// Evaluate and breed one generation of `state` on the calling thread (the population on
@@ -512,7 +411,7 @@ pub fn compute(
     let evaluations = spec.record_evaluations.then_some(output.evaluated);
     Ok(ComputedGeneration {
         state,
-        write: PendingWrite {
+        write: GenerationWrite {
             record: output.record,
             checkpoint_json,
             best,
@@ -537,7 +436,9 @@ pub async fn run_one_generation(
     let computed = tokio::task::spawn_blocking(move || compute(&spec, &ga, state))
         .await
         .map_err(|e| WorkerError::Task(e.to_string()))??;
-    let outcome = computed.write.persist(store, claim, lease).await?;
+    let outcome = store
+        .write_generation(claim, &computed.write, lease)
+        .await?;
     Ok((computed.state, outcome))
 }
 
