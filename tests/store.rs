@@ -80,6 +80,9 @@ fn record(generation: u32) -> GenerationRecord {
     }
 }
 
+/// Write one generation: even ones through `write_generation`, odd ones through
+/// `write_generation_blocking` on a blocking thread (as workers do), so every contract
+/// below holds for both paths.
 async fn write(store: &Arc<dyn Store>, claim: &Claim, generation: u32) -> WriteOutcome {
     let record = record(generation);
     let genome = record.best_genome.clone();
@@ -89,10 +92,19 @@ async fn write(store: &Arc<dyn Store>, claim: &Claim, generation: u32) -> WriteO
         evaluations: None,
         record,
     };
-    store
-        .write_generation(claim, &write, Duration::from_secs(30))
+    let lease = Duration::from_secs(30);
+    let outcome = if generation % 2 == 0 {
+        store.write_generation(claim, &write, lease).await
+    } else {
+        let (store, claim) = (store.clone(), claim.clone());
+        let runtime = tokio::runtime::Handle::current();
+        tokio::task::spawn_blocking(move || {
+            store.write_generation_blocking(&runtime, &claim, &write, lease)
+        })
         .await
-        .expect("write")
+        .expect("blocking write task")
+    };
+    outcome.expect("write")
 }
 
 const LONG: Duration = Duration::from_secs(30);

@@ -356,8 +356,9 @@ pub trait Store: Send + Sync + std::fmt::Debug {
         lease: Duration,
     ) -> Result<WriteOutcome, StoreError>;
     /// The same write from a blocking thread (a worker's simulation thread), waiting for
-    /// it. The default runs [`Store::write_generation`] on `runtime`; SQLite writes on the
-    /// calling thread itself, with no hand-off to another thread.
+    /// it; never call it from async code. The default runs [`Store::write_generation`] on
+    /// `runtime`; SQLite writes on the calling thread itself, with no hand-off to another
+    /// thread.
     fn write_generation_blocking(
         &self,
         runtime: &tokio::runtime::Handle,

@@ -272,7 +272,9 @@ impl Worker {
         };
         // The whole trial runs on one blocking thread: the same OS thread generation after
         // generation (hopping threads per generation cost a third of the throughput).
-        let end = tokio::task::spawn_blocking(move || trial.generations(state))
+        // The trial's span goes with it, so its log lines name the job, trial and attempt.
+        let span = tracing::Span::current();
+        let end = tokio::task::spawn_blocking(move || span.in_scope(|| trial.generations(state)))
             .await
             .map_err(|e| WorkerError::Task(e.to_string()))
             .and_then(|end| end);
