@@ -93,7 +93,7 @@ async fn write(store: &Arc<dyn Store>, claim: &Claim, generation: u32) -> WriteO
         record,
     };
     let lease = Duration::from_secs(30);
-    let outcome = if generation % 2 == 0 {
+    let outcome = if generation.is_multiple_of(2) {
         store.write_generation(claim, &write, lease).await
     } else {
         let (store, claim) = (store.clone(), claim.clone());
