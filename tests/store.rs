@@ -439,3 +439,20 @@ async fn recorded_evaluations_are_written_with_their_generation_or_not_at_all() 
         assert!((total - sum).abs() < 1e-9, "{total} vs {sum}");
     }
 }
+
+/// The SQLite store opens one file through two drivers (the sqlx pool and the rusqlite
+/// writer). That is safe only while both link the same SQLite library: with two copies in
+/// one process, one copy closing its file would drop the other's POSIX locks.
+#[test]
+fn both_sqlite_drivers_link_one_sqlite_library() {
+    let lock = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/Cargo.lock"))
+        .expect("Cargo.lock");
+    let copies = lock
+        .lines()
+        .filter(|line| *line == "name = \"libsqlite3-sys\"")
+        .count();
+    assert_eq!(
+        copies, 1,
+        "Cargo.lock holds {copies} versions of libsqlite3-sys"
+    );
+}
