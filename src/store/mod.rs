@@ -355,6 +355,14 @@ pub trait Store: Send + Sync + std::fmt::Debug {
         write: &GenerationWrite,
         lease: Duration,
     ) -> Result<WriteOutcome, StoreError>;
+    /// Whether a worker should write each generation from its simulation thread, before it
+    /// computes the next (an embedded database, where a write is a little CPU work on this
+    /// host and handing it to another thread costs more than it saves), or queue it for a
+    /// writer task and compute on meanwhile (the default: a database server, where a write
+    /// is mostly waiting for round trips).
+    fn writes_inline(&self) -> bool {
+        false
+    }
     /// The same write from a blocking thread (a worker's simulation thread), waiting for
     /// it; never call it from async code. The default runs [`Store::write_generation`] on
     /// `runtime`; SQLite writes on the calling thread itself, with no hand-off to another

@@ -190,6 +190,18 @@ fn fence(conn: &rusqlite::Connection, claim: &Claim) -> Result<WriteOutcome, Sto
     })
 }
 
+/// A write transaction on the writer connection. Should an earlier one have been left open
+/// (its rollback on drop failed), it is rolled back first instead of failing every later
+/// write with "cannot start a transaction within a transaction".
+fn begin_immediate(
+    conn: &mut rusqlite::Connection,
+) -> Result<rusqlite::Transaction<'_>, StoreError> {
+    if !conn.is_autocommit() {
+        conn.execute_batch("ROLLBACK")?;
+    }
+    Ok(conn.transaction_with_behavior(TransactionBehavior::Immediate)?)
+}
+
 /// One generation's transaction on the writer connection: the fenced progress, then the
 /// generation row, the checkpoint and any recorded evaluations, committed together.
 fn write_generation_on(
@@ -201,7 +213,7 @@ fn write_generation_on(
 ) -> Result<WriteOutcome, StoreError> {
     let record = &write.record;
     // Dropped without commit (any early return or error), the transaction rolls back.
-    let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+    let tx = begin_immediate(conn)?;
     let progressed = tx.prepare_cached(PROGRESS_TRIAL)?.execute(params![
         claim.job_id,
         claim.trial,
@@ -266,7 +278,7 @@ fn complete_trial_on(
     claim: &Claim,
     now: i64,
 ) -> Result<WriteOutcome, StoreError> {
-    let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+    let tx = begin_immediate(conn)?;
     let fence = fence(&tx, claim)?;
     if fence != WriteOutcome::Written {
         return Ok(fence);
@@ -557,6 +569,10 @@ impl Store for SqliteStore {
             write_generation_on(writer, &claim, &write, lease, now)
         })
         .await
+    }
+
+    fn writes_inline(&self) -> bool {
+        true
     }
 
     fn write_generation_blocking(

@@ -315,23 +315,31 @@ impl TrialRun {
     /// The generation loop of one claim, on a blocking thread; returns how it ended and the
     /// generations written.
     ///
-    /// Each generation is computed and then written from this same thread, fenced by the
-    /// lease, before the next one starts: nothing but the generation in flight is ever
-    /// lost, and with SQLite no other thread is woken for it (see
-    /// [`Store::write_generation_blocking`]).
+    /// Each generation is written fenced by the lease, and only after the one before it was
+    /// written. How depends on the store ([`Store::writes_inline`]): from this thread before
+    /// the next generation is computed (SQLite: no other thread is woken for it), or by a
+    /// writer task while this thread computes on (a database server: its round trips are
+    /// overlapped with computing).
     fn generations(self, mut state: TrialState) -> Result<(TrialEnd, u32), WorkerError> {
         lower_thread_priority();
         let _running = RunningTrial::start(&self.stats);
+        let mut writer = if self.store.writes_inline() {
+            Writer::Inline
+        } else {
+            Writer::queued(&self)
+        };
         // Where the thread's time goes, for the trial's closing log line.
         let (mut computing, mut writing) = (Duration::ZERO, Duration::ZERO);
         let mut spread = 0u32;
         let mut written = state.generation;
+        let mut failure = None;
         let end = loop {
             if state.is_finished(self.job.ga.settings()) {
                 break None;
             } else if *self.shutdown.borrow() {
                 break Some(TrialEnd::Released);
-            } else if self.lost.load(Ordering::Relaxed) {
+            } else if self.lost.load(Ordering::Relaxed) || writer.stopped() {
+                // A stopped writer's outcome says why.
                 break Some(TrialEnd::LeaseLost);
             }
             let before = state.evaluations;
@@ -342,38 +350,47 @@ impl TrialRun {
             } else {
                 &self.job.sequential
             };
-            let computed = compute(&self.job.spec, ga, state)?;
+            let computed = match compute(&self.job.spec, ga, state) {
+                Ok(computed) => computed,
+                Err(error) => {
+                    failure = Some(error);
+                    break Some(TrialEnd::LeaseLost);
+                }
+            };
+            state = computed.state;
             let computed_at = std::time::Instant::now();
             computing += computed_at - started;
-            let outcome = self.store.write_generation_blocking(
-                &self.runtime,
-                &self.claim,
-                &computed.write,
-                self.lease,
-            )?;
+            let evaluations = state.evaluations - before;
+            let outcome = writer.write(&self, computed.write, evaluations);
             writing += computed_at.elapsed();
             match outcome {
-                WriteOutcome::Written => {
-                    written += 1;
-                    self.stats.generations.fetch_add(1, Ordering::Relaxed);
-                    self.stats
-                        .evaluations
-                        .fetch_add(computed.state.evaluations - before, Ordering::Relaxed);
+                Ok(Some(WriteOutcome::Written)) => written += 1,
+                Ok(None) => {}
+                Ok(Some(WriteOutcome::LeaseLost)) => break Some(TrialEnd::LeaseLost),
+                Ok(Some(WriteOutcome::Cancelled)) => break Some(TrialEnd::Cancelled),
+                Err(error) => {
+                    failure = Some(error.into());
+                    break Some(TrialEnd::LeaseLost);
                 }
-                WriteOutcome::LeaseLost => break Some(TrialEnd::LeaseLost),
-                WriteOutcome::Cancelled => break Some(TrialEnd::Cancelled),
             }
-            state = computed.state;
         };
+        // A queued writer finishes what is queued; then it says how it ended.
+        let (refused, queued) = writer.finish(&self.runtime)?;
+        written += queued;
         tracing::debug!(
             compute_ms = computing.as_millis() as u64,
             write_ms = writing.as_millis() as u64,
             spread_generations = spread,
-            "trial run: time computing and writing"
+            "trial run: time computing, and writing or waiting for the write queue"
         );
-        let end = match end {
-            Some(end) => end,
-            None => match self
+        if let Some(error) = failure {
+            return Err(error);
+        }
+        let end = match (refused, end) {
+            (Some(WriteOutcome::Cancelled), _) => TrialEnd::Cancelled,
+            (Some(_), _) => TrialEnd::LeaseLost,
+            (None, Some(end)) => end,
+            (None, None) => match self
                 .runtime
                 .block_on(self.store.complete_trial(&self.claim))?
             {
@@ -384,6 +401,132 @@ impl TrialRun {
         };
         Ok((end, written))
     }
+}
+
+/// Where a trial run's computed generations are written (see [`TrialRun::generations`]).
+enum Writer {
+    /// By the simulation thread itself.
+    Inline,
+    /// By a writer task, in order; at most [`WRITE_QUEUE`] computed generations wait.
+    Queued {
+        queue: tokio::sync::mpsc::Sender<(GenerationWrite, u64)>,
+        task: tokio::task::JoinHandle<Result<(Option<WriteOutcome>, u32), StoreError>>,
+        stopped: Arc<AtomicBool>,
+    },
+}
+
+/// Computed generations that may wait for a queued writer. Small on purpose: a worker
+/// killed mid-trial loses the work of these, the one being written and the one being
+/// computed (nothing of the results: a resume recomputes them from the last checkpoint,
+/// bit for bit).
+const WRITE_QUEUE: usize = 2;
+
+impl Writer {
+    fn queued(trial: &TrialRun) -> Writer {
+        let (queue, pending) = tokio::sync::mpsc::channel(WRITE_QUEUE);
+        let stopped = Arc::new(AtomicBool::new(false));
+        let task = trial.runtime.spawn(write_queue(
+            trial.store.clone(),
+            trial.claim.clone(),
+            trial.lease,
+            trial.stats.clone(),
+            pending,
+            stopped.clone(),
+        ));
+        Writer::Queued {
+            queue,
+            task,
+            stopped,
+        }
+    }
+
+    /// Whether a queued writer stopped at a refusal or an error.
+    fn stopped(&self) -> bool {
+        match self {
+            Writer::Inline => false,
+            Writer::Queued { stopped, .. } => stopped.load(Ordering::Relaxed),
+        }
+    }
+
+    /// Write one generation (`evaluations` simulations): inline, its outcome; queued,
+    /// `None` once it is in the queue, or a refusal when the writer has stopped.
+    fn write(
+        &mut self,
+        trial: &TrialRun,
+        write: GenerationWrite,
+        evaluations: u64,
+    ) -> Result<Option<WriteOutcome>, StoreError> {
+        match self {
+            Writer::Inline => {
+                let outcome = trial.store.write_generation_blocking(
+                    &trial.runtime,
+                    &trial.claim,
+                    &write,
+                    trial.lease,
+                )?;
+                if outcome == WriteOutcome::Written {
+                    trial.stats.generations.fetch_add(1, Ordering::Relaxed);
+                    trial
+                        .stats
+                        .evaluations
+                        .fetch_add(evaluations, Ordering::Relaxed);
+                }
+                Ok(Some(outcome))
+            }
+            Writer::Queued { queue, .. } => match queue.blocking_send((write, evaluations)) {
+                Ok(()) => Ok(None),
+                Err(_) => Ok(Some(WriteOutcome::LeaseLost)),
+            },
+        }
+    }
+
+    /// Let a queued writer write what is queued, and hear how it ended: the first refusal
+    /// (or none) and the number it wrote.
+    fn finish(
+        self,
+        runtime: &tokio::runtime::Handle,
+    ) -> Result<(Option<WriteOutcome>, u32), WorkerError> {
+        match self {
+            Writer::Inline => Ok((None, 0)),
+            Writer::Queued { queue, task, .. } => {
+                drop(queue);
+                Ok(runtime
+                    .block_on(task)
+                    .map_err(|e| WorkerError::Task(e.to_string()))??)
+            }
+        }
+    }
+}
+
+/// The writer of one trial run: writes the queued generations in order and returns the first
+/// refusal (or none) with the number written. Sets `stopped` when it stops early.
+async fn write_queue(
+    store: Arc<dyn Store>,
+    claim: Claim,
+    lease: Duration,
+    stats: Arc<WorkerStats>,
+    mut pending: tokio::sync::mpsc::Receiver<(GenerationWrite, u64)>,
+    stopped: Arc<AtomicBool>,
+) -> Result<(Option<WriteOutcome>, u32), StoreError> {
+    let mut written = 0;
+    while let Some((write, evaluations)) = pending.recv().await {
+        match store.write_generation(&claim, &write, lease).await {
+            Ok(WriteOutcome::Written) => {
+                written += 1;
+                stats.generations.fetch_add(1, Ordering::Relaxed);
+                stats.evaluations.fetch_add(evaluations, Ordering::Relaxed);
+            }
+            Ok(refused) => {
+                stopped.store(true, Ordering::Relaxed);
+                return Ok((Some(refused), written));
+            }
+            Err(error) => {
+                stopped.store(true, Ordering::Relaxed);
+                return Err(error);
+            }
+        }
+    }
+    Ok((None, written))
 }
 
 /// One computed generation: the state after it, and what must be written for it.
