@@ -1,0 +1,72 @@
+//! Cost of one generation's write as a worker makes it: the checkpoint's serialisation and
+//! the fenced SQLite transaction (row, checkpoint, trial's best) through
+//! `write_generation_blocking`, on a real profile1 population (a 13 KB checkpoint).
+//!
+//! Run: `cargo bench --bench store -- --warm-up-time 1 --measurement-time 3`.
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use evojump::ga::Ga;
+use evojump::problem::JobRequest;
+use evojump::store::{NewJob, Store};
+
+fn generation_write(c: &mut Criterion) {
+    let spec = JobRequest {
+        preset: Some("profile1".into()),
+        ..JobRequest::default()
+    }
+    .validate(1)
+    .expect("profile1 validates");
+    let ga = Ga::new(spec.ga, spec.problem.bounds())
+        .expect("GA")
+        .sequential();
+    let computed =
+        evojump::worker::compute(&spec, &ga, ga.start(1, 0)).expect("one generation");
+
+    c.bench_function("checkpoint/serialise", |b| {
+        b.iter(|| serde_json::to_string(black_box(&computed.state)).expect("serialises"))
+    });
+
+    let runtime = tokio::runtime::Runtime::new().expect("runtime");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let url = format!("sqlite://{}", dir.path().join("bench.db").display());
+    let store = runtime
+        .block_on(evojump::store::open(&url))
+        .expect("open SQLite");
+    let job = NewJob {
+        name: "bench".into(),
+        summary: "bench".into(),
+        spec_json: "{}".into(),
+        seed: 1,
+        trials: 1,
+        generations: u32::MAX,
+        population: 150,
+    };
+    let lease = Duration::from_secs(600);
+    let claim = runtime.block_on(async {
+        store.create_job(&job).await.expect("job");
+        store.claim_trial("bench", lease).await.expect("claim").expect("a trial")
+    });
+    let handle = runtime.handle().clone();
+    let mut write = computed.write;
+    let mut generation = 0;
+    c.bench_function("generation_write/sqlite", |b| {
+        b.iter_custom(|iterations| {
+            let started = Instant::now();
+            for _ in 0..iterations {
+                write.record.generation = generation;
+                let outcome = store
+                    .write_generation_blocking(&handle, &claim, &write, lease)
+                    .expect("write");
+                assert_eq!(outcome, evojump::store::WriteOutcome::Written);
+                generation += 1;
+            }
+            started.elapsed()
+        })
+    });
+}
+
+criterion_group!(benches, generation_write);
+criterion_main!(benches);
