@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use criterion::{Criterion, criterion_group, criterion_main};
 use evojump::ga::Ga;
 use evojump::problem::JobRequest;
-use evojump::store::{NewJob, Store};
+use evojump::store::NewJob;
 
 fn generation_write(c: &mut Criterion) {
     let spec = JobRequest {
@@ -22,8 +22,7 @@ fn generation_write(c: &mut Criterion) {
     let ga = Ga::new(spec.ga, spec.problem.bounds())
         .expect("GA")
         .sequential();
-    let computed =
-        evojump::worker::compute(&spec, &ga, ga.start(1, 0)).expect("one generation");
+    let computed = evojump::worker::compute(&spec, &ga, ga.start(1, 0)).expect("one generation");
 
     c.bench_function("checkpoint/serialise", |b| {
         b.iter(|| serde_json::to_string(black_box(&computed.state)).expect("serialises"))
@@ -47,7 +46,11 @@ fn generation_write(c: &mut Criterion) {
     let lease = Duration::from_secs(600);
     let claim = runtime.block_on(async {
         store.create_job(&job).await.expect("job");
-        store.claim_trial("bench", lease).await.expect("claim").expect("a trial")
+        store
+            .claim_trial("bench", lease)
+            .await
+            .expect("claim")
+            .expect("a trial")
     });
     let handle = runtime.handle().clone();
     let mut write = computed.write;
