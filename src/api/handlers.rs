@@ -39,12 +39,11 @@ fn query_number<T: std::str::FromStr>(
 
 async fn job_row(state: &AppState, id: &str) -> Result<JobRow, ApiError> {
     let id = parse_id(id, "job")?;
-    let job = state
+    state
         .store
         .job(id)
         .await?
-        .ok_or_else(|| ApiError::NotFound(format!("no job with id {id}")))?;
-    Ok(job)
+        .ok_or_else(|| ApiError::NotFound(format!("no job with id {id}")))
 }
 
 fn progress(job: &JobRow, trials: &[TrialRow]) -> Progress {

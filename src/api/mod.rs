@@ -113,7 +113,7 @@ impl AppState {
                 // The first read to start after this call.
                 let needed = *needed.get_or_insert(job.started + 1);
                 if let Some((number, view)) = &job.latest
-                    && (*number >= needed || view.status.is_final())
+                    && (*number >= needed || view.status.is_finished())
                 {
                     return Ok(view.clone());
                 }

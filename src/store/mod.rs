@@ -64,14 +64,6 @@ pub enum JobStatus {
 }
 
 impl JobStatus {
-    /// Done, cancelled or failed: the job will never change again.
-    pub fn is_final(self) -> bool {
-        matches!(
-            self,
-            JobStatus::Done | JobStatus::Cancelled | JobStatus::Failed
-        )
-    }
-
     /// Every status.
     pub const ALL: [JobStatus; 5] = [
         JobStatus::Queued,
@@ -97,7 +89,8 @@ impl JobStatus {
         JobStatus::ALL.into_iter().find(|s| s.as_str() == text)
     }
 
-    /// No more work will happen.
+    /// Done, cancelled or failed: no more work will happen, and the job will never change
+    /// again.
     pub fn is_finished(self) -> bool {
         matches!(
             self,

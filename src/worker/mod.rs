@@ -65,6 +65,12 @@ pub struct WorkerStats {
 }
 
 impl WorkerStats {
+    /// Count one written generation of `evaluations` simulations.
+    fn generation_written(&self, evaluations: u64) {
+        self.generations.fetch_add(1, Ordering::Relaxed);
+        self.evaluations.fetch_add(evaluations, Ordering::Relaxed);
+    }
+
     /// Whether a trial should spread its population over the rayon pool: only while this
     /// process runs fewer trials than it has simulation threads (e.g. one worker, or the
     /// last trials of a job). Otherwise each trial keeps one core busy on its own thread,
@@ -323,7 +329,7 @@ impl TrialRun {
     fn generations(self, mut state: TrialState) -> Result<(TrialEnd, u32), WorkerError> {
         lower_thread_priority();
         let _running = RunningTrial::start(&self.stats);
-        let mut writer = if self.store.writes_inline() {
+        let writer = if self.store.writes_inline() {
             Writer::Inline
         } else {
             Writer::queued(&self)
@@ -451,7 +457,7 @@ impl Writer {
     /// Write one generation (`evaluations` simulations): inline, its outcome; queued,
     /// `None` once it is in the queue, or a refusal when the writer has stopped.
     fn write(
-        &mut self,
+        &self,
         trial: &TrialRun,
         write: GenerationWrite,
         evaluations: u64,
@@ -465,11 +471,7 @@ impl Writer {
                     trial.lease,
                 )?;
                 if outcome == WriteOutcome::Written {
-                    trial.stats.generations.fetch_add(1, Ordering::Relaxed);
-                    trial
-                        .stats
-                        .evaluations
-                        .fetch_add(evaluations, Ordering::Relaxed);
+                    trial.stats.generation_written(evaluations);
                 }
                 Ok(Some(outcome))
             }
@@ -513,8 +515,7 @@ async fn write_queue(
         match store.write_generation(&claim, &write, lease).await {
             Ok(WriteOutcome::Written) => {
                 written += 1;
-                stats.generations.fetch_add(1, Ordering::Relaxed);
-                stats.evaluations.fetch_add(evaluations, Ordering::Relaxed);
+                stats.generation_written(evaluations);
             }
             Ok(refused) => {
                 stopped.store(true, Ordering::Relaxed);
