@@ -80,9 +80,10 @@ fn record(generation: u32) -> GenerationRecord {
     }
 }
 
-/// Write one generation: even ones through `write_generation`, odd ones through
-/// `write_generation_blocking` on a blocking thread (as workers do), so every contract
-/// below holds for both paths.
+/// Write one generation through one of the three paths, by generation modulo 3:
+/// `write_generation`; `write_generation_blocking` on a blocking thread (as workers do);
+/// `try_write_generation_blocking`, retried while the writer is busy (as workers do when
+/// another worker is writing). Every contract below holds for all three.
 async fn write(store: &Arc<dyn Store>, claim: &Claim, generation: u32) -> WriteOutcome {
     let record = record(generation);
     let genome = record.best_genome.clone();
@@ -93,16 +94,26 @@ async fn write(store: &Arc<dyn Store>, claim: &Claim, generation: u32) -> WriteO
         record,
     };
     let lease = Duration::from_secs(30);
-    let outcome = if generation.is_multiple_of(2) {
-        store.write_generation(claim, &write, lease).await
-    } else {
-        let (store, claim) = (store.clone(), claim.clone());
-        let runtime = tokio::runtime::Handle::current();
-        tokio::task::spawn_blocking(move || {
+    let (store, claim) = (store.clone(), claim.clone());
+    let runtime = tokio::runtime::Handle::current();
+    let outcome = match generation % 3 {
+        0 => store.write_generation(&claim, &write, lease).await,
+        1 => tokio::task::spawn_blocking(move || {
             store.write_generation_blocking(&runtime, &claim, &write, lease)
         })
         .await
-        .expect("blocking write task")
+        .expect("blocking write task"),
+        _ => tokio::task::spawn_blocking(move || {
+            loop {
+                match store.try_write_generation_blocking(&runtime, &claim, &write, lease) {
+                    Ok(None) => std::thread::sleep(Duration::from_millis(1)),
+                    Ok(Some(outcome)) => break Ok(outcome),
+                    Err(error) => break Err(error),
+                }
+            }
+        })
+        .await
+        .expect("blocking write task"),
     };
     outcome.expect("write")
 }

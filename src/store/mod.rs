@@ -369,6 +369,19 @@ pub trait Store: Send + Sync + std::fmt::Debug {
     ) -> Result<WriteOutcome, StoreError> {
         runtime.block_on(self.write_generation(claim, write, lease))
     }
+    /// [`Store::write_generation_blocking`] unless the store's writer is busy with another
+    /// write: then `None`, nothing is written, and the caller may compute on and try again.
+    /// The default always waits.
+    fn try_write_generation_blocking(
+        &self,
+        runtime: &tokio::runtime::Handle,
+        claim: &Claim,
+        write: &GenerationWrite,
+        lease: Duration,
+    ) -> Result<Option<WriteOutcome>, StoreError> {
+        self.write_generation_blocking(runtime, claim, write, lease)
+            .map(Some)
+    }
     /// Mark a fully written trial done, and its job done when it was the last; fenced.
     async fn complete_trial(&self, claim: &Claim) -> Result<WriteOutcome, StoreError>;
     /// Give a lease back (the trial becomes pending, its checkpoint stays); fenced.

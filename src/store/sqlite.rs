@@ -272,6 +272,48 @@ fn write_generation_on(
     Ok(WriteOutcome::Written)
 }
 
+/// Lease the oldest runnable trial to `owner` until `expires` (one atomic, fenced claim),
+/// and mark its job running.
+fn claim_trial_on(
+    conn: &mut rusqlite::Connection,
+    owner: String,
+    expires: i64,
+    now: i64,
+) -> Result<Option<Claim>, StoreError> {
+    let tx = begin_immediate(conn)?;
+    // One atomic statement: pick the oldest runnable trial and fence it.
+    let claimed = tx
+        .prepare_cached(
+            "UPDATE trials SET status = 'running', lease_owner = ?1, lease_expires_at = ?2, \
+             attempt = attempt + 1, started_at = COALESCE(started_at, ?3) \
+             WHERE rowid = (SELECT t.rowid FROM trials t JOIN jobs j ON j.id = t.job_id \
+                 WHERE j.status IN ('queued', 'running') \
+                   AND (t.status = 'pending' OR (t.status = 'running' AND t.lease_expires_at < ?3)) \
+                 ORDER BY t.job_id, t.trial LIMIT 1) \
+             RETURNING job_id, trial, attempt",
+        )?
+        .query_row(params![owner, expires, now], |row| {
+            Ok((row.get::<_, i64>(0)?, row.get::<_, i64>(1)?, row.get::<_, i64>(2)?))
+        })
+        .optional()?;
+    let Some((job_id, trial, attempt)) = claimed else {
+        return Ok(None);
+    };
+    tx.prepare_cached(
+        "UPDATE jobs SET status = 'running', started_at = COALESCE(started_at, ?2) \
+         WHERE id = ?1 AND status = 'queued'",
+    )?
+    .execute(params![job_id, now])?;
+    tx.commit()?;
+    Ok(Some(Claim {
+        job_id,
+        trial: u32::try_from(trial).map_err(|_| StoreError::Corrupt(format!("trial {trial}")))?,
+        attempt: u32::try_from(attempt)
+            .map_err(|_| StoreError::Corrupt(format!("attempt {attempt}")))?,
+        owner,
+    }))
+}
+
 /// Mark a fully written trial done, and its job done when it was the last; fenced.
 fn complete_trial_on(
     conn: &mut rusqlite::Connection,
@@ -482,44 +524,11 @@ impl Store for SqliteStore {
     }
 
     async fn claim_trial(&self, owner: &str, lease: Duration) -> Result<Option<Claim>, StoreError> {
-        let now = now_ms();
-        let _writer = self.write_lock.lock().await;
-        let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
-        // One atomic statement: pick the oldest runnable trial and fence it.
-        let row = sqlx::query(
-            "UPDATE trials SET status = 'running', lease_owner = ?1, lease_expires_at = ?2, \
-             attempt = attempt + 1, started_at = COALESCE(started_at, ?3) \
-             WHERE rowid = (SELECT t.rowid FROM trials t JOIN jobs j ON j.id = t.job_id \
-                 WHERE j.status IN ('queued', 'running') \
-                   AND (t.status = 'pending' OR (t.status = 'running' AND t.lease_expires_at < ?3)) \
-                 ORDER BY t.job_id, t.trial LIMIT 1) \
-             RETURNING job_id, trial, attempt",
-        )
-        .bind(owner)
-        .bind(now + lease_ms(lease))
-        .bind(now)
-        .fetch_optional(&mut *tx)
-        .await?;
-        let Some(row) = row else {
-            tx.rollback().await?;
-            return Ok(None);
-        };
-        let claim = Claim {
-            job_id: row.try_get("job_id")?,
-            trial: row.try_get::<i64, _>("trial")? as u32,
-            attempt: row.try_get::<i64, _>("attempt")? as u32,
-            owner: owner.to_string(),
-        };
-        sqlx::query(
-            "UPDATE jobs SET status = 'running', started_at = COALESCE(started_at, ?2) \
-             WHERE id = ?1 AND status = 'queued'",
-        )
-        .bind(claim.job_id)
-        .bind(now)
-        .execute(&mut *tx)
-        .await?;
-        tx.commit().await?;
-        Ok(Some(claim))
+        let (owner, now) = (owner.to_string(), now_ms());
+        on_writer(&self.write_lock, move |writer| {
+            claim_trial_on(writer, owner, now + lease_ms(lease), now)
+        })
+        .await
     }
 
     async fn heartbeat(&self, claim: &Claim, lease: Duration) -> Result<bool, StoreError> {
@@ -592,6 +601,20 @@ impl Store for SqliteStore {
         )
     }
 
+    fn try_write_generation_blocking(
+        &self,
+        _runtime: &tokio::runtime::Handle,
+        claim: &Claim,
+        write: &GenerationWrite,
+        lease: Duration,
+    ) -> Result<Option<WriteOutcome>, StoreError> {
+        let Ok(mut writer) = self.write_lock.try_lock() else {
+            return Ok(None);
+        };
+        let now = now_ms();
+        write_generation_on(&mut writer, claim, write, lease, now).map(Some)
+    }
+
     async fn complete_trial(&self, claim: &Claim) -> Result<WriteOutcome, StoreError> {
         let (claim, now) = (claim.clone(), now_ms());
         on_writer(&self.write_lock, move |writer| {
@@ -646,5 +669,89 @@ impl Store for SqliteStore {
             .await?;
         stats.generations = generations as u64;
         Ok(stats)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ga::Mode;
+
+    /// A worker whose write finds the writer busy is told so at once and writes nothing;
+    /// once the writer is free, the same write goes through.
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_busy_writer_turns_a_try_away_without_writing() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let url = format!("sqlite://{}", dir.path().join("busy.db").display());
+        let store = Arc::new(SqliteStore::open(&url).await.expect("open"));
+        let job = store
+            .create_job(&NewJob {
+                name: "busy".into(),
+                summary: "busy writer".into(),
+                spec_json: "{}".into(),
+                seed: 1,
+                trials: 1,
+                generations: 2,
+                population: 2,
+            })
+            .await
+            .expect("job");
+        let claim = store
+            .claim_trial("tester", Duration::from_secs(30))
+            .await
+            .expect("claim")
+            .expect("a trial");
+        let write = GenerationWrite {
+            record: GenerationRecord {
+                generation: 0,
+                best_fitness: 1.0,
+                mean_fitness: 0.5,
+                worst_fitness: 0.0,
+                diversity: 0.1,
+                mode: Mode::Explore,
+                p_c: 0.8,
+                p_m: 0.5,
+                sigma: 0.1,
+                best_genome: vec![1.0],
+                evaluations: 2,
+            },
+            checkpoint_json: "{}".into(),
+            best: Some((1.0, vec![1.0], 0)),
+            evaluations: None,
+        };
+        let runtime = tokio::runtime::Handle::current();
+        let busy = store.write_lock.lock().await;
+        let (s, c, w, r) = (store.clone(), claim.clone(), write.clone(), runtime.clone());
+        let tried = tokio::task::spawn_blocking(move || {
+            s.try_write_generation_blocking(&r, &c, &w, Duration::from_secs(30))
+        })
+        .await
+        .expect("task")
+        .expect("try");
+        assert_eq!(tried, None, "a busy writer must refuse the try");
+        drop(busy);
+        assert!(
+            store
+                .generations(job.id, None, None)
+                .await
+                .expect("rows")
+                .is_empty()
+        );
+        let s = store.clone();
+        let tried = tokio::task::spawn_blocking(move || {
+            s.try_write_generation_blocking(&runtime, &claim, &write, Duration::from_secs(30))
+        })
+        .await
+        .expect("task")
+        .expect("try");
+        assert_eq!(tried, Some(WriteOutcome::Written));
+        assert_eq!(
+            store
+                .generations(job.id, None, None)
+                .await
+                .expect("rows")
+                .len(),
+            1
+        );
     }
 }

@@ -3,7 +3,7 @@
 //! rayon), writes each generation fenced by its lease, heartbeats, and completes or releases
 //! the trial. Runs inside `evojump serve` or as `evojump worker` processes.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, VecDeque};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::Duration;
@@ -322,15 +322,16 @@ impl TrialRun {
     /// generations written.
     ///
     /// Each generation is written fenced by the lease, and only after the one before it was
-    /// written. How depends on the store ([`Store::writes_inline`]): from this thread before
-    /// the next generation is computed (SQLite: no other thread is woken for it), or by a
-    /// writer task while this thread computes on (a database server: its round trips are
-    /// overlapped with computing).
+    /// written. How depends on the store ([`Store::writes_inline`]): from this thread,
+    /// usually before the next generation is computed (SQLite: no other thread is woken for
+    /// it; when another worker's write holds the store's writer, the generation waits while
+    /// this thread computes the next), or by a writer task while this thread computes on (a
+    /// database server: its round trips are overlapped with computing).
     fn generations(self, mut state: TrialState) -> Result<(TrialEnd, u32), WorkerError> {
         lower_thread_priority();
         let _running = RunningTrial::start(&self.stats);
-        let writer = if self.store.writes_inline() {
-            Writer::Inline
+        let mut writer = if self.store.writes_inline() {
+            Writer::inline()
         } else {
             Writer::queued(&self)
         };
@@ -370,18 +371,17 @@ impl TrialRun {
             let outcome = writer.write(&self, computed.write, evaluations);
             writing += computed_at.elapsed();
             match outcome {
-                Ok(Some(WriteOutcome::Written)) => written += 1,
                 Ok(None) => {}
-                Ok(Some(WriteOutcome::LeaseLost)) => break Some(TrialEnd::LeaseLost),
                 Ok(Some(WriteOutcome::Cancelled)) => break Some(TrialEnd::Cancelled),
+                Ok(Some(_)) => break Some(TrialEnd::LeaseLost),
                 Err(error) => {
                     failure = Some(error.into());
                     break Some(TrialEnd::LeaseLost);
                 }
             }
         };
-        // A queued writer finishes what is queued; then it says how it ended.
-        let (refused, queued) = writer.finish(&self.runtime)?;
+        // The writer writes what waits; then it says how it ended.
+        let (refused, queued) = writer.finish(&self)?;
         written += queued;
         tracing::debug!(
             compute_ms = computing.as_millis() as u64,
@@ -411,8 +411,14 @@ impl TrialRun {
 
 /// Where a trial run's computed generations are written (see [`TrialRun::generations`]).
 enum Writer {
-    /// By the simulation thread itself.
-    Inline,
+    /// By the simulation thread itself, in order. A generation that finds the store's
+    /// writer busy (another worker's write holds it) waits in `backlog` while this thread
+    /// computes the next one, instead of the thread sleeping until the writer is free and
+    /// its core idling; at most [`WRITE_QUEUE`] wait, then the thread waits too.
+    Inline {
+        backlog: VecDeque<(GenerationWrite, u64)>,
+        written: u32,
+    },
     /// By a writer task, in order; at most [`WRITE_QUEUE`] computed generations wait.
     Queued {
         queue: tokio::sync::mpsc::Sender<(GenerationWrite, u64)>,
@@ -421,13 +427,20 @@ enum Writer {
     },
 }
 
-/// Computed generations that may wait for a queued writer. Small on purpose: a worker
-/// killed mid-trial loses the work of these, the one being written and the one being
-/// computed (nothing of the results: a resume recomputes them from the last checkpoint,
-/// bit for bit).
+/// Computed generations that may wait for a writer. Small on purpose: a worker killed
+/// mid-trial loses the work of these, the one being written and the one being computed
+/// (nothing of the results: a resume recomputes them from the last checkpoint, bit for
+/// bit).
 const WRITE_QUEUE: usize = 2;
 
 impl Writer {
+    fn inline() -> Writer {
+        Writer::Inline {
+            backlog: VecDeque::with_capacity(WRITE_QUEUE + 1),
+            written: 0,
+        }
+    }
+
     fn queued(trial: &TrialRun) -> Writer {
         let (queue, pending) = tokio::sync::mpsc::channel(WRITE_QUEUE);
         let stopped = Arc::new(AtomicBool::new(false));
@@ -449,31 +462,25 @@ impl Writer {
     /// Whether a queued writer stopped at a refusal or an error.
     fn stopped(&self) -> bool {
         match self {
-            Writer::Inline => false,
+            Writer::Inline { .. } => false,
             Writer::Queued { stopped, .. } => stopped.load(Ordering::Relaxed),
         }
     }
 
-    /// Write one generation (`evaluations` simulations): inline, its outcome; queued,
-    /// `None` once it is in the queue, or a refusal when the writer has stopped.
+    /// Write one generation (`evaluations` simulations), or leave it waiting for the
+    /// writer (see [`Writer::Inline`]) or the queue. `Some(refusal)` when a write was
+    /// refused: the trial run must end, and nothing after the refused generation is written.
     fn write(
-        &self,
+        &mut self,
         trial: &TrialRun,
         write: GenerationWrite,
         evaluations: u64,
     ) -> Result<Option<WriteOutcome>, StoreError> {
         match self {
-            Writer::Inline => {
-                let outcome = trial.store.write_generation_blocking(
-                    &trial.runtime,
-                    &trial.claim,
-                    &write,
-                    trial.lease,
-                )?;
-                if outcome == WriteOutcome::Written {
-                    trial.stats.generation_written(evaluations);
-                }
-                Ok(Some(outcome))
+            Writer::Inline { backlog, written } => {
+                backlog.push_back((write, evaluations));
+                let wait = backlog.len() > WRITE_QUEUE;
+                write_backlog(trial, backlog, written, wait)
             }
             Writer::Queued { queue, .. } => match queue.blocking_send((write, evaluations)) {
                 Ok(()) => Ok(None),
@@ -482,22 +489,64 @@ impl Writer {
         }
     }
 
-    /// Let a queued writer write what is queued, and hear how it ended: the first refusal
-    /// (or none) and the number it wrote.
-    fn finish(
-        self,
-        runtime: &tokio::runtime::Handle,
-    ) -> Result<(Option<WriteOutcome>, u32), WorkerError> {
+    /// Write what waits, and hear how the writing ended: the first refusal (or none) and the
+    /// number of generations written.
+    fn finish(self, trial: &TrialRun) -> Result<(Option<WriteOutcome>, u32), WorkerError> {
         match self {
-            Writer::Inline => Ok((None, 0)),
+            Writer::Inline {
+                mut backlog,
+                mut written,
+            } => {
+                let refused = write_backlog(trial, &mut backlog, &mut written, true)?;
+                Ok((refused, written))
+            }
             Writer::Queued { queue, task, .. } => {
                 drop(queue);
-                Ok(runtime
+                Ok(trial
+                    .runtime
                     .block_on(task)
                     .map_err(|e| WorkerError::Task(e.to_string()))??)
             }
         }
     }
+}
+
+/// Write the waiting generations in order from this thread, the oldest first; without
+/// `wait`, stop at the first that finds the store's writer busy. `Some(refusal)` ends the
+/// run: what waits behind a refused generation is dropped.
+fn write_backlog(
+    trial: &TrialRun,
+    backlog: &mut VecDeque<(GenerationWrite, u64)>,
+    written: &mut u32,
+    wait: bool,
+) -> Result<Option<WriteOutcome>, StoreError> {
+    while let Some((write, evaluations)) = backlog.front() {
+        let (claim, lease) = (&trial.claim, trial.lease);
+        let outcome = if wait {
+            Some(
+                trial
+                    .store
+                    .write_generation_blocking(&trial.runtime, claim, write, lease)?,
+            )
+        } else {
+            trial
+                .store
+                .try_write_generation_blocking(&trial.runtime, claim, write, lease)?
+        };
+        match outcome {
+            None => return Ok(None),
+            Some(WriteOutcome::Written) => {
+                trial.stats.generation_written(*evaluations);
+                *written += 1;
+                backlog.pop_front();
+            }
+            Some(refused) => {
+                backlog.clear();
+                return Ok(Some(refused));
+            }
+        }
+    }
+    Ok(None)
 }
 
 /// The writer of one trial run: writes the queued generations in order and returns the first
