@@ -1,6 +1,6 @@
 //! Cost of one generation's write as a worker makes it: the checkpoint's serialisation and
 //! the fenced SQLite transaction (row, checkpoint, trial's best) through
-//! `write_generation_blocking`, on a real profile1 population (a 13 KB checkpoint).
+//! `write_generation_blocking`, on a real profile1 population halfway through a trial.
 //!
 //! Run: `cargo bench --bench store -- --warm-up-time 1 --measurement-time 3`.
 
@@ -22,7 +22,19 @@ fn generation_write(c: &mut Criterion) {
     let ga = Ga::new(spec.ga, spec.problem.bounds())
         .expect("GA")
         .sequential();
-    let computed = evojump::worker::compute(&spec, &ga, ga.start(1, 0)).expect("one generation");
+    // The write of generation 100: a population halfway through a trial, as compressible as
+    // a typical checkpoint (the first generations' are larger, the last ones' smaller).
+    let mut state = ga.start(1, 0);
+    for _ in 0..100 {
+        state = evojump::worker::compute(&spec, &ga, state)
+            .expect("a generation")
+            .state;
+    }
+    let computed = evojump::worker::compute(&spec, &ga, state).expect("generation 100");
+    eprintln!(
+        "checkpoint of generation 100: {} bytes",
+        computed.write.checkpoint_json.len()
+    );
 
     c.bench_function("checkpoint/serialise", |b| {
         b.iter(|| serde_json::to_string(black_box(&computed.state)).expect("serialises"))
