@@ -26,11 +26,12 @@ fn generation_write(c: &mut Criterion) {
     // a typical checkpoint (the first generations' are larger, the last ones' smaller).
     let mut state = ga.start(1, 0);
     for _ in 0..100 {
-        state = evojump::worker::compute(&spec, &ga, state)
+        state = evojump::worker::compute(&spec, &ga, &spec.problem, state)
             .expect("a generation")
             .state;
     }
-    let computed = evojump::worker::compute(&spec, &ga, state).expect("generation 100");
+    let computed =
+        evojump::worker::compute(&spec, &ga, &spec.problem, state).expect("generation 100");
     eprintln!(
         "checkpoint of generation 100: {} bytes",
         computed.write.checkpoint_json.len()

@@ -1,7 +1,8 @@
 //! WORKERS: storage → GA + problem → storage. A worker leases one trial at a time, resumes
-//! it from its checkpoint, runs it generation by generation (the population in parallel on
-//! rayon), writes each generation fenced by its lease, heartbeats, and completes or releases
-//! the trial. Runs inside `evojump serve` or as `evojump worker` processes.
+//! it from its checkpoint, runs it generation by generation on one thread (spreading the
+//! population over idle cores, [`spread`]), writes each generation fenced by its lease,
+//! heartbeats, and completes or releases the trial. Runs inside `evojump serve` or as
+//! `evojump worker` processes.
 
 use std::collections::{HashMap, VecDeque};
 use std::sync::Arc;
@@ -11,7 +12,9 @@ use std::time::Duration;
 use tokio::sync::{Notify, watch};
 use tracing::{Instrument, info, info_span, warn};
 
-use crate::ga::{Ga, TrialState};
+mod spread;
+
+use crate::ga::{Fitness, Ga, TrialState};
 use crate::problem::{JobRequest, JobSpec};
 use crate::store::{Claim, GenerationWrite, Store, StoreError, WriteOutcome};
 
@@ -71,12 +74,13 @@ impl WorkerStats {
         self.evaluations.fetch_add(evaluations, Ordering::Relaxed);
     }
 
-    /// Whether a trial should spread its population over the rayon pool: only while this
-    /// process runs fewer trials than it has simulation threads (e.g. one worker, or the
-    /// last trials of a job). Otherwise each trial keeps one core busy on its own thread,
-    /// without waking the pool every generation. The results are the same bits either way.
-    fn spread_population(&self) -> bool {
-        self.trials_running.load(Ordering::Relaxed) < rayon::current_num_threads()
+    /// How many helpers each running trial may spread its population over (see
+    /// [`spread`]): the simulation threads no trial runs on, shared among the running
+    /// trials. None while every thread has a trial (most of a job): then each trial keeps
+    /// one core busy on its own thread. The results are the same bits either way.
+    fn helpers_per_trial(&self) -> usize {
+        let running = self.trials_running.load(Ordering::Relaxed).max(1);
+        rayon::current_num_threads().saturating_sub(running) / running
     }
 }
 
@@ -107,13 +111,12 @@ pub enum WorkerError {
     Task(String),
 }
 
-/// A job ready to run: its validated spec and GA, in both forms (population on the rayon
-/// pool, or on the trial's own thread).
+/// A job ready to run: its validated spec and GA (evaluating on the trial's thread, which
+/// spreads a population itself when there are idle cores).
 #[derive(Debug)]
 struct PreparedJob {
     spec: Arc<JobSpec>,
     ga: Arc<Ga>,
-    sequential: Arc<Ga>,
 }
 
 fn prepare(spec_json: &str) -> Result<PreparedJob, String> {
@@ -125,8 +128,7 @@ fn prepare(spec_json: &str) -> Result<PreparedJob, String> {
     let ga = Ga::new(spec.ga, spec.problem.bounds()).map_err(|e| format!("GA settings: {e}"))?;
     Ok(PreparedJob {
         spec: Arc::new(spec),
-        sequential: Arc::new(ga.clone().sequential()),
-        ga: Arc::new(ga),
+        ga: Arc::new(ga.sequential()),
     })
 }
 
@@ -335,6 +337,7 @@ impl TrialRun {
         } else {
             Writer::queued(&self)
         };
+        let mut evaluator = spread::Spread::new(self.job.spec.clone());
         // Where the thread's time goes, for the trial's closing log line.
         let (mut computing, mut writing) = (Duration::ZERO, Duration::ZERO);
         let mut spread = 0u32;
@@ -351,13 +354,12 @@ impl TrialRun {
             }
             let before = state.evaluations;
             let started = std::time::Instant::now();
-            let ga = if self.stats.spread_population() {
+            let helpers = self.stats.helpers_per_trial();
+            if helpers > 0 {
                 spread += 1;
-                &self.job.ga
-            } else {
-                &self.job.sequential
-            };
-            let computed = match compute(&self.job.spec, ga, state) {
+            }
+            evaluator.set_helpers(helpers);
+            let computed = match compute(&self.job.spec, &self.job.ga, &evaluator, state) {
                 Ok(computed) => computed,
                 Err(error) => {
                     failure = Some(error);
@@ -588,15 +590,16 @@ pub struct ComputedGeneration {
     pub write: GenerationWrite,
 }
 
-/// Evaluate and breed one generation of `state` on the calling thread (the population on
-/// the rayon pool when the GA is parallel), and serialise its checkpoint.
+/// Evaluate W(k) of `state` with `fitness` (the job's problem, or a [`spread`] evaluator
+/// over it), breed W(k + 1) on the calling thread (the population on the rayon pool when the
+/// GA is parallel), and serialise the checkpoint.
 pub fn compute(
     spec: &JobSpec,
     ga: &Ga,
+    fitness: &(impl Fitness + ?Sized),
     mut state: TrialState,
 ) -> Result<ComputedGeneration, WorkerError> {
-    let problem = &spec.problem;
-    let output = ga.step(&mut state, problem);
+    let output = ga.step(&mut state, fitness);
     let checkpoint_json = serde_json::to_string(&state)
         .map_err(|e| WorkerError::Task(format!("checkpoint does not serialise: {e}")))?;
     let best = state
@@ -628,7 +631,7 @@ pub async fn run_one_generation(
     lease: Duration,
 ) -> Result<(TrialState, WriteOutcome), WorkerError> {
     let (spec, ga) = (spec.clone(), ga.clone());
-    let computed = tokio::task::spawn_blocking(move || compute(&spec, &ga, state))
+    let computed = tokio::task::spawn_blocking(move || compute(&spec, &ga, &spec.problem, state))
         .await
         .map_err(|e| WorkerError::Task(e.to_string()))??;
     let outcome = store

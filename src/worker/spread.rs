@@ -1,0 +1,243 @@
+//! Spreading one trial's population over idle cores: the tail of a job, when its last trials
+//! run alone, or a job with fewer trials than the process has threads.
+//!
+//! The trial's own thread evaluates a share of each generation itself and posts the other
+//! shares for *helpers*: rayon tasks that stay awake between generations (spinning, then
+//! yielding) for [`HELPER_IDLE`], so a share is taken within microseconds. Handing shares to
+//! the rayon pool directly cost a wake-up of a sleeping thread each generation (150–350 µs on
+//! the development VM, against a generation of 1–2 ms), and the trial's thread slept while
+//! the pool worked. A share no helper has taken when the trial's thread gets to it, the
+//! thread takes back and evaluates itself: it never waits for a helper to wake up, only for
+//! one that is computing. Results are gathered in index order whoever computed them, and
+//! evaluation is pure, so the bits are those of one batch on one thread.
+
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, OnceLock};
+use std::time::{Duration, Instant};
+
+use crate::ga::Fitness;
+use crate::problem::JobSpec;
+
+/// Fewest genomes in a share. Smaller shares fill a vector evaluator's lanes less well (of
+/// 80 mixed genomes on one thread, halves cost 4 % more than the whole, quarters 33 %), but
+/// a helper's core is idle otherwise: late in a trial, when clones leave 50–80 genomes to
+/// simulate, shares of 16–40 still made the job's last trial 10–20 % faster than shares of
+/// at least 32 did.
+const MIN_SHARE: usize = 16;
+
+/// How long a helper waits for the next generation's shares before it ends: longer than a
+/// generation that is too small to share.
+const HELPER_IDLE: Duration = Duration::from_millis(5);
+
+/// Spins between looks at the shared state before a helper or the waiting trial thread
+/// yields its core instead.
+const SPINS: u32 = 64;
+
+/// The evaluator of one spreading trial: [`Fitness`] over the job's problem, with up to
+/// `helpers` helpers.
+pub(super) struct Spread {
+    shared: Arc<Shared>,
+    helpers: usize,
+}
+
+struct Shared {
+    spec: Arc<JobSpec>,
+    /// The generation being evaluated, if any, and its sequence number (changes first, so
+    /// a helper knows when to look).
+    round: Mutex<Option<Arc<Round>>>,
+    posted: AtomicU64,
+    /// Helpers alive now.
+    helpers: AtomicUsize,
+}
+
+/// One generation's posted shares.
+struct Round {
+    shares: Vec<Vec<Vec<f64>>>,
+    next: AtomicUsize,
+    results: Vec<OnceLock<Vec<f64>>>,
+    done: AtomicUsize,
+}
+
+impl Round {
+    /// Take and evaluate shares until none is left untaken.
+    fn work(&self, spec: &JobSpec) {
+        loop {
+            let index = self.next.fetch_add(1, Ordering::AcqRel);
+            let Some(share) = self.shares.get(index) else {
+                return;
+            };
+            // A panic (the model promises none) leaves the result unset for the trial's
+            // thread to compute itself; it must not take down the pool.
+            let scores = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                spec.problem.fitness_batch(&as_slices(share))
+            }));
+            if let Ok(scores) = scores {
+                // Set exactly once: `index` was handed out once.
+                let _ = self.results[index].set(scores);
+            }
+            self.done.fetch_add(1, Ordering::AcqRel);
+        }
+    }
+}
+
+impl Spread {
+    /// An evaluator for `spec`'s trial; helpers are started as generations need them.
+    pub(super) fn new(spec: Arc<JobSpec>) -> Spread {
+        Spread {
+            shared: Arc::new(Shared {
+                spec,
+                round: Mutex::new(None),
+                posted: AtomicU64::new(0),
+                helpers: AtomicUsize::new(0),
+            }),
+            helpers: 0,
+        }
+    }
+
+    /// Use up to `helpers` helpers from now on (0: evaluate on the calling thread alone).
+    pub(super) fn set_helpers(&mut self, helpers: usize) {
+        self.helpers = helpers;
+    }
+
+    fn ensure_helpers(&self, wanted: usize) {
+        let shared = &self.shared;
+        while shared.helpers.load(Ordering::Acquire) < wanted {
+            shared.helpers.fetch_add(1, Ordering::AcqRel);
+            let shared = Arc::clone(shared);
+            rayon::spawn(move || helper(&shared));
+        }
+    }
+}
+
+impl Fitness for Spread {
+    fn fitness_batch(&self, genomes: &[&[f64]]) -> Vec<f64> {
+        let problem = &self.shared.spec.problem;
+        let shares = (self.helpers + 1).min(genomes.len() / MIN_SHARE);
+        if shares < 2 {
+            return problem.fitness_batch(genomes);
+        }
+        // Near-equal shares; the first stays with this thread, the others are posted.
+        let size = genomes.len().div_ceil(shares);
+        let (own, posted) = genomes.split_at(size);
+        let round = Arc::new(Round {
+            shares: posted
+                .chunks(size)
+                .map(|share| share.iter().map(|genome| genome.to_vec()).collect())
+                .collect(),
+            next: AtomicUsize::new(0),
+            results: (0..posted.len().div_ceil(size))
+                .map(|_| OnceLock::new())
+                .collect(),
+            done: AtomicUsize::new(0),
+        });
+        set_round(&self.shared, Some(Arc::clone(&round)));
+        self.shared.posted.fetch_add(1, Ordering::AcqRel);
+        self.ensure_helpers(shares - 1);
+
+        let mut scores = problem.fitness_batch(own);
+        round.work(&self.shared.spec);
+        let mut spins = 0;
+        while round.done.load(Ordering::Acquire) < round.shares.len() {
+            relax(&mut spins);
+        }
+        set_round(&self.shared, None);
+        for (share, result) in round.shares.iter().zip(&round.results) {
+            match result.get() {
+                Some(result) => scores.extend_from_slice(result),
+                None => scores.extend(problem.fitness_batch(&as_slices(share))),
+            }
+        }
+        scores
+    }
+}
+
+fn set_round(shared: &Shared, round: Option<Arc<Round>>) {
+    // A poisoned lock only means a helper panicked while holding it; the slot is still
+    // a plain Option.
+    *shared
+        .round
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner) = round;
+}
+
+/// A helper: evaluate posted shares as they come; end after [`HELPER_IDLE`] without any.
+fn helper(shared: &Shared) {
+    let mut seen = 0;
+    let mut idle = Instant::now();
+    let mut spins = 0;
+    loop {
+        let posted = shared.posted.load(Ordering::Acquire);
+        if posted != seen {
+            seen = posted;
+            let round = shared
+                .round
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                .clone();
+            if let Some(round) = round {
+                round.work(&shared.spec);
+            }
+            idle = Instant::now();
+            spins = 0;
+        } else if idle.elapsed() > HELPER_IDLE {
+            shared.helpers.fetch_sub(1, Ordering::AcqRel);
+            return;
+        } else {
+            relax(&mut spins);
+        }
+    }
+}
+
+fn as_slices(share: &[Vec<f64>]) -> Vec<&[f64]> {
+    share.iter().map(Vec::as_slice).collect()
+}
+
+/// Wait a little: spin first, then give the core to anyone else who wants it.
+fn relax(spins: &mut u32) {
+    if *spins < SPINS {
+        *spins += 1;
+        std::hint::spin_loop();
+    } else {
+        std::thread::yield_now();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ga::Ga;
+    use crate::problem::JobRequest;
+
+    /// Whether shared among helpers or not, and however many, the scores are those of one
+    /// batch, bit for bit, in order.
+    #[test]
+    fn spreading_changes_no_bit_and_no_order() {
+        let spec = JobRequest {
+            preset: Some("profile1".into()),
+            ..JobRequest::default()
+        }
+        .validate(1)
+        .expect("profile1");
+        let ga = Ga::new(spec.ga, spec.problem.bounds()).expect("GA");
+        let state = ga.start(7, 3);
+        let genomes: Vec<&[f64]> = state
+            .population
+            .iter()
+            .map(|individual| individual.genome.as_slice())
+            .collect();
+        let bits = |scores: Vec<f64>| -> Vec<u64> { scores.iter().map(|s| s.to_bits()).collect() };
+        let alone = bits(spec.problem.fitness_batch(&genomes));
+        let mut spread = Spread::new(Arc::new(spec.clone()));
+        for helpers in [0, 1, 3, 20, 1] {
+            spread.set_helpers(helpers);
+            for count in [genomes.len(), 47, 31, 1] {
+                assert_eq!(
+                    bits(spread.fitness_batch(&genomes[..count])),
+                    alone[..count],
+                    "{helpers} helpers, {count} genomes"
+                );
+            }
+        }
+        assert!(spread.fitness_batch(&[]).is_empty());
+    }
+}
