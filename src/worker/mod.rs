@@ -65,6 +65,10 @@ pub struct WorkerStats {
     pub leases_lost: AtomicU64,
     /// Trials running in this process now.
     pub trials_running: AtomicUsize,
+    /// Workers of this process, and how many of them are waiting for work (not claiming,
+    /// not running a trial).
+    workers: AtomicUsize,
+    workers_waiting: AtomicUsize,
 }
 
 impl WorkerStats {
@@ -78,9 +82,32 @@ impl WorkerStats {
     /// [`spread`]): the simulation threads no trial runs on, shared among the running
     /// trials. None while every thread has a trial (most of a job): then each trial keeps
     /// one core busy on its own thread. The results are the same bits either way.
+    ///
+    /// A worker between two trials (claiming the next) still counts as busy: the few
+    /// milliseconds it takes are not worth waking helpers for.
     fn helpers_per_trial(&self) -> usize {
         let running = self.trials_running.load(Ordering::Relaxed).max(1);
-        rayon::current_num_threads().saturating_sub(running) / running
+        let busy = self
+            .workers
+            .load(Ordering::Relaxed)
+            .saturating_sub(self.workers_waiting.load(Ordering::Relaxed));
+        rayon::current_num_threads().saturating_sub(busy.max(running)) / running
+    }
+}
+
+/// Adds one to a counter of [`WorkerStats`] while it lives.
+struct Counted<'a>(&'a AtomicUsize);
+
+impl<'a> Counted<'a> {
+    fn start(counter: &'a AtomicUsize) -> Counted<'a> {
+        counter.fetch_add(1, Ordering::Relaxed);
+        Counted(counter)
+    }
+}
+
+impl Drop for Counted<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::Relaxed);
     }
 }
 
@@ -173,6 +200,8 @@ impl Worker {
         wake: Arc<Notify>,
     ) -> Result<(), WorkerError> {
         info!(owner = %self.config.owner, "worker started");
+        let stats = self.stats.clone();
+        let _worker = Counted::start(&stats.workers);
         while !*shutdown.borrow() {
             let claim = match self
                 .store
@@ -202,6 +231,7 @@ impl Worker {
                     }
                 }
                 None => {
+                    let _waiting = Counted::start(&stats.workers_waiting);
                     tokio::select! {
                         _ = tokio::time::sleep(self.config.poll) => {}
                         _ = wake.notified() => {}
