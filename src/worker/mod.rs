@@ -721,3 +721,32 @@ pub fn spawn_pool(
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Helpers get the threads no worker is using, shared among the running trials; a
+    /// worker between trials is not waiting, so its thread is not handed out.
+    #[test]
+    fn helpers_take_only_threads_no_worker_uses() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(4)
+            .build()
+            .expect("pool");
+        let helpers = |workers: usize, waiting: usize, running: usize| {
+            let stats = WorkerStats::default();
+            stats.workers.store(workers, Ordering::Relaxed);
+            stats.workers_waiting.store(waiting, Ordering::Relaxed);
+            stats.trials_running.store(running, Ordering::Relaxed);
+            pool.install(|| stats.helpers_per_trial())
+        };
+        assert_eq!(helpers(4, 0, 4), 0, "every thread has a trial");
+        assert_eq!(helpers(4, 3, 1), 3, "the last trial of a job");
+        assert_eq!(helpers(4, 2, 1), 2, "one worker is claiming its next trial");
+        assert_eq!(helpers(4, 2, 2), 1, "two trials share two idle threads");
+        assert_eq!(helpers(1, 0, 1), 3, "one worker on four threads");
+        assert_eq!(helpers(2, 0, 2), 1, "two workers on four threads");
+        assert_eq!(helpers(6, 0, 6), 0, "more trials than threads");
+    }
+}
