@@ -84,7 +84,7 @@ pub(super) fn deserialize<'de, D: Deserializer<'de>>(
         None => data,
         Some(LZ4) => {
             let size = expected
-                .filter(|&size| size <= data.len().saturating_mul(LZ4_MAX_RATIO) + 16)
+                .filter(|&size| size <= data.len().saturating_mul(LZ4_MAX_RATIO).saturating_add(16))
                 .ok_or_else(|| {
                     D::Error::custom(format!(
                         "population data of {} compressed bytes cannot hold {} individuals of {} genes",

@@ -544,8 +544,8 @@ impl Writer {
 }
 
 /// Write the waiting generations in order from this thread, the oldest first; without
-/// `wait`, stop at the first that finds the store's writer busy. `Some(refusal)` ends the
-/// run: what waits behind a refused generation is dropped.
+/// `wait`, stop at the first that finds the store's writer busy. `Some(refusal)` or an error
+/// ends the run: what waits behind the generation that failed is dropped.
 fn write_backlog(
     trial: &TrialRun,
     backlog: &mut VecDeque<(GenerationWrite, u64)>,
@@ -555,20 +555,23 @@ fn write_backlog(
     while let Some((write, evaluations)) = backlog.front() {
         let (claim, lease) = (&trial.claim, trial.lease);
         let outcome = if wait {
-            Some(
-                trial
-                    .store
-                    .write_generation_blocking(&trial.runtime, claim, write, lease)?,
-            )
+            trial
+                .store
+                .write_generation_blocking(&trial.runtime, claim, write, lease)
+                .map(Some)
         } else {
             trial
                 .store
-                .try_write_generation_blocking(&trial.runtime, claim, write, lease)?
+                .try_write_generation_blocking(&trial.runtime, claim, write, lease)
         };
+        // A failed write ends the run like a refused one (as with the queued writer):
+        // nothing behind it is written.
+        let evaluations = *evaluations;
+        let outcome = outcome.inspect_err(|_| backlog.clear())?;
         match outcome {
             None => return Ok(None),
             Some(WriteOutcome::Written) => {
-                trial.stats.generation_written(*evaluations);
+                trial.stats.generation_written(evaluations);
                 *written += 1;
                 backlog.pop_front();
             }
@@ -704,7 +707,7 @@ pub fn lower_thread_priority() {
 
 /// Start `count` workers on `store` in this process; they stop when `shutdown` turns true.
 /// With at least one worker per simulation thread, each worker evaluates its populations on
-/// its own thread; with fewer, populations are spread over the rayon pool.
+/// its own thread; threads no worker uses help the running trials ([`spread`]).
 pub fn spawn_pool(
     store: Arc<dyn Store>,
     count: usize,

@@ -46,8 +46,12 @@ struct Shared {
     /// a helper knows when to look).
     round: Mutex<Option<Arc<Round>>>,
     posted: AtomicU64,
-    /// Helpers alive now.
+    /// Helpers alive now, and how many the trial wants: one more than wanted ends itself
+    /// (when new trials start, the spare threads are theirs).
     helpers: AtomicUsize,
+    wanted: AtomicUsize,
+    /// Shares the helpers have computed (for tests and logs).
+    helped: AtomicU64,
 }
 
 /// One generation's posted shares.
@@ -59,13 +63,15 @@ struct Round {
 }
 
 impl Round {
-    /// Take and evaluate shares until none is left untaken.
-    fn work(&self, spec: &JobSpec) {
+    /// Take and evaluate shares until none is left untaken; returns how many this call did.
+    fn work(&self, spec: &JobSpec) -> u64 {
+        let mut worked = 0;
         loop {
             let index = self.next.fetch_add(1, Ordering::AcqRel);
             let Some(share) = self.shares.get(index) else {
-                return;
+                return worked;
             };
+            worked += 1;
             // A panic (the model promises none) leaves the result unset for the trial's
             // thread to compute itself; it must not take down the pool.
             let scores = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -89,14 +95,24 @@ impl Spread {
                 round: Mutex::new(None),
                 posted: AtomicU64::new(0),
                 helpers: AtomicUsize::new(0),
+                wanted: AtomicUsize::new(0),
+                helped: AtomicU64::new(0),
             }),
             helpers: 0,
         }
     }
 
-    /// Use up to `helpers` helpers from now on (0: evaluate on the calling thread alone).
+    /// Use up to `helpers` helpers from now on (0: evaluate on the calling thread alone);
+    /// helpers beyond that end themselves.
     pub(super) fn set_helpers(&mut self, helpers: usize) {
         self.helpers = helpers;
+        self.shared.wanted.store(helpers, Ordering::Release);
+    }
+
+    /// Shares helpers have computed so far.
+    #[cfg(test)]
+    fn helped(&self) -> u64 {
+        self.shared.helped.load(Ordering::Acquire)
     }
 
     fn ensure_helpers(&self, wanted: usize) {
@@ -106,6 +122,13 @@ impl Spread {
             let shared = Arc::clone(shared);
             rayon::spawn(move || helper(&shared));
         }
+    }
+}
+
+impl Drop for Spread {
+    /// The trial is over: its helpers end at once instead of waiting out [`HELPER_IDLE`].
+    fn drop(&mut self) {
+        self.shared.wanted.store(0, Ordering::Release);
     }
 }
 
@@ -175,10 +198,13 @@ fn helper(shared: &Shared) {
                 .unwrap_or_else(std::sync::PoisonError::into_inner)
                 .clone();
             if let Some(round) = round {
-                round.work(&shared.spec);
+                let worked = round.work(&shared.spec);
+                shared.helped.fetch_add(worked, Ordering::AcqRel);
             }
             idle = Instant::now();
             spins = 0;
+        } else if surplus(shared) {
+            return;
         } else if idle.elapsed() > HELPER_IDLE {
             shared.helpers.fetch_sub(1, Ordering::AcqRel);
             return;
@@ -190,6 +216,16 @@ fn helper(shared: &Shared) {
 
 fn as_slices(share: &[Vec<f64>]) -> Vec<&[f64]> {
     share.iter().map(Vec::as_slice).collect()
+}
+
+/// Whether this helper is one too many, in which case it has counted itself out.
+fn surplus(shared: &Shared) -> bool {
+    let helpers = shared.helpers.load(Ordering::Acquire);
+    helpers > shared.wanted.load(Ordering::Acquire)
+        && shared
+            .helpers
+            .compare_exchange(helpers, helpers - 1, Ordering::AcqRel, Ordering::Acquire)
+            .is_ok()
 }
 
 /// Wait a little: spin first, then give the core to anyone else who wants it.
@@ -239,5 +275,17 @@ mod tests {
             }
         }
         assert!(spread.fitness_batch(&[]).is_empty());
+
+        // Shares a helper computed are gathered too (the loop above may have taken them all
+        // back): ask until a helper has computed one, with the same bits every time.
+        spread.set_helpers(1);
+        let pair = &genomes[..2 * MIN_SHARE];
+        for _ in 0..500 {
+            if spread.helped() > 0 {
+                break;
+            }
+            assert_eq!(bits(spread.fitness_batch(pair)), alone[..pair.len()]);
+        }
+        assert!(spread.helped() > 0, "no helper ever took a share");
     }
 }
