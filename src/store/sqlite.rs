@@ -2,10 +2,11 @@
 //! transactions start with `BEGIN IMMEDIATE` so concurrent writers queue on the busy timeout
 //! instead of failing on a lock upgrade. Several worker processes can share one file.
 //!
-//! Two drivers on the one file, each where it serves: the sqlx pool for reads, migrations
-//! and the API's writes (async), and one synchronous rusqlite connection, the *writer*, for
-//! the workers' hot path — a generation's transaction and a trial's completion. A worker's
-//! simulation thread writes its generation itself (tens of microseconds). Through sqlx the
+//! Two drivers on the one file, each where it serves: the sqlx pool for reads, migrations,
+//! the API's writes, heartbeats and releases (async), and one synchronous rusqlite
+//! connection, the *writer*, for the workers' frequent writes — a generation's transaction,
+//! claims and a trial's completion. A worker's simulation thread writes its generation
+//! itself (tens of microseconds). Through sqlx the
 //! same write went to the connection's own thread and streamed a result back per statement,
 //! each one a thread wake-up: 52 000–62 000 context switches per paper-scale job, against
 //! about 1 000 for `evojump run`. Both link the same SQLite (one `libsqlite3-sys`).

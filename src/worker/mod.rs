@@ -111,22 +111,6 @@ impl Drop for Counted<'_> {
     }
 }
 
-/// Counts a trial as running while it lives.
-struct RunningTrial(Arc<WorkerStats>);
-
-impl RunningTrial {
-    fn start(stats: &Arc<WorkerStats>) -> RunningTrial {
-        stats.trials_running.fetch_add(1, Ordering::Relaxed);
-        RunningTrial(stats.clone())
-    }
-}
-
-impl Drop for RunningTrial {
-    fn drop(&mut self) {
-        self.0.trials_running.fetch_sub(1, Ordering::Relaxed);
-    }
-}
-
 /// Why a worker stopped with an error.
 #[derive(Debug, thiserror::Error)]
 pub enum WorkerError {
@@ -361,7 +345,7 @@ impl TrialRun {
     /// database server: its round trips are overlapped with computing).
     fn generations(self, mut state: TrialState) -> Result<(TrialEnd, u32), WorkerError> {
         lower_thread_priority();
-        let _running = RunningTrial::start(&self.stats);
+        let _running = Counted::start(&self.stats.trials_running);
         let mut writer = if self.store.writes_inline() {
             Writer::inline()
         } else {
@@ -370,7 +354,6 @@ impl TrialRun {
         let mut evaluator = spread::Spread::new(self.job.spec.clone());
         // Where the thread's time goes, for the trial's closing log line.
         let (mut computing, mut writing) = (Duration::ZERO, Duration::ZERO);
-        let mut spread = 0u32;
         let mut written = state.generation;
         let mut failure = None;
         let end = loop {
@@ -384,11 +367,7 @@ impl TrialRun {
             }
             let before = state.evaluations;
             let started = std::time::Instant::now();
-            let helpers = self.stats.helpers_per_trial();
-            if helpers > 0 {
-                spread += 1;
-            }
-            evaluator.set_helpers(helpers);
+            evaluator.set_helpers(self.stats.helpers_per_trial());
             let computed = match compute(&self.job.spec, &self.job.ga, &evaluator, state) {
                 Ok(computed) => computed,
                 Err(error) => {
@@ -418,7 +397,7 @@ impl TrialRun {
         tracing::debug!(
             compute_ms = computing.as_millis() as u64,
             write_ms = writing.as_millis() as u64,
-            spread_generations = spread,
+            shares_helped = evaluator.helped(),
             "trial run: time computing, and writing or waiting for the write queue"
         );
         if let Some(error) = failure {

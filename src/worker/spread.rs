@@ -42,15 +42,15 @@ pub(super) struct Spread {
 
 struct Shared {
     spec: Arc<JobSpec>,
-    /// The generation being evaluated, if any, and its sequence number (changes first, so
-    /// a helper knows when to look).
+    /// The generation being evaluated, if any, and a count of rounds posted (bumped once the
+    /// round is in place, so a helper that sees it change finds the round).
     round: Mutex<Option<Arc<Round>>>,
     posted: AtomicU64,
     /// Helpers alive now, and how many the trial wants: one more than wanted ends itself
     /// (when new trials start, the spare threads are theirs).
     helpers: AtomicUsize,
     wanted: AtomicUsize,
-    /// Shares the helpers have computed (for tests and logs).
+    /// Shares the helpers have computed (for the trial's log line, and tests).
     helped: AtomicU64,
 }
 
@@ -110,8 +110,7 @@ impl Spread {
     }
 
     /// Shares helpers have computed so far.
-    #[cfg(test)]
-    fn helped(&self) -> u64 {
+    pub(super) fn helped(&self) -> u64 {
         self.shared.helped.load(Ordering::Acquire)
     }
 
@@ -142,15 +141,14 @@ impl Fitness for Spread {
         // Near-equal shares; the first stays with this thread, the others are posted.
         let size = genomes.len().div_ceil(shares);
         let (own, posted) = genomes.split_at(size);
+        let posted: Vec<Vec<Vec<f64>>> = posted
+            .chunks(size)
+            .map(|share| share.iter().map(|genome| genome.to_vec()).collect())
+            .collect();
         let round = Arc::new(Round {
-            shares: posted
-                .chunks(size)
-                .map(|share| share.iter().map(|genome| genome.to_vec()).collect())
-                .collect(),
+            results: posted.iter().map(|_| OnceLock::new()).collect(),
+            shares: posted,
             next: AtomicUsize::new(0),
-            results: (0..posted.len().div_ceil(size))
-                .map(|_| OnceLock::new())
-                .collect(),
             done: AtomicUsize::new(0),
         });
         set_round(&self.shared, Some(Arc::clone(&round)));
