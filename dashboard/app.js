@@ -290,12 +290,18 @@
       generations: h("input", { name: "generations", type: "number", inputmode: "numeric", placeholder: "200" }),
       model: h("select", { name: "model" }, h("option", { value: "" }, "preset's (default)"), h("option", { value: "default" }, "default"), h("option", { value: "as_printed" }, "as_printed")),
       slip: h("select", { name: "slip" }, h("option", { value: "" }, "preset's"), h("option", { value: "true" }, "enforced (f1)"), h("option", { value: "false" }, "ignored")),
+      robot: h("textarea", { name: "robot", rows: "4", class: "mono", spellcheck: "false", placeholder: "{\"m_b\": 6, \"l_s\": 0.16}  — empty: the prototype (evojump robot prints every field)" }),
+      robotFile: h("input", { name: "robot-file", type: "file", accept: "application/json,.json" }),
     };
     const fieldInputs = {
       preset: inputs.preset, name: inputs.name, trials: inputs.trials, seed: inputs.seed,
       "ga.population": inputs.population, "ga.generations": inputs.generations,
-      "problem.model": inputs.model, "problem.enforce_slip": inputs.slip,
+      "problem.model": inputs.model, "problem.enforce_slip": inputs.slip, robot: inputs.robot,
     };
+    inputs.robotFile.addEventListener("change", async () => {
+      const file = inputs.robotFile.files && inputs.robotFile.files[0];
+      if (file) inputs.robot.value = await file.text();
+    });
     const showPreset = () => (presetHint.textContent = (PRESETS.find(([name]) => name === inputs.preset.value) || ["", ""])[1]);
     inputs.preset.addEventListener("change", showPreset);
     showPreset();
@@ -309,6 +315,8 @@
       h("div", { class: "row" }, field("trials", inputs.trials), field("seed", inputs.seed)),
       h("div", { class: "row" }, field("population S", inputs.population), field("generations N", inputs.generations)),
       h("div", { class: "row" }, field("model variant", inputs.model), field("slip", inputs.slip)),
+      field("robot (JSON, any subset of its fields)", inputs.robot),
+      field("… or load a robot JSON file", inputs.robotFile),
       h("div", { class: "actions" }, button),
       message,
       h("p", { class: "muted small" }, "Empty fields take the preset's or the paper's values (30 trials × 200 generations × 150). Writes send the token set at the top right."));
@@ -329,6 +337,16 @@
       if (inputs.model.value) problem.model = inputs.model.value;
       if (inputs.slip.value) problem.enforce_slip = inputs.slip.value === "true";
       if (Object.keys(problem).length) body.problem = problem;
+      if (inputs.robot.value.trim()) {
+        try {
+          body.robot = JSON.parse(inputs.robot.value);
+        } catch (error) {
+          inputs.robot.classList.add("invalid");
+          EJ.replace(message, h("div", { class: "form-error", role: "alert", "data-field": "robot" },
+            h("strong", {}, "Rejected: "), `robot: not JSON (${error.message})`));
+          return;
+        }
+      }
       button.disabled = true;
       EJ.replace(message, h("span", { class: "muted" }, "Submitting…"));
       try {
@@ -337,7 +355,8 @@
           h("a", { href: `#/jobs/${job.id}` }, `job #${job.id}`), ` (${job.name}).`));
         onSubmitted(job);
       } catch (error) {
-        const input = error.field ? fieldInputs[error.field] : null;
+        const input = !error.field ? null
+          : fieldInputs[error.field] || (error.field.startsWith("robot") ? inputs.robot : null);
         if (input) input.classList.add("invalid");
         EJ.replace(message, h("div", { class: "form-error", role: "alert", "data-code": error.code || "", "data-field": error.field || "" },
           h("strong", {}, error.status === 401 ? "Not allowed: " : "Rejected: "), error.message,

@@ -17,9 +17,21 @@
   const PSI_MIN = (50.5 * Math.PI) / 180; // knee hard stop (interior knee angle), model-spec §1
 
   /** Hip height at the knee hard stop for a foot at x_f (the lowest allowed body height). */
-  function kneeStopHeight(l, xf) {
-    const d = 2 * l * Math.cos((Math.PI - PSI_MIN) / 2);
+  /** Hip height of the knee hard stop (law of cosines at the interior angle Ψ_min). */
+  function kneeStopHeight(links, xf) {
+    const { lt, ls, psiMin } = links;
+    const d = Math.sqrt(lt * lt + ls * ls - 2 * lt * ls * Math.cos(psiMin));
     return d > Math.abs(xf) ? Math.sqrt(d * d - xf * xf) : null;
+  }
+
+  /** The robot's links from a trajectory (older answers: one segment length). */
+  function linksOf(trajectory) {
+    const l = trajectory.segment_length;
+    return {
+      lt: trajectory.l_t ?? l,
+      ls: trajectory.l_s ?? l,
+      psiMin: trajectory.psi_min ?? PSI_MIN,
+    };
   }
 
   /** The columns of a trajectory by name. */
@@ -58,17 +70,17 @@
   }
 
   /** Joint positions of one frame. */
-  function pose(frame, l) {
+  function pose(frame, links) {
     const hip = [0, frame.y];
-    const knee = [hip[0] - l * Math.sin(frame.thetaT), hip[1] - l * Math.cos(frame.thetaT)];
-    const foot = [knee[0] - l * Math.sin(frame.thetaS), knee[1] - l * Math.cos(frame.thetaS)];
+    const knee = [hip[0] - links.lt * Math.sin(frame.thetaT), hip[1] - links.lt * Math.cos(frame.thetaT)];
+    const foot = [knee[0] - links.ls * Math.sin(frame.thetaS), knee[1] - links.ls * Math.cos(frame.thetaS)];
     return { hip, knee, foot };
   }
 
   /** The stick figure of the leg: an SVG scene with a player. */
   class LegAnimation {
     constructor(parent, trajectory, evaluation, onFrame) {
-      this.l = trajectory.segment_length;
+      this.l = linksOf(trajectory);
       this.mu = trajectory.mu;
       this.frames = framesOf(trajectory, evaluation);
       this.height = evaluation.height;
@@ -272,7 +284,7 @@
       const evaluation = result.best.evaluation;
       const c = columnsOf(trajectory);
       const tLiftoff = evaluation.liftoff_time;
-      const stop = kneeStopHeight(trajectory.segment_length, trajectory.x_f0);
+      const stop = kneeStopHeight(linksOf(trajectory), trajectory.x_f0);
       const mu = trajectory.mu;
       this.current = null;
 

@@ -185,6 +185,21 @@
 
   // ---- the job page ------------------------------------------------------------------------
 
+  /** A job's robot: what differs from the prototype first, every value on request. */
+  function robotBlock(robot) {
+    if (!robot) return null;
+    const changed = robot.changed || [];
+    const head = changed.length === 0
+      ? h("p", { class: "robot-line" }, h("strong", {}, "Robot: "), "the prototype (Table I)")
+      : h("div", { class: "robot-changed" },
+        h("p", { class: "robot-line" }, h("strong", {}, "Robot: "), `custom — ${changed.length} field${changed.length === 1 ? "" : "s"} differ from the prototype`),
+        h("table", { class: "robot-table" },
+          h("thead", {}, h("tr", {}, h("th", {}, "field"), h("th", {}, "this job"), h("th", {}, "prototype"))),
+          h("tbody", {}, ...changed.map((c) => h("tr", {}, h("td", { class: "mono" }, c.field), h("td", {}, smart(c.value)), h("td", { class: "muted" }, smart(c.prototype)))))));
+    return h("div", { class: "robot" }, head,
+      h("details", {}, h("summary", {}, "Every robot value"), h("pre", { class: "mono" }, JSON.stringify(robot.values, null, 2))));
+  }
+
   EJ.pages.job = function jobPage(main, target, context) {
     const id = target.id;
     const views = [];
@@ -236,6 +251,7 @@
           ["started", EJ.time(job.started_at)],
           ["finished", EJ.time(job.finished_at)],
         ]),
+        robotBlock(job.robot),
         h("details", {}, h("summary", {}, "Full spec (resubmit it to repeat the job)"), h("pre", { class: "mono" }, JSON.stringify(job.spec, null, 2))));
     }
 

@@ -28,6 +28,9 @@ pub enum Command {
     Worker(WorkerArgs),
     /// Print the OpenAPI document (what openapi/openapi.json holds).
     Openapi,
+    /// Print the prototype robot (Table I) as JSON: a starting point to edit for `--robot`,
+    /// a genome's or a job spec's `"robot"`.
+    Robot,
 }
 
 /// Where the data lives and how leases behave — shared by `serve` and `worker`.
@@ -96,6 +99,10 @@ pub struct SimulateArgs {
     /// A published genome: crouch, cmj, catapult or sea.
     #[arg(long)]
     pub preset: Option<String>,
+    /// The robot of genomes without their own `"robot"`: JSON inline, `@file.json` or `-`
+    /// (any subset of the fields of `evojump robot`; default the prototype).
+    #[arg(long)]
+    pub robot: Option<String>,
     /// Model variant: default or as_printed.
     #[arg(long, default_value = "default")]
     pub model: Variant,
@@ -136,6 +143,10 @@ pub struct RunArgs {
     /// Model variant: default or as_printed.
     #[arg(long)]
     pub model: Option<Variant>,
+    /// The robot: JSON inline, `@file.json` or `-` (any subset of the fields of `evojump
+    /// robot`); replaces the spec's `"robot"`.
+    #[arg(long)]
+    pub robot: Option<String>,
     /// Enforce the no-slip condition (f1).
     #[arg(long)]
     pub enforce_slip: bool,

@@ -31,6 +31,7 @@ fn main() -> ExitCode {
         Command::Worker(args) => runtime()
             .and_then(|rt| rt.block_on(cli::serve::worker(args)))
             .map(Ok),
+        Command::Robot => Ok(cli::simulate::print_robot()),
         Command::Openapi => {
             print!("{}", evojump::api::openapi_json());
             Ok(Ok(()))

@@ -6,7 +6,7 @@
 use evojump::model::kinematics::{self, Pose};
 use evojump::model::params::{C_COLLAPSE, C_EXTENDED, DT, G, L, T_MAX};
 use evojump::model::{
-    EndReason, Genome, Jump, Leg, Motor, Plant, Sample, Trajectory, Variant, simulate,
+    EndReason, Genome, Jump, Leg, Motor, Robot, Sample, Trajectory, Variant, simulate,
 };
 use nalgebra::{Matrix2, Vector2};
 
@@ -331,7 +331,7 @@ fn centred_and_general_poses_agree_on_which_states_are_invalid() {
 fn lossless(motor: Motor) -> Motor {
     Motor {
         eta_forward: 1.0,
-        eta_back: 1.0,
+        eta_backdrive: 1.0,
         damping: 0.0,
         ..motor
     }
@@ -369,11 +369,11 @@ struct Step {
 }
 
 fn check_energy(case: EnergyCase) {
-    let plant = Plant {
-        knee: lossless(Plant::PROTOTYPE.knee),
-        hip_rigid: lossless(Plant::PROTOTYPE.hip_rigid),
-        hip_sea: lossless(Plant::PROTOTYPE.hip_sea),
-        ..Plant::PROTOTYPE
+    let plant = Robot {
+        knee_motor: lossless(Robot::PROTOTYPE.knee_motor),
+        hip_motor: lossless(Robot::PROTOTYPE.hip_motor),
+        hip_sea_motor: lossless(Robot::PROTOTYPE.hip_sea_motor),
+        ..Robot::PROTOTYPE
     };
     let genome = Genome {
         i_h: Some(vec![0.0]),
@@ -386,7 +386,7 @@ fn check_energy(case: EnergyCase) {
         ..Genome::prototype(case.y_b0)
     };
     let sea = case.rho == 1;
-    let leg = Leg::with_plant(&genome, Variant::Default, &plant).unwrap();
+    let leg = Leg::with_robot(&genome, Variant::Default, &plant).unwrap();
     let mut trajectory = Trajectory::every(1);
     let jump = leg.simulate_with(&mut trajectory);
     let samples = &trajectory.samples;
@@ -407,8 +407,8 @@ fn check_energy(case: EnergyCase) {
         "{label}: the motors must stay unpowered"
     );
 
-    let m = plant.body_mass;
-    let (j_h, j_k) = (plant.hip(case.rho).inertia, plant.knee.inertia);
+    let m = plant.m_b;
+    let (j_h, j_k) = (plant.hip(case.rho).inertia, plant.knee_motor.inertia);
     let (n_h, n_k) = (case.n_h, case.n_k);
     let rate = |next: f64, now: f64| (next - now) / DT;
     let steps: Vec<Step> = samples
@@ -552,11 +552,11 @@ fn a_heavier_body_jumps_lower() {
         &[3.0, 4.019, 5.0, 6.0],
         -1.0,
         |body_mass| {
-            let plant = Plant {
-                body_mass,
-                ..Plant::PROTOTYPE
+            let plant = Robot {
+                m_b: body_mass,
+                ..Robot::PROTOTYPE
             };
-            Leg::with_plant(&crouch(0.119), Variant::Default, &plant)
+            Leg::with_robot(&crouch(0.119), Variant::Default, &plant)
                 .unwrap()
                 .simulate()
         },

@@ -42,6 +42,7 @@ fn search_space_genome() -> impl Strategy<Value = Genome> {
                 n_k,
                 k_t,
                 k_s,
+                robot: None,
             },
         )
 }
@@ -155,7 +156,7 @@ proptest! {
         k_s in wild(1e-3..=1e6f64),
         variant in variant(),
     ) {
-        let genome = Genome { y_b0, x_f0, i_h, t_h, i_k, t_k, rho, n_h, n_k, k_t, k_s };
+        let genome = Genome { y_b0, x_f0, i_h, t_h, i_k, t_k, rho, n_h, n_k, k_t, k_s, robot: None };
         if let Ok(leg) = Leg::new(&genome, variant) {
             let jump = leg.simulate();
             prop_assert!(jump.height_m.is_finite() && jump.height_m >= 0.0, "{jump:?}");

@@ -1,6 +1,6 @@
 //! The published genomes reproduce `model-spec.md` §8 under both variants.
 
-use evojump::model::{EndReason, Genome, Leg, Variant, params};
+use evojump::model::{EndReason, Genome, Leg, Robot, Variant};
 
 fn published(name: &str) -> Genome {
     evojump::problem::published::genome(name).expect("a published genome")
@@ -95,5 +95,5 @@ fn crouch_details_match_reference() {
         "fitness {}",
         jump.fitness(false)
     );
-    assert!((params::knee_stop_height() - 0.11918).abs() < 0.000005);
+    assert!((Robot::PROTOTYPE.knee_stop_height() - 0.11918).abs() < 0.000005);
 }

@@ -12,7 +12,7 @@ use super::AppState;
 use super::error::{ApiError, ApiJson};
 use super::views::*;
 use crate::cli::{TRAJECTORY_COLUMNS, trajectory_row};
-use crate::model::{Leg, Trajectory, params};
+use crate::model::{Leg, Robot, Trajectory};
 use crate::problem::{Evaluation, JobRequest, JobSpec};
 use crate::store::{CancelOutcome, JobRow, JobStatus, NewJob, TrialRow, TrialStatus, now_ms};
 
@@ -108,6 +108,7 @@ fn job_view(state: &AppState, job: &JobRow, trials: &[TrialRow]) -> Result<JobVi
         progress: progress(job, trials),
         best_fitness: best_trial(trials).and_then(|t| t.best_fitness),
         spec: spec.to_request(),
+        robot: RobotView::of(&spec.problem.robot),
         links: JobLinks {
             best: format!("{base}/best"),
             trials: format!("{base}/trials"),
@@ -162,7 +163,12 @@ fn simulate_best(spec: &JobSpec, trial: &TrialRow) -> Result<Option<BestGenome>,
     }))
 }
 
-fn trajectory_view(leg: &Leg, x_f0: f64, stride: u32) -> (crate::model::Jump, TrajectoryView) {
+fn trajectory_view(
+    leg: &Leg,
+    robot: &Robot,
+    x_f0: f64,
+    stride: u32,
+) -> (crate::model::Jump, TrajectoryView) {
     let mut trajectory = Trajectory::every(stride);
     let jump = leg.simulate_with(&mut trajectory);
     let mut data = vec![Vec::with_capacity(trajectory.samples.len()); TRAJECTORY_COLUMNS.len()];
@@ -175,8 +181,10 @@ fn trajectory_view(leg: &Leg, x_f0: f64, stride: u32) -> (crate::model::Jump, Tr
         stride: trajectory.stride,
         columns: TRAJECTORY_COLUMNS.iter().map(|c| c.to_string()).collect(),
         data,
-        mu: params::MU,
-        segment_length: params::L,
+        mu: robot.mu,
+        l_t: robot.l_t,
+        l_s: robot.l_s,
+        psi_min: robot.psi_min,
         x_f0,
     };
     (jump, view)
@@ -360,9 +368,10 @@ fn trial_trajectory(
     let spec = state.spec(job)?;
     let best = best_genome(state, &spec, trial)?
         .ok_or_else(|| ApiError::NotFound(format!("job {} has no result yet", job.id)))?;
-    let leg = Leg::new(&best.model_genome, spec.problem.model)
+    let robot = &spec.problem.robot;
+    let leg = Leg::with_robot(&best.model_genome, spec.problem.model, robot)
         .map_err(|e| ApiError::Internal(format!("stored best genome does not simulate: {e}")))?;
-    let (_, trajectory) = trajectory_view(&leg, best.model_genome.x_f0, stride);
+    let (_, trajectory) = trajectory_view(&leg, robot, best.model_genome.x_f0, stride);
     Ok(Json(BestTrajectory {
         job_id: job.id,
         best,
@@ -622,12 +631,14 @@ pub async fn simulate(
     ApiJson(request): ApiJson<SimulateRequest>,
 ) -> Result<Json<SimulateResponse>, ApiError> {
     let variant = request.model.unwrap_or_default();
-    let leg = Leg::new(&request.genome, variant).map_err(|e| {
+    let invalid = |e: crate::model::GenomeError| {
         ApiError::invalid(
             format!("genome.{}", e.field),
             format!("genome.{}: {}", e.field, e.message),
         )
-    })?;
+    };
+    let robot = request.genome.robot().map_err(invalid)?;
+    let leg = Leg::with_robot(&request.genome, variant, &robot).map_err(invalid)?;
     let stride = request.stride.unwrap_or(10);
     if !(1..=1000).contains(&stride) {
         return Err(ApiError::invalid(
@@ -636,7 +647,7 @@ pub async fn simulate(
         ));
     }
     let (jump, trajectory) = if request.trajectory {
-        let (jump, view) = trajectory_view(&leg, request.genome.x_f0, stride);
+        let (jump, view) = trajectory_view(&leg, &robot, request.genome.x_f0, stride);
         (jump, Some(view))
     } else {
         (leg.simulate(), None)

@@ -4,6 +4,7 @@
 mod dashboard;
 pub mod error;
 mod handlers;
+mod robot;
 pub mod views;
 
 use std::collections::HashMap;
@@ -16,6 +17,7 @@ use axum::http::{HeaderValue, Method, header};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
+use robot::RobotSchemas;
 use subtle::ConstantTimeEq;
 use tokio::sync::Notify;
 use tower_http::cors::CorsLayer;
@@ -261,7 +263,7 @@ async fn require_token(State(state): State<AppState>, request: Request, next: Ne
         handlers::get_trial_trajectory, handlers::generations_csv, handlers::cancel_job,
         handlers::compare, handlers::simulate, handlers::healthz, handlers::metrics
     ),
-    modifiers(&BearerAuth)
+    modifiers(&BearerAuth, &RobotSchemas)
 )]
 pub struct ApiDoc;
 

@@ -90,8 +90,59 @@ pub struct JobView {
     pub best_fitness: Option<f64>,
     /// The fully explicit spec (resubmit it to repeat the job).
     pub spec: JobRequest,
+    /// The robot the job simulates, with what differs from the prototype.
+    pub robot: RobotView,
     /// Links.
     pub links: JobLinks,
+}
+
+/// A job's robot: what differs from the prototype first, then every value.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct RobotView {
+    /// `prototype` when nothing differs, else `custom`.
+    pub name: String,
+    /// The fields that differ from the prototype (dotted names, e.g. `hip_motor.eta_b`), in
+    /// the robot's field order, with both values.
+    pub changed: Vec<RobotChange>,
+    /// Every field (the `robot` object of the job spec).
+    #[schema(value_type = Object)]
+    pub values: crate::model::Robot,
+}
+
+/// One robot field that differs from the prototype.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct RobotChange {
+    /// Dotted field name.
+    pub field: String,
+    /// This robot's value.
+    pub value: f64,
+    /// The prototype's value.
+    pub prototype: f64,
+}
+
+impl RobotView {
+    /// The view of `robot`.
+    pub fn of(robot: &crate::model::Robot) -> RobotView {
+        let changed: Vec<RobotChange> = robot
+            .differences(&crate::model::Robot::PROTOTYPE)
+            .into_iter()
+            .map(|(field, value, prototype)| RobotChange {
+                field,
+                value,
+                prototype,
+            })
+            .collect();
+        RobotView {
+            name: if changed.is_empty() {
+                "prototype"
+            } else {
+                "custom"
+            }
+            .into(),
+            changed,
+            values: *robot,
+        }
+    }
 }
 
 /// A page of jobs.
@@ -267,8 +318,12 @@ pub struct TrajectoryView {
     pub data: Vec<Vec<f64>>,
     /// Friction coefficient μ of the slip test (|f_x| ≤ μ·f_y).
     pub mu: f64,
-    /// Segment length l, m.
-    pub segment_length: f64,
+    /// Thigh length l_t, m.
+    pub l_t: f64,
+    /// Shank length l_s, m.
+    pub l_s: f64,
+    /// Knee hard stop Ψ_min, rad.
+    pub psi_min: f64,
     /// Foot offset x_f0, m.
     pub x_f0: f64,
 }

@@ -62,6 +62,9 @@ pub fn request(args: &RunArgs) -> Result<JobRequest, UsageError> {
     if let Some(preset) = &args.preset {
         request.preset = Some(preset.clone());
     }
+    if let Some(robot) = &args.robot {
+        request.robot = Some(super::simulate::parse_robot_input(robot)?);
+    }
     let ga = request.ga.get_or_insert_with(GaRequest::default);
     ga.population = args.population.or(ga.population);
     ga.generations = args.generations.or(ga.generations);

@@ -6,7 +6,7 @@ use rayon::prelude::*;
 
 use super::UsageError;
 use crate::config::SimulateArgs;
-use crate::model::{self, Genome, Leg, Trajectory, Variant};
+use crate::model::{self, Genome, Leg, Robot, RobotInput, Trajectory, Variant};
 use crate::problem::{Evaluation, published};
 
 /// Parse one genome from JSON; the error names the field.
@@ -15,7 +15,34 @@ pub fn parse_genome(text: &str) -> Result<Genome, UsageError> {
         .map_err(|e| UsageError::field(e.field, format!("invalid genome JSON: {}", e.message)))
 }
 
-fn read_argument(value: &str) -> Result<String, UsageError> {
+/// Read a robot argument (inline JSON, `@file` or `-`) as written; errors name `robot.…`.
+pub fn parse_robot_input(value: &str) -> Result<RobotInput, UsageError> {
+    let text = read_argument(value)?;
+    crate::json::parse(text.as_bytes()).map_err(|e| {
+        let field = match e.field {
+            Some(field) => format!("robot.{field}"),
+            None => "robot".into(),
+        };
+        UsageError::field(Some(field), format!("invalid robot JSON: {}", e.message))
+    })
+}
+
+/// [`parse_robot_input`], resolved over the prototype.
+pub fn parse_robot(value: &str) -> Result<Robot, UsageError> {
+    parse_robot_input(value)?
+        .resolve("robot.")
+        .map_err(|e| UsageError::field(Some(e.field), format!("invalid robot: {}", e.message)))
+}
+
+/// `evojump robot`: the prototype, every field, as pretty JSON.
+pub fn print_robot() -> Result<(), UsageError> {
+    let text = serde_json::to_string_pretty(&Robot::PROTOTYPE)
+        .map_err(|e| UsageError::field(None, format!("cannot write the robot: {e}")))?;
+    println!("{text}");
+    Ok(())
+}
+
+pub(crate) fn read_argument(value: &str) -> Result<String, UsageError> {
     if value == "-" {
         let mut text = String::new();
         std::io::stdin()
@@ -30,8 +57,13 @@ fn read_argument(value: &str) -> Result<String, UsageError> {
     }
 }
 
-fn leg(genome: &Genome, variant: Variant) -> Result<Leg, UsageError> {
-    Leg::new(genome, variant).map_err(|e| {
+/// The genome's leg on its own robot, or on `robot` when it has none.
+fn leg(genome: &Genome, variant: Variant, robot: &Robot) -> Result<Leg, UsageError> {
+    let built = match genome.robot {
+        Some(_) => Leg::new(genome, variant),
+        None => Leg::with_robot(genome, variant, robot),
+    };
+    built.map_err(|e| {
         UsageError::field(
             Some(e.field.clone()),
             format!("invalid genome: {}", e.message),
@@ -41,6 +73,10 @@ fn leg(genome: &Genome, variant: Variant) -> Result<Leg, UsageError> {
 
 /// Run the subcommand; a `UsageError` becomes exit code 2.
 pub fn run(args: &SimulateArgs) -> Result<(), UsageError> {
+    let robot = match &args.robot {
+        Some(value) => parse_robot(value)?,
+        None => Robot::PROTOTYPE,
+    };
     if let Some(path) = &args.genomes {
         if args.trajectory.is_some() {
             return Err(UsageError::field(
@@ -48,7 +84,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), UsageError> {
                 "--trajectory needs a single genome (--genome or --preset)".into(),
             ));
         }
-        return run_batch(path, args);
+        return run_batch(path, args, &robot);
     }
     let genome = match (&args.genome, &args.preset) {
         (Some(value), _) => parse_genome(&read_argument(value)?)?,
@@ -63,7 +99,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), UsageError> {
         })?,
         (None, None) => unreachable!("clap requires one input"),
     };
-    let leg = leg(&genome, args.model)?;
+    let leg = leg(&genome, args.model, &robot)?;
     let jump = match &args.trajectory {
         None => leg.simulate(),
         Some(path) => {
@@ -81,7 +117,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), UsageError> {
     print_json_line(&Evaluation::of(&jump, args.enforce_slip))
 }
 
-fn run_batch(path: &str, args: &SimulateArgs) -> Result<(), UsageError> {
+fn run_batch(path: &str, args: &SimulateArgs, robot: &Robot) -> Result<(), UsageError> {
     let text = if path == "-" {
         read_argument("-")?
     } else {
@@ -95,7 +131,7 @@ fn run_batch(path: &str, args: &SimulateArgs) -> Result<(), UsageError> {
         }
         let at_line = |e: UsageError| e.at_line(index + 1);
         let genome = parse_genome(line).map_err(at_line)?;
-        legs.push(leg(&genome, args.model).map_err(at_line)?);
+        legs.push(leg(&genome, args.model, robot).map_err(at_line)?);
     }
     // Chunks in parallel, each through the batch kernel (vector lanes); order is kept.
     let results: Vec<Evaluation> = legs

@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::params::{Motor, Plant, T_MAX};
+use super::robot::{Motor, Robot, RobotInput};
 
 /// Which reading of the paper's actuator equations to simulate (`model-spec.md` §5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -80,6 +80,10 @@ pub struct Genome {
     /// Knee SEA spring stiffness, N·m/rad.
     #[serde(default = "default_k_s", rename = "K_s")]
     pub k_s: f64,
+    /// The robot (any subset of its fields, the rest from the prototype); none = the
+    /// prototype.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot: Option<RobotInput>,
 }
 
 fn default_n_h() -> f64 {
@@ -107,6 +111,15 @@ impl Genome {
             n_k: default_n_k(),
             k_t: 0.0,
             k_s: default_k_s(),
+            robot: None,
+        }
+    }
+
+    /// The genome's own robot, resolved over the prototype (errors name `robot.…`).
+    pub fn robot(&self) -> Result<Robot, GenomeError> {
+        match &self.robot {
+            None => Ok(Robot::PROTOTYPE),
+            Some(input) => input.resolve("robot."),
         }
     }
 }
@@ -162,17 +175,23 @@ pub const MAX_GEAR_RATIO: f64 = 1.0e6;
 /// up and reports fake jumps of tens of metres.
 pub const MAX_OSCILLATION_STEP: f64 = 0.5;
 
-/// Reject an SEA whose spring and reflected rotor inertia oscillate too fast for Δt:
-/// ω = √(K/(J·n²)).
+/// ω·Δt of an SEA's spring–rotor oscillation, ω = √(K/(J·n²)): at most
+/// [`MAX_OSCILLATION_STEP`] for a simulable SEA.
+pub fn oscillation_step(stiffness: f64, ratio: f64, inertia: f64, dt: f64) -> f64 {
+    (stiffness / (inertia * ratio * ratio)).sqrt() * dt
+}
+
+/// Reject an SEA whose spring and reflected rotor inertia oscillate too fast for Δt.
 fn stable(
     field: &str,
     joint: &str,
     stiffness: f64,
     ratio: f64,
     inertia: f64,
+    dt: f64,
 ) -> Result<(), GenomeError> {
-    let omega = (stiffness / (inertia * ratio * ratio)).sqrt();
-    let step = omega * super::params::DT;
+    let step = oscillation_step(stiffness, ratio, inertia, dt);
+    let omega = step / dt;
     if step <= MAX_OSCILLATION_STEP {
         Ok(())
     } else {
@@ -181,7 +200,8 @@ fn stable(
             format!(
                 "the {joint} SEA (stiffness {stiffness} N·m/rad, gear ratio {ratio}) oscillates at \
                  ω = {omega:.0} rad/s; ω·Δt = {step:.3} exceeds {MAX_OSCILLATION_STEP}, beyond \
-                 what the 0.1 ms Euler step can simulate (stiffer springs need higher gear ratios)"
+                 what the Euler step Δt = {dt} s can simulate (stiffer springs need higher gear \
+                 ratios, a smaller robot.dt or more rotor inertia)"
             ),
         ))
     }
@@ -204,6 +224,7 @@ impl Profile {
         times: &[f64],
         default_current: f64,
         i_max: f64,
+        t_max: f64,
     ) -> Result<Profile, GenomeError> {
         // Field names are only built for an error: this runs once per GA evaluation.
         let default = [default_current];
@@ -233,10 +254,10 @@ impl Profile {
                     format!("must be a finite number, got {time}"),
                 ));
             }
-            if !(0.0..=T_MAX).contains(&time) {
+            if !(0.0..=t_max).contains(&time) {
                 return Err(GenomeError::new(
                     format!("t_{name}[{j}]"),
-                    format!("must lie in [0, {T_MAX}] s, got {time}"),
+                    format!("must lie in [0, t_max = {t_max}] s, got {time}"),
                 ));
             }
         }
@@ -274,7 +295,7 @@ pub(crate) struct Checked {
 
 impl Genome {
     /// Check every scalar field; kinematic validity of `y_b0` is checked by the leg.
-    pub(crate) fn check_scalars(&self, plant: &Plant) -> Result<Checked, GenomeError> {
+    pub(crate) fn check_scalars(&self, robot: &Robot) -> Result<Checked, GenomeError> {
         let y_b0 = finite("y_b0", self.y_b0)?;
         let x_f0 = finite("x_f0", self.x_f0)?;
         if self.rho > 1 {
@@ -311,10 +332,10 @@ impl Genome {
                 format!("must be at most {MAX_GEAR_RATIO:e}, got {n_k}"),
             ));
         }
-        let hip = plant.hip(self.rho);
-        stable("K_s", "knee", k_s, n_k, plant.knee.inertia)?;
+        let hip = robot.hip(self.rho);
+        stable("K_s", "knee", k_s, n_k, robot.knee_motor.inertia, robot.dt)?;
         if self.rho == 1 {
-            stable("K_t", "hip", k_t, n_h, hip.inertia)?;
+            stable("K_t", "hip", k_t, n_h, hip.inertia, robot.dt)?;
         }
         Ok(Checked {
             y_b0,

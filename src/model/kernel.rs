@@ -10,7 +10,8 @@
 use super::genome::Profile;
 use super::kinematics::{self, PoseV};
 use super::lanes::{MAX_LANES, Real};
-use super::params::{C_COLLAPSE, C_EXTENDED, DT, G, MU, PSI_MIN, STEPS, THETA_MAX, THETA_MIN};
+use super::params::{C_COLLAPSE, C_EXTENDED, G};
+use super::robot::{Motor, Robot};
 use super::sim::{EndReason, Jump, Leg, Recorder, Sample};
 
 /// Declares a struct of lanes `Name<V>` with `gather` (lane i from the i-th scalar struct) and
@@ -64,7 +65,7 @@ lane_struct! {
         inertia,
         /// η_f.
         eta_forward,
-        /// η_b = 2/η_f.
+        /// The η of the back-driven gearbox, 1/η_b.
         eta_back,
         /// 1/(J·n), for dω/dt.
         inv_j_n,
@@ -80,6 +81,16 @@ lane_struct! {
     Consts {
         /// Foot offset x_f0, m.
         x_f0,
+        /// Thigh and shank lengths, m.
+        l_t, l_s,
+        /// 0.5/l_t (the centred kinematics of equal links).
+        half_inv_l,
+        /// Δt, s.
+        dt,
+        /// The last step index before a timeout (t_max/Δt), as a float (exact).
+        last_step,
+        /// μ, Ψ_min, θ_max, θ_min.
+        mu, psi_min, theta_max, theta_min,
         /// Knee spring K_s, N·m/rad.
         k_s,
         /// Hip spring K_t, N·m/rad (unused for the rigid hip).
@@ -111,19 +122,20 @@ lane_struct! {
 }
 
 impl Drive<f64> {
-    pub(super) fn new(motor: super::Motor, ratio: f64) -> Drive<f64> {
+    pub(super) fn new(motor: Motor, ratio: f64, v_max: f64) -> Drive<f64> {
+        let eta_back = motor.eta_back();
         Drive {
             ratio,
-            v_over_r: super::params::V_MAX / motor.resistance,
+            v_over_r: v_max / motor.resistance,
             k_over_r: motor.torque_constant / motor.resistance,
             torque_constant: motor.torque_constant,
             damping: motor.damping,
             inertia: motor.inertia,
             eta_forward: motor.eta_forward,
-            eta_back: motor.eta_back,
+            eta_back,
             inv_j_n: 1.0 / (motor.inertia * ratio),
             inv_eta_forward_n: 1.0 / (motor.eta_forward * ratio),
-            inv_eta_back_n: 1.0 / (motor.eta_back * ratio),
+            inv_eta_back_n: 1.0 / (eta_back * ratio),
         }
     }
 }
@@ -171,13 +183,22 @@ pub(super) struct Prepared {
 
 impl Consts<f64> {
     /// A leg's constants; n_h²·J and n_h²·B come from its hip drive.
-    pub(super) fn new(x_f0: f64, k_s: f64, k_t: f64, body_mass: f64, hip: &Drive<f64>) -> Self {
+    pub(super) fn new(x_f0: f64, k_s: f64, k_t: f64, robot: &Robot, hip: &Drive<f64>) -> Self {
         Consts {
             x_f0,
+            l_t: robot.l_t,
+            l_s: robot.l_s,
+            half_inv_l: 0.5 / robot.l_t,
+            dt: robot.dt,
+            last_step: f64::from(robot.steps()),
+            mu: robot.mu,
+            psi_min: robot.psi_min,
+            theta_max: robot.theta_max,
+            theta_min: robot.theta_min,
             k_s,
             k_t,
-            body_mass,
-            weight: body_mass * G,
+            body_mass: robot.m_b,
+            weight: robot.m_b * G,
             n2_j: hip.ratio * hip.ratio * hip.inertia,
             n2_b: hip.ratio * hip.ratio * hip.damping,
         }
@@ -217,7 +238,7 @@ impl State<f64> {
 }
 
 /// The jump of a lane that ended: the scalar epilogue of the loop.
-fn finish(reason: EndReason, t: f64, s: &State<f64>, y_min: f64) -> Jump {
+fn finish(reason: EndReason, t: f64, s: &State<f64>, y_min: f64, c: &Consts<f64>) -> Jump {
     let totals = [s.slip, s.stop, s.thigh, s.shank, s.energy];
     // A runaway (non-finite) state is no jump at all: a collapse, its non-finite numbers
     // reported as 0 so that no output is ever NaN or infinite.
@@ -248,6 +269,8 @@ fn finish(reason: EndReason, t: f64, s: &State<f64>, y_min: f64) -> Jump {
         thigh_max_time_s: totals[2],
         shank_min_time_s: totals[3],
         energy_j: totals[4],
+        dt_s: c.dt,
+        leg_length_m: c.l_t + c.l_s,
     }
 }
 
@@ -335,8 +358,8 @@ fn gather<V: Real>(lanes: &Lanes) -> (Consts<V>, Drive<V>, Drive<V>) {
     )
 }
 
-/// Simulate `legs` (all of one kind: foot centred or not, hip SEA or rigid, variant printed
-/// or not) into `out`, `V::LANES` at a time. `recorder` sees lane 0 (use it with one leg).
+/// Simulate `legs` (all of one kind: equal links with the foot centred or not, hip SEA or
+/// rigid, variant printed or not) into `out`, `V::LANES` at a time. `recorder` sees lane 0 (use it with one leg).
 #[inline(always)]
 pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: bool, R>(
     legs: &[&Leg],
@@ -354,26 +377,29 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
     let mut state = State::<V>::gather(&lanes.prepared().map(|p| &p.initial));
 
     let (zero, one) = (V::splat(0.0), V::splat(1.0));
-    let dt = V::splat(DT);
-    let last_step = V::splat(f64::from(STEPS));
     let (c_collapse, c_extended) = (V::splat(C_COLLAPSE), V::splat(C_EXTENDED));
-    let (mu, psi_min) = (V::splat(MU), V::splat(PSI_MIN));
-    let (theta_max, theta_min) = (V::splat(THETA_MAX), V::splat(THETA_MIN));
 
     loop {
         let s = state;
+        let dt = consts.dt;
         let t = s.k * dt;
         let y_min = V::select(s.y.lt(s.y_min), s.y, s.y_min);
         // 1. Kinematics; an invalid state ends the stance (below).
         let pose: PoseV<V> = if CENTRED {
-            kinematics::centred(s.y)
+            kinematics::centred(s.y, consts.half_inv_l)
         } else {
             let mut p = [PoseV::<f64>::default(); MAX_LANES];
             for (i, pose) in p.iter_mut().enumerate().take(V::LANES) {
-                *pose = kinematics::general(consts.x_f0.lane(i), s.y.lane(i));
+                *pose = kinematics::offset(
+                    consts.l_t.lane(i),
+                    consts.l_s.lane(i),
+                    consts.x_f0.lane(i),
+                    s.y.lane(i),
+                );
             }
             PoseV {
-                c: V::from_fn(|i| p[i].c),
+                reach: V::from_fn(|i| p[i].reach),
+                fold: V::from_fn(|i| p[i].fold),
                 theta_t: V::from_fn(|i| p[i].theta_t),
                 theta_s: V::from_fn(|i| p[i].theta_s),
                 psi: V::from_fn(|i| p[i].psi),
@@ -385,8 +411,8 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
             }
         };
         // Written so that a NaN state counts as collapsed.
-        let valid = s.y.gt(zero) & pose.c.gt(c_collapse);
-        let extended = pose.c.ge(c_extended);
+        let valid = s.y.gt(zero) & pose.fold.gt(c_collapse);
+        let extended = pose.reach.ge(c_extended);
 
         // 2. Commanded currents (steps, `t >= t_j`), torques and accelerations.
         let switching = V::bits(t.ge(s.next_h) | t.ge(s.next_k));
@@ -469,7 +495,7 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
 
         // 3. The end of a stance: liftoff, an invalid pose, or t_max.
         let liftoff = s.k.ge(one) & f_y.le(zero);
-        let timeout = s.k.gt(last_step);
+        let timeout = s.k.gt(consts.last_step);
         let invalid = !valid | extended;
         if V::bits(!(invalid | timeout)) & 1 != 0 {
             recorder.record(s.k.lane(0) as u32, V::bits(liftoff) & 1 != 0, || Sample {
@@ -501,8 +527,9 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
             for i in (0..V::LANES).filter(|i| ended & (1 << i) != 0) {
                 let bit = 1 << i;
                 let lane = state.lane(i);
+                let c = consts.lane(i);
                 let (reason, t, y_min) = if timeout & bit != 0 {
-                    (EndReason::Timeout, f64::from(STEPS) * DT, lane.y_min)
+                    (EndReason::Timeout, c.last_step * c.dt, lane.y_min)
                 } else if valid & bit == 0 {
                     (EndReason::Collapse, t.lane(i), y_min.lane(i))
                 } else if extended & bit != 0 {
@@ -512,7 +539,7 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
                     (EndReason::Liftoff, t.lane(i), y_min.lane(i))
                 };
                 if lanes.active[i] {
-                    out[lanes.slot[i]] = finish(reason, t, &lane, y_min);
+                    out[lanes.slot[i]] = finish(reason, t, &lane, y_min, &c);
                 }
                 if let Some(next) = lanes.refill(i) {
                     state.set_lane(i, &next.initial);
@@ -535,10 +562,10 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
 
         // 4. Penalty clocks and energy over [t, t + Δt).
         state.y_min = y_min;
-        state.slip = s.slip + V::select(f_x.abs().gt(mu * f_y), dt, zero);
-        state.stop = s.stop + V::select(pose.psi.lt(psi_min), dt, zero);
-        state.thigh = s.thigh + V::select(pose.theta_t.gt(theta_max), dt, zero);
-        state.shank = s.shank + V::select(pose.theta_s.lt(theta_min), dt, zero);
+        state.slip = s.slip + V::select(f_x.abs().gt(consts.mu * f_y), dt, zero);
+        state.stop = s.stop + V::select(pose.psi.lt(consts.psi_min), dt, zero);
+        state.thigh = s.thigh + V::select(pose.theta_t.gt(consts.theta_max), dt, zero);
+        state.shank = s.shank + V::select(pose.theta_s.lt(consts.theta_min), dt, zero);
         state.energy = s.energy + dt * (tau_t * hip_rate + tau_s * s.omega_k);
 
         // 5. Explicit Euler.

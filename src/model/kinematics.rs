@@ -49,22 +49,25 @@ impl Pose {
 }
 
 #[inline(always)]
-fn classify(y: f64, c: f64) -> Result<(), Invalid> {
+fn classify(y: f64, reach: f64, fold: f64) -> Result<(), Invalid> {
     // Written so that a NaN state counts as collapsed.
-    if !(y > 0.0 && c > C_COLLAPSE) {
+    if !(y > 0.0 && fold > C_COLLAPSE) {
         Err(Invalid::Collapsed)
-    } else if c >= C_EXTENDED {
+    } else if reach >= C_EXTENDED {
         Err(Invalid::Extended)
     } else {
         Ok(())
     }
 }
 
-/// A [`Pose`] over lanes, with c = √(x_f² + y²)/2l; not yet classified (an invalid state gives
-/// meaningless or NaN numbers, and the kernel's masks discard them).
+/// A [`Pose`] over lanes, not yet classified (an invalid state gives meaningless or NaN
+/// numbers, and the kernel's masks discard them). With d = √(x_f² + y²):
+/// `reach` = d/(l_t + l_s) (extended at ≥ 1 − 10⁻⁴) and `fold` = (d − |l_t − l_s|)/(l_t + l_s)
+/// (collapsed at ≤ 10⁻³); for equal links both are the paper's c = d/2l.
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct PoseV<V> {
-    pub(crate) c: V,
+    pub(crate) reach: V,
+    pub(crate) fold: V,
     pub(crate) theta_t: V,
     pub(crate) theta_s: V,
     pub(crate) psi: V,
@@ -77,7 +80,7 @@ pub(crate) struct PoseV<V> {
 
 impl PoseV<f64> {
     fn classified(self, y: f64) -> Result<Pose, Invalid> {
-        classify(y, self.c)?;
+        classify(y, self.reach, self.fold)?;
         Ok(Pose {
             theta_t: self.theta_t,
             theta_s: self.theta_s,
@@ -91,11 +94,12 @@ impl PoseV<f64> {
     }
 }
 
-/// The unclassified pose for any foot position (libm's trigonometry, one lane).
+/// The unclassified pose of equal links `l` for any foot position (libm's trigonometry, one
+/// lane).
 #[inline(always)]
-pub(crate) fn general(x_f: f64, y: f64) -> PoseV<f64> {
+pub(crate) fn general(l: f64, x_f: f64, y: f64) -> PoseV<f64> {
     let d = x_f.hypot(y);
-    let c = d / (2.0 * L);
+    let c = d / (2.0 * l);
     let gamma = c.acos();
     let phi = (-x_f).atan2(y);
     let theta_t = phi + gamma;
@@ -103,11 +107,12 @@ pub(crate) fn general(x_f: f64, y: f64) -> PoseV<f64> {
     let (sin_t, cos_t) = theta_t.sin_cos();
     let (sin_s, cos_s) = theta_s.sin_cos();
     let (sin_d, cos_d) = (theta_t - theta_s).sin_cos();
-    let l_s = L * sin_d;
+    let l_s = l * sin_d;
     let alpha = -cos_s / l_s;
     let beta = cos_t / l_s;
     PoseV {
-        c,
+        reach: c,
+        fold: c,
         theta_t,
         theta_s,
         psi: std::f64::consts::PI - (theta_t - theta_s),
@@ -119,12 +124,58 @@ pub(crate) fn general(x_f: f64, y: f64) -> PoseV<f64> {
     }
 }
 
-/// The unclassified pose with the foot under the hip (x_f = 0), over lanes: algebraic in
-/// c = y/2l with one [`acos`](lanes::acos), one square root and one division.
+/// The unclassified pose of a thigh `l_t` and a shank `l_s` of any lengths, for any foot
+/// position (`docs/model.md`, "Unequal links"; libm's trigonometry, one lane):
+/// θ_t = φ + acos((l_t² + d² − l_s²)/(2·l_t·d)), θ_s = φ − acos((l_s² + d² − l_t²)/(2·l_s·d)),
+/// α = −cos θ_s/(l_t·S), β = cos θ_t/(l_s·S), α' = (β·sin θ_s/l_t − α·C_d·(α − β))/S and
+/// f_x = −sin θ_s/(l_t·S)·τ_t + sin θ_t/(l_s·S)·τ_s (the rows of J⁻ᵀ).
 #[inline(always)]
-pub(crate) fn centred<V: Real>(y: V) -> PoseV<V> {
+pub(crate) fn unequal(l_t: f64, l_s: f64, x_f: f64, y: f64) -> PoseV<f64> {
+    let d = x_f.hypot(y);
+    let total = l_t + l_s;
+    let phi = (-x_f).atan2(y);
+    let a_t = ((l_t * l_t + d * d - l_s * l_s) / (2.0 * l_t * d)).acos();
+    let a_s = ((l_s * l_s + d * d - l_t * l_t) / (2.0 * l_s * d)).acos();
+    let theta_t = phi + a_t;
+    let theta_s = phi - a_s;
+    let (sin_t, cos_t) = theta_t.sin_cos();
+    let (sin_s, cos_s) = theta_s.sin_cos();
+    let (sin_d, cos_d) = (theta_t - theta_s).sin_cos();
+    let (t_sin, s_sin) = (l_t * sin_d, l_s * sin_d);
+    let alpha = -cos_s / t_sin;
+    let beta = cos_t / s_sin;
+    PoseV {
+        reach: d / total,
+        fold: (d - (l_t - l_s).abs()) / total,
+        theta_t,
+        theta_s,
+        psi: std::f64::consts::PI - (theta_t - theta_s),
+        alpha,
+        beta,
+        alpha_prime: (beta * sin_s / l_t - alpha * cos_d * (alpha - beta)) / sin_d,
+        fx_t: -sin_s / t_sin,
+        fx_s: sin_t / s_sin,
+    }
+}
+
+/// The unclassified pose for links `l_t`, `l_s` and any foot position: [`general`] for equal
+/// links (the paper's formulas, bit for bit), else [`unequal`].
+#[inline(always)]
+pub(crate) fn offset(l_t: f64, l_s: f64, x_f: f64, y: f64) -> PoseV<f64> {
+    if l_t == l_s {
+        general(l_t, x_f, y)
+    } else {
+        unequal(l_t, l_s, x_f, y)
+    }
+}
+
+/// The unclassified pose of equal links with the foot under the hip (x_f = 0), over lanes:
+/// algebraic in c = y/2l with one [`acos`](lanes::acos), one square root and one division.
+/// `half_inv_l` is 0.5/l.
+#[inline(always)]
+pub(crate) fn centred<V: Real>(y: V, half_inv_l: V) -> PoseV<V> {
     let one = V::splat(1.0);
-    let c = y * V::splat(0.5 / L);
+    let c = y * half_inv_l;
     let gamma = lanes::acos(c);
     // θ_s = −θ_t, cos θ_t = c, sin θ_t = s, S = 2cs, C_d = 2c² − 1. One division gives
     // both 1/s and 1/c.
@@ -132,9 +183,10 @@ pub(crate) fn centred<V: Real>(y: V) -> PoseV<V> {
     let inv_sc = one / (s * c);
     let inv_s = c * inv_sc;
     let inv_c = s * inv_sc;
-    let alpha = V::splat(-(0.5 / L)) * inv_s;
+    let alpha = -half_inv_l * inv_s;
     PoseV {
-        c,
+        reach: c,
+        fold: c,
         theta_t: gamma,
         theta_s: -gamma,
         psi: V::splat(std::f64::consts::PI) - V::splat(2.0) * gamma,
@@ -143,19 +195,25 @@ pub(crate) fn centred<V: Real>(y: V) -> PoseV<V> {
         // −(α²·C_d + β²)/S with β² = α²: −α²·2c²/(2cs) = −α²·c/s.
         alpha_prime: -alpha * alpha * c * inv_s,
         // (s·τ_t + s·τ_s)/(l·2cs) = (τ_t + τ_s)/(2lc).
-        fx_t: V::splat(0.5 / L) * inv_c,
-        fx_s: V::splat(0.5 / L) * inv_c,
+        fx_t: half_inv_l * inv_c,
+        fx_s: half_inv_l * inv_c,
     }
 }
 
-/// The pose for any foot position `x_f` (m) and hip height `y` (m).
+/// The prototype's pose for any foot position `x_f` (m) and hip height `y` (m).
 pub fn pose(x_f: f64, y: f64) -> Result<Pose, Invalid> {
-    general(x_f, y).classified(y)
+    pose_of(L, L, x_f, y)
 }
 
-/// The pose with the foot under the hip (x_f = 0): algebraic in c = y/2l, one `acos` (our
-/// own, [`lanes::acos`], so that vector lanes give the same bits), no other transcendental
-/// function. Equal to [`pose`]`(0, y)` to rounding.
+/// The pose of a thigh `l_t` and a shank `l_s` (m) for any foot position `x_f` and hip
+/// height `y` (m).
+pub fn pose_of(l_t: f64, l_s: f64, x_f: f64, y: f64) -> Result<Pose, Invalid> {
+    offset(l_t, l_s, x_f, y).classified(y)
+}
+
+/// The prototype's pose with the foot under the hip (x_f = 0): algebraic in c = y/2l, one
+/// `acos` (our own, [`lanes::acos`], so that vector lanes give the same bits), no other
+/// transcendental function. Equal to [`pose`]`(0, y)` to rounding.
 pub fn pose_centred(y: f64) -> Result<Pose, Invalid> {
-    centred(y).classified(y)
+    centred(y, 0.5 / L).classified(y)
 }

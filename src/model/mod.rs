@@ -9,10 +9,12 @@ mod kernel;
 pub mod kinematics;
 mod lanes;
 pub mod params;
+mod robot;
 mod sim;
 
 pub use genome::{Genome, GenomeError, Profile, Variant};
-pub use params::{Motor, Plant};
+pub use genome::{MAX_OSCILLATION_STEP, oscillation_step};
+pub use robot::{DT_RANGE, MAX_T_MAX, Motor, MotorFields, MotorInput, Robot, RobotInput};
 pub use sim::{
     EndReason, Jump, Lanes, Leg, Penalties, Recorder, Sample, Trajectory, simulate_batch,
     simulate_batch_with,

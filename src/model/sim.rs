@@ -3,7 +3,8 @@
 use super::genome::{Checked, Genome, GenomeError, Profile, Variant};
 use super::kernel::{self, Consts, Drive, Prepared, State};
 use super::kinematics::{self, Invalid};
-use super::params::{DT, G, L, Plant};
+use super::params::G;
+use super::robot::Robot;
 
 /// `f::<pre…, CENTRED, SEA, PRINTED, post…>(args)` for a kind index of [`Leg::kind`]: the
 /// one place that maps a leg's kind onto the kernel's monomorphised instances.
@@ -85,6 +86,10 @@ pub struct Jump {
     pub shank_min_time_s: f64,
     /// Work done by both joints on the leg, J.
     pub energy_j: f64,
+    /// The robot's integration step Δt, s (the shortest stance).
+    pub dt_s: f64,
+    /// The robot's fully extended leg l_t + l_s, m.
+    pub leg_length_m: f64,
 }
 
 impl Jump {
@@ -101,16 +106,18 @@ impl Jump {
         thigh_max_time_s: 0.0,
         shank_min_time_s: 0.0,
         energy_j: 0.0,
+        dt_s: 0.0,
+        leg_length_m: 0.0,
     };
 
     /// Stance time T = max(t_end, Δt), s.
     pub fn stance_time_s(&self) -> f64 {
-        self.end_time_s.max(DT)
+        self.end_time_s.max(self.dt_s)
     }
 
     /// Height of the foot above the ground at the top of flight, m.
     pub fn foot_clearance_m(&self) -> f64 {
-        self.height_m - 2.0 * L
+        self.height_m - self.leg_length_m
     }
 
     /// Fraction of the stance spent slipping.
@@ -227,26 +234,28 @@ pub struct Leg {
 }
 
 impl Leg {
-    /// Validate `genome` for the prototype leg and compute its static initial stance (§7).
+    /// Validate `genome` — on its own robot (`genome.robot`, the prototype when absent) —
+    /// and compute its static initial stance.
     pub fn new(genome: &Genome, variant: Variant) -> Result<Leg, GenomeError> {
-        Leg::with_plant(genome, variant, &Plant::PROTOTYPE)
+        Leg::with_robot(genome, variant, &genome.robot()?)
     }
 
-    /// [`Leg::new`] for another plant (body mass, motors). The plant is trusted: it comes
-    /// from code, not from users.
-    pub fn with_plant(
+    /// [`Leg::new`] on a robot validated before (a job's): the genome's own `robot` field is
+    /// not consulted (the GA's decoded genomes have none).
+    pub fn with_robot(
         genome: &Genome,
         variant: Variant,
-        plant: &Plant,
+        robot: &Robot,
     ) -> Result<Leg, GenomeError> {
-        let checked: Checked = genome.check_scalars(plant)?;
-        let knee_motor = plant.knee;
+        let checked: Checked = genome.check_scalars(robot)?;
+        let knee_motor = robot.knee_motor;
         let hip_profile = Profile::parse(
             "h",
             genome.i_h.as_deref(),
             &genome.t_h,
             -checked.hip.i_max,
             checked.hip.i_max,
+            robot.t_max,
         )?;
         let knee_profile = Profile::parse(
             "k",
@@ -254,46 +263,43 @@ impl Leg {
             &genome.t_k,
             knee_motor.i_max,
             knee_motor.i_max,
+            robot.t_max,
         )?;
-        let pose = kinematics::pose(checked.x_f0, checked.y_b0).map_err(|invalid| {
-            let d = checked.x_f0.hypot(checked.y_b0);
-            let what = match invalid {
-                Invalid::Extended => "the leg would start fully extended",
-                Invalid::Collapsed => "the leg would start collapsed",
-            };
-            GenomeError::new(
-                "y_b0",
-                format!(
-                    "{what}: need y_b0 > 0 and 10⁻³ < √(x_f0² + y_b0²)/2l < 1 − 10⁻⁴ \
-                     (2l = {:.4} m), got y_b0 = {}, x_f0 = {} (c = {:.6})",
-                    2.0 * L,
-                    checked.y_b0,
-                    checked.x_f0,
-                    d / (2.0 * L)
-                ),
-            )
-        })?;
-        // Static stance with a purely vertical ground force: α·τ_t0 + β·τ_s0 = m_b·g and
-        // −sin θ_s·τ_t0 + sin θ_t·τ_s0 = 0. The determinant is α·sin θ_t + β·sin θ_s = −1/l,
-        // so τ_t0 = −l·m_b·g·sin θ_t and τ_s0 = −l·m_b·g·sin θ_s (Cramer).
-        let weight = plant.body_mass * G;
-        let tau_t0 = -L * weight * pose.theta_t.sin();
-        let tau_s0 = -L * weight * pose.theta_s.sin();
+        let (l_t, l_s) = (robot.l_t, robot.l_s);
+        let pose =
+            kinematics::pose_of(l_t, l_s, checked.x_f0, checked.y_b0).map_err(|invalid| {
+                let d = checked.x_f0.hypot(checked.y_b0);
+                let what = match invalid {
+                    Invalid::Extended => "the leg would start fully extended",
+                    Invalid::Collapsed => "the leg would start collapsed",
+                };
+                GenomeError::new(
+                    "y_b0",
+                    format!(
+                        "{what}: need y_b0 > 0 and |l_t − l_s| + 10⁻³·(l_t + l_s) < \
+                     √(x_f0² + y_b0²) < (1 − 10⁻⁴)·(l_t + l_s) (l_t + l_s = {:.4} m), got \
+                     y_b0 = {}, x_f0 = {} (distance hip–foot {d:.6} m)",
+                        l_t + l_s,
+                        checked.y_b0,
+                        checked.x_f0,
+                    ),
+                )
+            })?;
+        // Static stance with a purely vertical ground force F = (0, m_b·g): τ = Jᵀ·F with
+        // J = ∂(hip − foot)/∂(θ_t, θ_s), i.e. τ_t0 = −l_t·m_b·g·sin θ_t and
+        // τ_s0 = −l_s·m_b·g·sin θ_s (then α·τ_t0 + β·τ_s0 = m_b·g and f_x = 0).
+        let weight = robot.m_b * G;
+        let tau_t0 = -l_t * weight * pose.theta_t.sin();
+        let tau_s0 = -l_s * weight * pose.theta_s.sin();
         let theta_k0 = pose.theta_s + tau_s0 / checked.k_s;
         let theta_h0 = if checked.rho == 1 {
             pose.theta_t + tau_t0 / checked.k_t
         } else {
             pose.theta_t
         };
-        let hip = Drive::new(checked.hip, checked.n_h);
+        let hip = Drive::new(checked.hip, checked.n_h, robot.v_max);
         let prepared = Prepared {
-            consts: Consts::new(
-                checked.x_f0,
-                checked.k_s,
-                checked.k_t,
-                plant.body_mass,
-                &hip,
-            ),
+            consts: Consts::new(checked.x_f0, checked.k_s, checked.k_t, robot, &hip),
             initial: State::initial(
                 checked.y_b0,
                 theta_k0,
@@ -302,7 +308,7 @@ impl Leg {
                 &knee_profile,
             ),
             hip,
-            knee: Drive::new(knee_motor, checked.n_k),
+            knee: Drive::new(knee_motor, checked.n_k, robot.v_max),
         };
         Ok(Leg {
             variant,
@@ -333,10 +339,12 @@ impl Leg {
         out[0]
     }
 
-    /// What the kernel is monomorphised over, as an index: bit 0 foot centred, bit 1 hip
-    /// SEA, bit 2 variant `as_printed` (see [`by_kind!`]).
+    /// What the kernel is monomorphised over, as an index: bit 0 equal links with the foot
+    /// centred (the trig-free kinematics), bit 1 hip SEA, bit 2 variant `as_printed` (see
+    /// [`by_kind!`]).
     fn kind(&self) -> usize {
-        usize::from(self.prepared.consts.x_f0 == 0.0)
+        let consts = &self.prepared.consts;
+        usize::from(consts.x_f0 == 0.0 && consts.l_t == consts.l_s)
             | usize::from(self.rho == 1) << 1
             | usize::from(self.variant == Variant::AsPrinted) << 2
     }

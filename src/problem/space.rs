@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::ga::{Fitness, GeneBounds};
-use crate::model::{self, EndReason, Genome, Variant};
+use crate::model::{self, EndReason, Genome, Robot, Variant};
 
 /// A model parameter that a search can evolve or fix.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -136,6 +136,8 @@ pub struct Problem {
     pub enforce_slip: bool,
     /// Model variant.
     pub model: Variant,
+    /// The robot every genome is simulated on.
+    pub robot: Robot,
 }
 
 /// One decoded gene of a result, with its unit and how it was searched.
@@ -170,7 +172,7 @@ pub struct PenaltyReport {
 pub struct Evaluation {
     /// Body height at the top of flight, m.
     pub height: f64,
-    /// Foot height above the ground at the top of flight (height − 2l), m.
+    /// Foot height above the ground at the top of flight (height − (l_t + l_s)), m.
     pub foot_clearance: f64,
     /// Fitness F of Eq. 11 (0 unless the leg lifted off).
     pub fitness: f64,
@@ -227,7 +229,7 @@ impl Fitness for Problem {
         let mut legs = Vec::with_capacity(genomes.len());
         let mut simulated = Vec::with_capacity(genomes.len());
         for (index, genome) in genomes.iter().enumerate() {
-            if let Ok(leg) = model::Leg::new(&self.decode(genome), self.model) {
+            if let Ok(leg) = model::Leg::with_robot(&self.decode(genome), self.model, &self.robot) {
                 legs.push(leg);
                 simulated.push(index);
             }
@@ -311,8 +313,13 @@ impl Problem {
 
     /// Simulate a GA genome and report the jump.
     pub fn evaluate(&self, genome: &[f64]) -> Result<Evaluation, model::GenomeError> {
-        let jump = model::simulate(&self.decode(genome), self.model)?;
+        let jump = self.leg(genome)?.simulate();
         Ok(Evaluation::of(&jump, self.enforce_slip))
+    }
+
+    /// The validated leg of a GA genome on the problem's robot.
+    pub fn leg(&self, genome: &[f64]) -> Result<model::Leg, model::GenomeError> {
+        model::Leg::with_robot(&self.decode(genome), self.model, &self.robot)
     }
 
     /// The GA's fitness: Eq. 11 of the simulated jump, 0 for a genome the model rejects

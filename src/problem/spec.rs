@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::space::{Gene, Param, Problem, Setting};
 use crate::ga::GaSettings;
-use crate::model::{Variant, params};
+use crate::model::{self, Robot, RobotInput, Variant, params};
 
 /// Largest seed: 2⁵³ − 1, so that seeds survive JSON numbers in every client.
 pub const MAX_SEED: u64 = (1 << 53) - 1;
@@ -19,13 +19,14 @@ pub const MAX_SEED: u64 = (1 << 53) - 1;
 pub const MAX_STEPS: u8 = 8;
 
 /// Table II's y_b0 range ends at 0.28 m, beyond the fully extended leg (2l = 0.2794 m); the
-/// presets stop at 0.2793 m, the highest start at which the leg is not yet fully extended.
+/// presets stop at 0.2793 m, the highest start at which the leg is not yet fully extended
+/// (for any robot: [`y_b0_range`]).
 pub const Y_B0_RANGE: [f64; 2] = [0.01, 0.2793];
 /// Table II: time stamps, s.
 pub const TIME_RANGE: [f64; 2] = [0.01, 0.75];
-/// Table II: hip current, A.
+/// Table II: hip current, A (for any robot: scaled by its hip motor's I_max / 7.5 A).
 pub const HIP_CURRENT_RANGE: [f64; 2] = [-7.5, 2.0];
-/// Table II: knee current, A.
+/// Table II: knee current, A (for any robot: scaled by its knee motor's I_max / 12 A).
 pub const KNEE_CURRENT_RANGE: [f64; 2] = [-2.0, 12.0];
 /// Foot offset range of the no-slip presets, m (the paper gives none; ±10 cm keeps most
 /// start heights valid).
@@ -231,6 +232,15 @@ pub struct JobRequest {
     /// Store every evaluated individual (default false).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub record_evaluations: Option<bool>,
+    /// The robot: any subset of its fields, the rest from the prototype (default: the
+    /// prototype). Stored specs write every field.
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::json::optional_object"
+    )]
+    #[schema(value_type = Option<Object>)]
+    pub robot: Option<RobotInput>,
 }
 
 /// A validated job: everything concrete, nothing left to check.
@@ -306,8 +316,18 @@ impl JobRequest {
             }
             None => preset.map_or("custom", Preset::name).to_string(),
         };
+        let robot = match &self.robot {
+            None => Robot::PROTOTYPE,
+            Some(input) => input
+                .resolve("robot.")
+                .map_err(|e| SpecError::new(e.field, e.message))?,
+        };
         let base = preset.map(Preset::problem).unwrap_or_default();
-        let problem = resolve_problem(&base, self.problem.as_ref().unwrap_or(&Default::default()))?;
+        let problem = resolve_problem(
+            &base,
+            self.problem.as_ref().unwrap_or(&Default::default()),
+            robot,
+        )?;
         let ga = resolve_ga(self.ga.as_ref().unwrap_or(&Default::default()), &problem)?;
         let trials = self.trials.unwrap_or(30);
         if !(1..=1000).contains(&trials) {
@@ -355,15 +375,38 @@ fn resolve_ga(request: &GaRequest, problem: &Problem) -> Result<GaSettings, Spec
     Ok(settings)
 }
 
-/// The default setting of a parameter in an explicit spec.
-fn default_setting(param: Param) -> Setting {
+/// The default y_b0 range of a robot: from 0.01 m (or the lowest start at which the leg is
+/// not collapsed, if higher) to the highest multiple of 0.1 mm below full extension
+/// (l_t + l_s)(1 − 10⁻⁴): [0.01, 0.2793] m on the prototype.
+pub fn y_b0_range(robot: &Robot) -> [f64; 2] {
+    let total = robot.leg_length();
+    let top = ((total * params::C_EXTENDED * 1e4).ceil() - 1.0) / 1e4;
+    let collapsed = (robot.l_t - robot.l_s).abs() + params::C_COLLAPSE * total;
+    let bottom = (((collapsed * 1e4).floor() + 1.0) / 1e4).max(Y_B0_RANGE[0]);
+    if bottom < top {
+        [bottom, top]
+    } else {
+        // A leg too short for 0.1 mm steps: the valid interval's middle half.
+        let span = total * params::C_EXTENDED - collapsed;
+        [collapsed + span / 4.0, collapsed + 3.0 * span / 4.0]
+    }
+}
+
+/// The default setting of a parameter in an explicit spec; `hip` is the hip motor whose
+/// currents a profile commands.
+fn default_setting(param: Param, robot: &Robot, hip: &model::Motor) -> Setting {
     let free = |[lo, hi]: [f64; 2]| Setting::Free { lo, hi };
+    let knee = robot.knee_motor.i_max;
+    let time_hi = TIME_RANGE[1].min(robot.t_max);
     match param {
-        Param::YB0 => free(Y_B0_RANGE),
+        Param::YB0 => free(y_b0_range(robot)),
         Param::XF0 => Setting::Fixed(0.0),
-        Param::HipCurrent(_) => free(HIP_CURRENT_RANGE),
-        Param::KneeCurrent(_) => free(KNEE_CURRENT_RANGE),
-        Param::HipTime(_) | Param::KneeTime(_) => free(TIME_RANGE),
+        Param::HipCurrent(_) => free([
+            -hip.i_max,
+            HIP_CURRENT_RANGE[1] * hip.i_max / -HIP_CURRENT_RANGE[0],
+        ]),
+        Param::KneeCurrent(_) => free([KNEE_CURRENT_RANGE[0] * knee / KNEE_CURRENT_RANGE[1], knee]),
+        Param::HipTime(_) | Param::KneeTime(_) => free([TIME_RANGE[0].min(time_hi / 2.0), time_hi]),
         Param::Rho => Setting::Fixed(0.0),
         Param::NH => Setting::Fixed(params::N_H_PROTOTYPE),
         Param::NK => Setting::Fixed(params::N_K_PROTOTYPE),
@@ -372,7 +415,11 @@ fn default_setting(param: Param) -> Setting {
     }
 }
 
-fn resolve_problem(base: &ProblemRequest, user: &ProblemRequest) -> Result<Problem, SpecError> {
+fn resolve_problem(
+    base: &ProblemRequest,
+    user: &ProblemRequest,
+    robot: Robot,
+) -> Result<Problem, SpecError> {
     let steps = |field: &str, value: Option<u8>| -> Result<u8, SpecError> {
         let value = value.unwrap_or(0);
         if value > MAX_STEPS {
@@ -427,6 +474,20 @@ fn resolve_problem(base: &ProblemRequest, user: &ProblemRequest) -> Result<Probl
         Some(GeneRequest::Range(_)) => true,
         None => false,
     };
+    let rho_may_be_zero = !matches!(rho_request, Some(GeneRequest::Fixed(v)) if v == 1.0);
+    // The hip motor a profile drives: the rigid hip's unless ρ is fixed at 1; its currents
+    // are bounded by the larger I_max of the motors ρ allows.
+    let hip_motor = robot.hip(u8::from(!rho_may_be_zero));
+    let hip_limit = match (rho_may_be_zero, rho_may_be_one) {
+        (true, true) => robot.hip_motor.i_max.max(robot.hip_sea_motor.i_max),
+        _ => hip_motor.i_max,
+    };
+    let bounds = Bounds {
+        robot: &robot,
+        hip_limit,
+        rho_may_be_one,
+        rho_may_be_zero,
+    };
     let mut genes = Vec::with_capacity(params.len());
     for param in params {
         let name = param.name();
@@ -441,11 +502,11 @@ fn resolve_problem(base: &ProblemRequest, user: &ProblemRequest) -> Result<Probl
             _ => format!("problem.genes.{name}"),
         };
         let setting = match request {
-            None => default_setting(param),
+            None => default_setting(param, &robot, &hip_motor),
             Some(GeneRequest::Fixed(value)) => Setting::Fixed(value),
             Some(GeneRequest::Range([lo, hi])) => Setting::Free { lo, hi },
         };
-        check_setting(param, setting, rho_may_be_one, &field)?;
+        check_setting(param, setting, &bounds, &field)?;
         genes.push(Gene { param, setting });
     }
     if rho_may_be_one {
@@ -462,6 +523,7 @@ fn resolve_problem(base: &ProblemRequest, user: &ProblemRequest) -> Result<Probl
             ));
         }
     }
+    check_springs(&genes, &bounds)?;
     if !genes
         .iter()
         .any(|g| matches!(g.setting, Setting::Free { .. }))
@@ -478,62 +540,129 @@ fn resolve_problem(base: &ProblemRequest, user: &ProblemRequest) -> Result<Probl
         genes,
         enforce_slip: user.enforce_slip.or(base.enforce_slip).unwrap_or(false),
         model: user.model.or(base.model).unwrap_or_default(),
+        robot,
     })
 }
 
-/// The physical limits of each parameter: (lowest, highest, whether the ends are allowed).
-fn limits(param: Param, rho_may_be_one: bool) -> (f64, f64, bool, &'static str) {
-    let two_l = 2.0 * params::L;
+/// What bounds a gene: the robot, and which hip the problem may have.
+struct Bounds<'a> {
+    robot: &'a Robot,
+    /// The largest |i_h| a hip motor ρ allows can take, A.
+    hip_limit: f64,
+    rho_may_be_one: bool,
+    rho_may_be_zero: bool,
+}
+
+/// The extremes of a gene's setting: (lowest, highest).
+fn span(genes: &[Gene], param: Param) -> Option<(f64, f64)> {
+    genes
+        .iter()
+        .find(|g| g.param == param)
+        .map(|g| match g.setting {
+            Setting::Fixed(v) => (v, v),
+            Setting::Free { lo, hi } => (lo, hi),
+        })
+}
+
+/// Refuse an SEA that no genome of the problem can simulate: even the softest spring with the
+/// highest gear ratio oscillates too fast for the robot's Δt (`model::MAX_OSCILLATION_STEP`).
+fn check_springs(genes: &[Gene], bounds: &Bounds) -> Result<(), SpecError> {
+    let robot = bounds.robot;
+    let mut joints = vec![(Param::KS, Param::NK, "knee", robot.knee_motor.inertia)];
+    if bounds.rho_may_be_one {
+        joints.push((Param::KT, Param::NH, "hip", robot.hip_sea_motor.inertia));
+    }
+    for (spring, ratio, joint, inertia) in joints {
+        let (Some((softest, _)), Some((_, highest))) = (span(genes, spring), span(genes, ratio))
+        else {
+            continue;
+        };
+        let step = model::oscillation_step(softest, highest, inertia, robot.dt);
+        if step > model::MAX_OSCILLATION_STEP {
+            return Err(SpecError::new(
+                format!("problem.genes.{}", spring.name()),
+                format!(
+                    "the {joint} SEA is too stiff for robot.dt = {} s: even {} = {softest} N·m/rad \
+                     with {} = {highest} gives ω·Δt = {step:.3} > {} (lower the stiffness, raise \
+                     the gear ratio, or a smaller robot.dt)",
+                    robot.dt,
+                    spring.name(),
+                    ratio.name(),
+                    model::MAX_OSCILLATION_STEP
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The physical limits of each parameter: (lowest, highest, whether the ends are allowed,
+/// the rule in words).
+fn limits(param: Param, bounds: &Bounds) -> (f64, f64, bool, String) {
+    let robot = bounds.robot;
+    let total = robot.leg_length();
     match param {
         Param::YB0 => (
             0.0,
-            two_l,
+            total,
             false,
-            "the hip height must lie in (0, 2l = 0.2794) m",
+            format!("the hip height must lie in (0, l_t + l_s = {total}) m"),
         ),
         Param::XF0 => (
-            -two_l,
-            two_l,
+            -total,
+            total,
             false,
-            "the foot offset must lie in (−2l, 2l) = (−0.2794, 0.2794) m",
+            format!(
+                "the foot offset must lie in (−(l_t + l_s), l_t + l_s) = (−{total}, {total}) m"
+            ),
         ),
         Param::HipCurrent(_) => {
-            if rho_may_be_one {
-                (
-                    -12.0,
-                    12.0,
-                    true,
-                    "|i_h| must not exceed I_max = 12 A (EC 40 at a hip SEA)",
-                )
-            } else {
-                (
-                    -7.5,
-                    7.5,
-                    true,
-                    "|i_h| must not exceed I_max = 7.5 A (EC 32 at the rigid hip)",
-                )
-            }
+            let limit = bounds.hip_limit;
+            let which = match (bounds.rho_may_be_zero, bounds.rho_may_be_one) {
+                (true, true) => "the larger of robot.hip_motor and robot.hip_sea_motor",
+                (false, _) => "robot.hip_sea_motor (rho = 1)",
+                (true, false) => "robot.hip_motor (rigid hip)",
+            };
+            (
+                -limit,
+                limit,
+                true,
+                format!("|i_h| must not exceed I_max = {limit} A of {which}"),
+            )
         }
-        Param::KneeCurrent(_) => (-12.0, 12.0, true, "|i_k| must not exceed I_max = 12 A"),
+        Param::KneeCurrent(_) => {
+            let limit = robot.knee_motor.i_max;
+            (
+                -limit,
+                limit,
+                true,
+                format!("|i_k| must not exceed I_max = {limit} A of robot.knee_motor"),
+            )
+        }
         Param::HipTime(_) | Param::KneeTime(_) => (
             0.0,
-            params::T_MAX,
+            robot.t_max,
             true,
-            "time stamps must lie in [0, t_max = 1.5] s",
+            format!("time stamps must lie in [0, t_max = {}] s", robot.t_max),
         ),
-        Param::Rho => (0.0, 1.0, true, "rho is 0 (rigid hip) or 1 (hip SEA)"),
-        Param::NH | Param::NK => (0.0, MAX_GEAR, false, "gear ratios must lie in (0, 10000]"),
+        Param::Rho => (0.0, 1.0, true, "rho is 0 (rigid hip) or 1 (hip SEA)".into()),
+        Param::NH | Param::NK => (
+            0.0,
+            MAX_GEAR,
+            false,
+            "gear ratios must lie in (0, 10000]".into(),
+        ),
         Param::KT => (
             0.0,
             MAX_STIFFNESS,
             true,
-            "K_t must lie in [0, 100000] N·m/rad (> 0 when free)",
+            "K_t must lie in [0, 100000] N·m/rad (> 0 when free)".into(),
         ),
         Param::KS => (
             0.0,
             MAX_STIFFNESS,
             false,
-            "K_s must lie in (0, 100000] N·m/rad",
+            "K_s must lie in (0, 100000] N·m/rad".into(),
         ),
     }
 }
@@ -541,10 +670,10 @@ fn limits(param: Param, rho_may_be_one: bool) -> (f64, f64, bool, &'static str) 
 fn check_setting(
     param: Param,
     setting: Setting,
-    rho_may_be_one: bool,
+    bounds: &Bounds,
     field: &str,
 ) -> Result<(), SpecError> {
-    let (low, high, closed, rule) = limits(param, rho_may_be_one);
+    let (low, high, closed, rule) = limits(param, bounds);
     let inside = |v: f64| {
         if closed {
             v >= low && v <= high
@@ -646,6 +775,7 @@ impl JobSpec {
             trials: Some(self.trials),
             seed: Some(self.seed),
             record_evaluations: Some(self.record_evaluations),
+            robot: Some(self.problem.robot.to_input()),
         }
     }
 
@@ -659,8 +789,18 @@ impl JobSpec {
                 self.problem.free_names().join(", ")
             ),
         };
+        let changed = self.problem.robot.differences(&Robot::PROTOTYPE);
+        let robot = if changed.is_empty() {
+            String::new()
+        } else {
+            let fields: Vec<String> = changed
+                .iter()
+                .map(|(field, value, _)| format!("{field} = {value}"))
+                .collect();
+            format!("; robot {}", fields.join(", "))
+        };
         format!(
-            "{shape}; slip {}; model {}; {} trials × {} generations × {}",
+            "{shape}; slip {}; model {}{robot}; {} trials × {} generations × {}",
             if self.problem.enforce_slip {
                 "enforced"
             } else {
