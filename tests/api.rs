@@ -509,7 +509,9 @@ async fn trajectories_have_the_named_columns_and_data_arrays_of_equal_length() {
             .map(|v| number(v, "t"))
             .collect();
         assert!(t.windows(2).all(|w| w[1] > w[0]), "time increases");
-        assert!(trajectory["mu"].is_f64() && trajectory["segment_length"].is_f64());
+        for key in ["mu", "l_t", "l_s", "psi_min"] {
+            assert!(trajectory[key].is_f64(), "trajectory.{key}: {trajectory}");
+        }
     };
     let best_trial = best["trial"].as_u64().expect("trial");
     check(
