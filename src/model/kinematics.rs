@@ -128,8 +128,9 @@ pub(crate) fn general(l: f64, x_f: f64, y: f64) -> PoseV<f64> {
 /// position (`docs/model.md`, "Unequal links"; libm's trigonometry, one lane):
 /// θ_t = φ + acos((l_t² + d² − l_s²)/(2·l_t·d)), θ_s = φ − acos((l_s² + d² − l_t²)/(2·l_s·d)),
 /// α = −cos θ_s/(l_t·S), β = cos θ_t/(l_s·S), α' = (β·sin θ_s/l_t − α·C_d·(α − β))/S and
-/// f_x = −sin θ_s/(l_t·S)·τ_t + sin θ_t/(l_s·S)·τ_s (the rows of J⁻ᵀ).
-#[inline(always)]
+/// f_x = −sin θ_s/(l_t·S)·τ_t + sin θ_t/(l_s·S)·τ_s (the rows of J⁻ᵀ). Not inlined: it
+/// stays out of the equal-link loops.
+#[inline(never)]
 pub(crate) fn unequal(l_t: f64, l_s: f64, x_f: f64, y: f64) -> PoseV<f64> {
     let d = x_f.hypot(y);
     let total = l_t + l_s;
