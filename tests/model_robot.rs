@@ -13,8 +13,9 @@ use nalgebra::{Matrix2, Vector2};
 
 const G: f64 = 9.81;
 
-/// A thigh longer than the shank, and the other way round.
-const LINKS: [(f64, f64); 3] = [(0.16, 0.12), (0.11, 0.19), (0.14, 0.1397)];
+/// A thigh longer than the shank, the other way round, nearly equal, and the prototype's
+/// equal links (whose offset-foot steps use the same algebraic kinematics).
+const LINKS: [(f64, f64); 4] = [(0.16, 0.12), (0.11, 0.19), (0.14, 0.1397), (0.1397, 0.1397)];
 
 fn robot(l_t: f64, l_s: f64) -> Robot {
     Robot {
@@ -54,8 +55,9 @@ fn heights(l_t: f64, l_s: f64, x_f: f64) -> Vec<f64> {
         .collect()
 }
 
+/// The kernel's per-step kinematics of any leg that is not the centred equal-link case.
 fn pose(l_t: f64, l_s: f64, x_f: f64, y: f64) -> Pose {
-    kinematics::pose_of(l_t, l_s, x_f, y)
+    kinematics::pose_algebraic(l_t, l_s, x_f, y)
         .unwrap_or_else(|e| panic!("l_t = {l_t}, l_s = {l_s}, x_f = {x_f}, y = {y}: {e:?}"))
 }
 
@@ -127,6 +129,34 @@ fn unequal_links_ground_forces_are_the_inverse_jacobian_transpose() {
                         );
                     }
                 }
+            }
+        }
+    }
+}
+
+#[test]
+fn the_algebraic_kinematics_equal_libms_for_equal_links_to_rounding() {
+    let l = 0.1397;
+    for x_f in [0.0, 0.01, -0.03, 0.06, -0.1] {
+        for k in 1..200 {
+            let c = 0.02 + 0.96 * f64::from(k) / 200.0;
+            let d: f64 = 2.0 * l * c;
+            let y = (d * d - x_f * x_f).sqrt();
+            if !(y > 0.005) {
+                continue;
+            }
+            let libm = kinematics::pose(x_f, y).unwrap();
+            let ours = pose(l, l, x_f, y);
+            for (name, a, e, floor) in [
+                ("θ_t", ours.theta_t, libm.theta_t, 1.0),
+                ("θ_s", ours.theta_s, libm.theta_s, 1.0),
+                ("α", ours.alpha, libm.alpha, 1.0),
+                ("β", ours.beta, libm.beta, 1.0),
+                ("α'", ours.alpha_prime, libm.alpha_prime, 10.0),
+                ("f_x/τ_t", ours.fx_t, libm.fx_t, 1.0),
+                ("f_x/τ_s", ours.fx_s, libm.fx_s, 1.0),
+            ] {
+                assert_close(&format!("x_f = {x_f}, y = {y}: {name}"), a, e, 1e-11, floor);
             }
         }
     }
@@ -297,7 +327,11 @@ fn a_lossless_unequal_leg_balances_motor_work_and_energy_to_first_order_in_dt() 
 
 /// `tests/data/prototype-bits.jsonl`: published and random genomes (`gen_genomes.py --seed 7
 /// --n 400`) with their evaluations under both variants, written by the binary before the
-/// robot became a parameter.
+/// robot became a parameter. With the foot under the hip the bits are the same; with the foot
+/// offset the kernel now steps with the algebraic kinematics (our own `atan2` and `acos` in
+/// the lanes, where libm's were called lane by lane), which moves results at the rounding
+/// level only: the same end, the height, fitness and lowest point within 1e-9 relative, the
+/// totals (energy, slip) within 1e-4.
 #[test]
 fn the_prototype_gives_the_bits_recorded_before_robots() {
     let text = include_str!("data/prototype-bits.jsonl");
@@ -313,17 +347,34 @@ fn the_prototype_gives_the_bits_recorded_before_robots() {
             let jump = Leg::new(&genome, variant).unwrap().simulate();
             let actual = Evaluation::of(&jump, false);
             let bits = |e: &Evaluation| serde_json::to_string(e).unwrap();
-            assert_eq!(
-                bits(&actual),
-                bits(&expected),
-                "line {}: {variant:?}",
-                n + 1
-            );
-            // The batch kernel, too.
+            let line = n + 1;
+            if genome.x_f0 == 0.0 {
+                assert_eq!(bits(&actual), bits(&expected), "line {line}: {variant:?}");
+            } else {
+                assert_eq!(
+                    actual.end_reason, expected.end_reason,
+                    "line {line}: {variant:?}"
+                );
+                // Totals over a whole 1.5 s timeout (energy, slip time) gather more rounding
+                // than the jump's outcome.
+                for (name, a, e, tolerance) in [
+                    ("height", actual.height, expected.height, 1e-9),
+                    ("fitness", actual.fitness, expected.fitness, 1e-9),
+                    ("y_min", actual.y_min, expected.y_min, 1e-9),
+                    ("energy", actual.energy_used, expected.energy_used, 1e-4),
+                    ("slip", actual.slip_fraction, expected.slip_fraction, 1e-4),
+                ] {
+                    assert!(
+                        (a - e).abs() <= tolerance * e.abs().max(1e-3),
+                        "line {line}: {variant:?} {name} {a} vs {e} recorded"
+                    );
+                }
+            }
+            // The batch kernel gives the single jump's bits at every width.
             let legs = vec![Leg::new(&genome, variant).unwrap(); 3];
             for lanes in [Lanes::Auto, Lanes::Four, Lanes::Scalar] {
                 let batch = simulate_batch_with(&legs, lanes);
-                assert_eq!(bits(&Evaluation::of(&batch[2], false)), bits(&expected));
+                assert_eq!(bits(&Evaluation::of(&batch[2], false)), bits(&actual));
             }
             checked += 1;
         }

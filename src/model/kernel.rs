@@ -85,6 +85,9 @@ lane_struct! {
         l_t, l_s,
         /// 0.5/l_t (the centred kinematics of equal links).
         half_inv_l,
+        /// The rest of [`kinematics::Links`]: l_t² − l_s², 0.5/l_s, 1/l_t, 1/l_s,
+        /// 1/(l_t + l_s), |l_t − l_s|.
+        link_k, half_inv_ls, inv_lt, inv_ls, inv_total, link_gap,
         /// Δt, s.
         dt,
         /// The last step index before a timeout (t_max/Δt), as a float (exact).
@@ -184,7 +187,14 @@ pub(super) struct Prepared {
 impl Consts<f64> {
     /// A leg's constants; n_h²·J and n_h²·B come from its hip drive.
     pub(super) fn new(x_f0: f64, k_s: f64, k_t: f64, robot: &Robot, hip: &Drive<f64>) -> Self {
+        let links = kinematics::Links::new(robot.l_t, robot.l_s);
         Consts {
+            link_k: links.k,
+            half_inv_ls: links.half_inv_ls,
+            inv_lt: links.inv_lt,
+            inv_ls: links.inv_ls,
+            inv_total: links.inv_total,
+            link_gap: links.gap,
             x_f0,
             l_t: robot.l_t,
             l_s: robot.l_s,
@@ -388,27 +398,16 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
         let pose: PoseV<V> = if CENTRED {
             kinematics::centred(s.y, consts.half_inv_l)
         } else {
-            let mut p = [PoseV::<f64>::default(); MAX_LANES];
-            for (i, pose) in p.iter_mut().enumerate().take(V::LANES) {
-                *pose = kinematics::offset(
-                    consts.l_t.lane(i),
-                    consts.l_s.lane(i),
-                    consts.x_f0.lane(i),
-                    s.y.lane(i),
-                );
-            }
-            PoseV {
-                reach: V::from_fn(|i| p[i].reach),
-                fold: V::from_fn(|i| p[i].fold),
-                theta_t: V::from_fn(|i| p[i].theta_t),
-                theta_s: V::from_fn(|i| p[i].theta_s),
-                psi: V::from_fn(|i| p[i].psi),
-                alpha: V::from_fn(|i| p[i].alpha),
-                beta: V::from_fn(|i| p[i].beta),
-                alpha_prime: V::from_fn(|i| p[i].alpha_prime),
-                fx_t: V::from_fn(|i| p[i].fx_t),
-                fx_s: V::from_fn(|i| p[i].fx_s),
-            }
+            let links = kinematics::Links {
+                k: consts.link_k,
+                half_inv_lt: consts.half_inv_l,
+                half_inv_ls: consts.half_inv_ls,
+                inv_lt: consts.inv_lt,
+                inv_ls: consts.inv_ls,
+                inv_total: consts.inv_total,
+                gap: consts.link_gap,
+            };
+            kinematics::offset(consts.x_f0, s.y, &links)
         };
         // Written so that a NaN state counts as collapsed.
         let valid = s.y.gt(zero) & pose.fold.gt(c_collapse);

@@ -124,49 +124,83 @@ pub(crate) fn general(l: f64, x_f: f64, y: f64) -> PoseV<f64> {
     }
 }
 
-/// The unclassified pose of a thigh `l_t` and a shank `l_s` of any lengths, for any foot
-/// position (`docs/model.md`, "Unequal links"; libm's trigonometry, one lane):
-/// θ_t = φ + acos((l_t² + d² − l_s²)/(2·l_t·d)), θ_s = φ − acos((l_s² + d² − l_t²)/(2·l_s·d)),
-/// α = −cos θ_s/(l_t·S), β = cos θ_t/(l_s·S), α' = (β·sin θ_s/l_t − α·C_d·(α − β))/S and
-/// f_x = −sin θ_s/(l_t·S)·τ_t + sin θ_t/(l_s·S)·τ_s (the rows of J⁻ᵀ). Not inlined: it
-/// stays out of the equal-link loops.
-#[inline(never)]
-pub(crate) fn unequal(l_t: f64, l_s: f64, x_f: f64, y: f64) -> PoseV<f64> {
-    let d = x_f.hypot(y);
-    let total = l_t + l_s;
-    let phi = (-x_f).atan2(y);
-    let a_t = ((l_t * l_t + d * d - l_s * l_s) / (2.0 * l_t * d)).acos();
-    let a_s = ((l_s * l_s + d * d - l_t * l_t) / (2.0 * l_s * d)).acos();
-    let theta_t = phi + a_t;
-    let theta_s = phi - a_s;
-    let (sin_t, cos_t) = theta_t.sin_cos();
-    let (sin_s, cos_s) = theta_s.sin_cos();
-    let (sin_d, cos_d) = (theta_t - theta_s).sin_cos();
-    let (t_sin, s_sin) = (l_t * sin_d, l_s * sin_d);
-    let alpha = -cos_s / t_sin;
-    let beta = cos_t / s_sin;
-    PoseV {
-        reach: d / total,
-        fold: (d - (l_t - l_s).abs()) / total,
-        theta_t,
-        theta_s,
-        psi: std::f64::consts::PI - (theta_t - theta_s),
-        alpha,
-        beta,
-        alpha_prime: (beta * sin_s / l_t - alpha * cos_d * (alpha - beta)) / sin_d,
-        fx_t: -sin_s / t_sin,
-        fx_s: sin_t / s_sin,
+/// What [`offset`] needs of a thigh l_t and a shank l_s, per lane.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Links<V> {
+    /// l_t² − l_s², m².
+    pub(crate) k: V,
+    /// 0.5/l_t, 1/m.
+    pub(crate) half_inv_lt: V,
+    /// 0.5/l_s, 1/m.
+    pub(crate) half_inv_ls: V,
+    /// 1/l_t, 1/m.
+    pub(crate) inv_lt: V,
+    /// 1/l_s, 1/m.
+    pub(crate) inv_ls: V,
+    /// 1/(l_t + l_s), 1/m.
+    pub(crate) inv_total: V,
+    /// |l_t − l_s|, m.
+    pub(crate) gap: V,
+}
+
+impl Links<f64> {
+    pub(crate) fn new(l_t: f64, l_s: f64) -> Links<f64> {
+        Links {
+            k: l_t * l_t - l_s * l_s,
+            half_inv_lt: 0.5 / l_t,
+            half_inv_ls: 0.5 / l_s,
+            inv_lt: 1.0 / l_t,
+            inv_ls: 1.0 / l_s,
+            inv_total: 1.0 / (l_t + l_s),
+            gap: (l_t - l_s).abs(),
+        }
     }
 }
 
-/// The unclassified pose for links `l_t`, `l_s` and any foot position: [`general`] for equal
-/// links (the paper's formulas, bit for bit), else [`unequal`].
+/// The unclassified pose of any links and any foot position, over lanes (`docs/model.md`,
+/// "Kinematics"): algebraic in the lanes, with one [`atan2`](lanes::atan2) for φ and two
+/// [`acos`](lanes::acos) for the angles at the hip and the foot, both our own (same bits at
+/// every width), and no other transcendental function. With d = √(x_f² + y²), cos φ = y/d,
+/// sin φ = −x_f/d, c_t = (l_t² + d² − l_s²)/(2·l_t·d) and c_s = (l_s² + d² − l_t²)/(2·l_s·d):
+/// θ_t = φ + acos c_t, θ_s = φ − acos c_s, their sines and cosines by the addition formulas,
+/// S = sin(θ_t − θ_s) = s_t·c_s + c_t·s_s, C_d = c_t·c_s − s_t·s_s,
+/// α = −cos θ_s/(l_t·S), β = cos θ_t/(l_s·S), α' = (β·sin θ_s/l_t − α·C_d·(α − β))/S and
+/// f_x = −sin θ_s/(l_t·S)·τ_t + sin θ_t/(l_s·S)·τ_s (the rows of J⁻ᵀ).
 #[inline(always)]
-pub(crate) fn offset(l_t: f64, l_s: f64, x_f: f64, y: f64) -> PoseV<f64> {
-    if l_t == l_s {
-        general(l_t, x_f, y)
-    } else {
-        unequal(l_t, l_s, x_f, y)
+pub(crate) fn offset<V: Real>(x_f: V, y: V, links: &Links<V>) -> PoseV<V> {
+    let one = V::splat(1.0);
+    let d2 = x_f * x_f + y * y;
+    let d = d2.sqrt();
+    let inv_d = one / d;
+    let (cos_phi, sin_phi) = (y * inv_d, -x_f * inv_d);
+    let c_t = (d2 + links.k) * inv_d * links.half_inv_lt;
+    let c_s = (d2 - links.k) * inv_d * links.half_inv_ls;
+    let s_t = (one - c_t * c_t).sqrt();
+    let s_s = (one - c_s * c_s).sqrt();
+    let phi = lanes::atan2(-x_f, y);
+    let theta_t = phi + lanes::acos(c_t);
+    let theta_s = phi - lanes::acos(c_s);
+    let sin_t = sin_phi * c_t + cos_phi * s_t;
+    let cos_t = cos_phi * c_t - sin_phi * s_t;
+    let sin_s = sin_phi * c_s - cos_phi * s_s;
+    let cos_s = cos_phi * c_s + sin_phi * s_s;
+    let sin_d = s_t * c_s + c_t * s_s;
+    let cos_d = c_t * c_s - s_t * s_s;
+    let inv_sin_d = one / sin_d;
+    let (t_inv, s_inv) = (links.inv_lt * inv_sin_d, links.inv_ls * inv_sin_d);
+    let alpha = -cos_s * t_inv;
+    let beta = cos_t * s_inv;
+    PoseV {
+        reach: d * links.inv_total,
+        fold: (d - links.gap) * links.inv_total,
+        theta_t,
+        theta_s,
+        psi: V::splat(std::f64::consts::PI) - (theta_t - theta_s),
+        alpha,
+        beta,
+        alpha_prime: (beta * sin_s * links.inv_lt - alpha * cos_d * (alpha - beta)) * inv_sin_d,
+        fx_t: -sin_s * t_inv,
+        fx_s: sin_t * s_inv,
     }
 }
 
@@ -207,9 +241,21 @@ pub fn pose(x_f: f64, y: f64) -> Result<Pose, Invalid> {
 }
 
 /// The pose of a thigh `l_t` and a shank `l_s` (m) for any foot position `x_f` and hip
-/// height `y` (m).
+/// height `y` (m): for equal links the paper's formulas with libm's trigonometry (as [`pose`];
+/// the start of every jump), else the algebraic form the kernel steps with ([`pose_algebraic`]).
 pub fn pose_of(l_t: f64, l_s: f64, x_f: f64, y: f64) -> Result<Pose, Invalid> {
-    offset(l_t, l_s, x_f, y).classified(y)
+    if l_t == l_s {
+        general(l_t, x_f, y).classified(y)
+    } else {
+        pose_algebraic(l_t, l_s, x_f, y)
+    }
+}
+
+/// The pose as the kernel computes it at every step of a leg that is not the trig-free
+/// centred case (unequal links, or the foot offset): algebraic, with our own `atan2` and
+/// `acos`. Equal to [`pose_of`] to rounding.
+pub fn pose_algebraic(l_t: f64, l_s: f64, x_f: f64, y: f64) -> Result<Pose, Invalid> {
+    offset(x_f, y, &Links::new(l_t, l_s)).classified(y)
 }
 
 /// The prototype's pose with the foot under the hip (x_f = 0): algebraic in c = y/2l, one

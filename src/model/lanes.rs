@@ -158,6 +158,52 @@ pub(crate) fn acos<V: Real>(d: V) -> V {
     V::select(!small & negative, V::splat(std::f64::consts::PI) - r, r)
 }
 
+/// arctan(y/x) in the quadrant of (x, y), within a few ulp (SLEEF's `atan2k` reduction and
+/// coefficients — |y/x| ≤ 1 after swapping the axes — with separate multiply and add and the
+/// polynomial in Estrin's scheme for short dependency chains): from IEEE operations only, so
+/// every lane width gives the same bits. atan2(±0, x > 0) = 0 (unsigned), atan2(0, x < 0) = π.
+#[inline(always)]
+pub(crate) fn atan2<V: Real>(y: V, x: V) -> V {
+    let zero = V::splat(0.0);
+    let c = |k: f64| V::splat(k);
+    let (ay, ax) = (y.abs(), x.abs());
+    let negative_x = x.lt(zero);
+    let swap = ay.gt(ax);
+    let s = V::select(swap, -ax, ay) / V::select(swap, ay, ax);
+    let t = s * s;
+    let (t2, t4) = (t * t, t * t * (t * t));
+    let t8 = t4 * t4;
+    let t16 = t8 * t8;
+    let pair = |a: f64, b: f64| c(a) + c(b) * t;
+    let p0 = pair(-0.333333333333311110369124, 0.199999999996591265594148);
+    let p1 = pair(-0.14285714266771329383765, 0.111111105648261418443745);
+    let p2 = pair(-0.090908995008245008229153, 0.0769219538311769618355029);
+    let p3 = pair(-0.0666573579361080525984562, 0.0587666392926673580854313);
+    let p4 = pair(-0.0523674852303482457616113, 0.0466667150077840625632675);
+    let p5 = pair(-0.0407629191276836500001934, 0.0337852580001353069993897);
+    let p6 = pair(-0.0254517624932312641616861, 0.016599329773529201970117);
+    let p7 = pair(-0.00889896195887655491740809, 0.00370026744188713119232403);
+    let p8 = pair(-0.00110611831486672482563471, 0.000209850076645816976906797);
+    let p9 = c(-1.88796008463073496563746e-05);
+    let q0 = p0 + p1 * t2;
+    let q1 = p2 + p3 * t2;
+    let q2 = p4 + p5 * t2;
+    let q3 = p6 + p7 * t2;
+    let q4 = p8 + p9 * t2;
+    let u = (q0 + q1 * t4) + (q2 + q3 * t4) * t8 + q4 * t16;
+    let r = u * t * s + s;
+    // The quadrant: q·π/2 with q = −2 for x < 0, plus 1 when the axes were swapped.
+    let q = V::select(negative_x, c(-2.0), zero) + V::select(swap, c(1.0), zero);
+    let r = q * c(std::f64::consts::FRAC_PI_2) + r;
+    let r = V::select(negative_x, -r, r);
+    let r = V::select(
+        ay.gt(zero),
+        r,
+        V::select(negative_x, c(std::f64::consts::PI), zero),
+    );
+    V::select(y.lt(zero), -r, r)
+}
+
 /// Four `f64` lanes in one AVX register. Values of this type exist only inside functions
 /// compiled with `#[target_feature(enable = "avx2")]`, which are called only after
 /// `is_x86_feature_detected!("avx2")`; every method is `#[inline(always)]` so that it is
@@ -472,25 +518,68 @@ mod tests {
         assert!(acos(1.5).is_nan() && acos(f64::NAN).is_nan());
     }
 
+    #[test]
+    fn atan2_is_within_a_few_ulp_of_libm_in_every_quadrant() {
+        let mut worst = (0, 0.0, 0.0);
+        let n = 600;
+        for i in 0..=n {
+            for j in 0..=n {
+                // Points on rays through the origin at many radii, all four quadrants.
+                let y = -1.3 + 2.6 * f64::from(i) / f64::from(n);
+                let x = -1.1 + 2.2 * f64::from(j) / f64::from(n);
+                for scale in [1e-3, 1.0, 7.0] {
+                    let (y, x) = (y * scale, x * scale);
+                    let e = ulps(super::atan2(y, x), y.atan2(x));
+                    if e > worst.0 {
+                        worst = (e, y, x);
+                    }
+                }
+            }
+        }
+        assert!(
+            worst.0 <= 4,
+            "atan2 off by {} ulp at ({}, {})",
+            worst.0,
+            worst.1,
+            worst.2
+        );
+        assert_eq!(super::atan2(0.0, 0.2), 0.0);
+        assert_eq!(super::atan2(-0.0, 0.2), 0.0);
+        assert_eq!(super::atan2(0.0, -0.2), std::f64::consts::PI);
+        assert_eq!(super::atan2(1.0, 1.0), std::f64::consts::FRAC_PI_4);
+    }
+
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn avx512_lanes_equal_scalar_bits() {
         use super::Real;
         use super::avx512::F64x8;
         if !std::arch::is_x86_feature_detected!("avx512f") {
+            eprintln!("skipped: this CPU has no avx512f");
             return;
         }
         #[target_feature(enable = "avx512f")]
-        fn lanes(x: [f64; 8]) -> [f64; 8] {
-            let v = acos(F64x8::from_fn(|i| x[i]));
-            std::array::from_fn(|i| v.lane(i))
+        fn lanes(x: [f64; 8]) -> ([f64; 8], [f64; 8]) {
+            let v = F64x8::from_fn(|i| x[i]);
+            let (a, t) = (acos(v), super::atan2(v, F64x8::splat(0.7) - v));
+            (
+                std::array::from_fn(|i| a.lane(i)),
+                std::array::from_fn(|i| t.lane(i)),
+            )
         }
         for k in 0..5_000 {
             let x: [f64; 8] = std::array::from_fn(|i| -1.0 + f64::from(k * 8 + i as i32) * 5.0e-5);
             // SAFETY: AVX-512F was detected above.
-            let v = unsafe { lanes(x) };
+            let (v, t) = unsafe { lanes(x) };
             for i in 0..8 {
                 assert_eq!(v[i].to_bits(), acos(x[i]).to_bits(), "lane {i} at {}", x[i]);
+                let scalar = super::atan2(x[i], 0.7 - x[i]);
+                assert_eq!(
+                    t[i].to_bits(),
+                    scalar.to_bits(),
+                    "atan2 lane {i} at {}",
+                    x[i]
+                );
             }
         }
     }
@@ -501,19 +590,31 @@ mod tests {
         use super::Real;
         use super::avx2::F64x4;
         if !std::arch::is_x86_feature_detected!("avx2") {
+            eprintln!("skipped: this CPU has no avx2");
             return;
         }
         #[target_feature(enable = "avx2")]
-        fn lanes(x: [f64; 4]) -> [f64; 4] {
-            let v = acos(F64x4::from_fn(|i| x[i]));
-            std::array::from_fn(|i| v.lane(i))
+        fn lanes(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
+            let v = F64x4::from_fn(|i| x[i]);
+            let (a, t) = (acos(v), super::atan2(v, F64x4::splat(0.7) - v));
+            (
+                std::array::from_fn(|i| a.lane(i)),
+                std::array::from_fn(|i| t.lane(i)),
+            )
         }
         for k in 0..10_000 {
             let x: [f64; 4] = std::array::from_fn(|i| -1.0 + f64::from(k * 4 + i as i32) * 5.0e-5);
             // SAFETY: AVX2 was detected above.
-            let v = unsafe { lanes(x) };
+            let (v, t) = unsafe { lanes(x) };
             for i in 0..4 {
                 assert_eq!(v[i].to_bits(), acos(x[i]).to_bits(), "lane {i} at {}", x[i]);
+                let scalar = super::atan2(x[i], 0.7 - x[i]);
+                assert_eq!(
+                    t[i].to_bits(),
+                    scalar.to_bits(),
+                    "atan2 lane {i} at {}",
+                    x[i]
+                );
             }
         }
     }
