@@ -162,6 +162,10 @@ pub(crate) fn acos<V: Real>(d: V) -> V {
 /// coefficients — |y/x| ≤ 1 after swapping the axes — with separate multiply and add and the
 /// polynomial in Estrin's scheme for short dependency chains): from IEEE operations only, so
 /// every lane width gives the same bits. atan2(±0, x > 0) = 0 (unsigned), atan2(0, x < 0) = π.
+#[allow(
+    clippy::excessive_precision,
+    reason = "SLEEF's coefficients, as published"
+)]
 #[inline(always)]
 pub(crate) fn atan2<V: Real>(y: V, x: V) -> V {
     let zero = V::splat(0.0);
