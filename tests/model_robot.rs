@@ -142,7 +142,7 @@ fn the_algebraic_kinematics_equal_libms_for_equal_links_to_rounding() {
             let c = 0.02 + 0.96 * f64::from(k) / 200.0;
             let d: f64 = 2.0 * l * c;
             let y = (d * d - x_f * x_f).sqrt();
-            if !(y > 0.005) {
+            if y.is_nan() || y <= 0.005 {
                 continue;
             }
             let libm = kinematics::pose(x_f, y).unwrap();
