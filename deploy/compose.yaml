@@ -1,14 +1,16 @@
 # evojump on one Docker host: PostgreSQL, one API server, N workers.
 #
-#   EVOJUMP_TOKEN=change-me docker compose -f deploy/compose.yaml up --build --scale worker=4
+#   export EVOJUMP_TOKEN="$(openssl rand -hex 32)" POSTGRES_PASSWORD="$(openssl rand -hex 16)"
+#   docker compose -f deploy/compose.yaml up --build --scale worker=4
 #
 # Then http://localhost:8080 (dashboard) and, for writes,
 #   curl -H "Authorization: Bearer $EVOJUMP_TOKEN" -H 'Content-Type: application/json' \
 #        -d '{"preset": "profile1", "trials": 4}' localhost:8080/jobs
 #
 # Variables (from the shell or a deploy/.env file):
-#   EVOJUMP_TOKEN      required: bearer token for POST requests
-#   POSTGRES_PASSWORD  default "evojump"; URL-safe characters only (it is put into a URL)
+#   EVOJUMP_TOKEN      required: bearer token for POST requests, at least 16 bytes
+#   POSTGRES_PASSWORD  required (no default: a committed password is a usable one); URL-safe
+#                      characters only (it is put into a URL)
 #   EVOJUMP_PORT       host port of the API (default 8080)
 #   EVOJUMP_THREADS    simulation threads per worker container (default 2)
 #   EVOJUMP_LEASE      lease length (default 30s): how long after a worker dies its trial
@@ -25,7 +27,7 @@ x-evojump-image: &evojump-image
     dockerfile: deploy/Dockerfile
 
 x-evojump-database: &evojump-database
-  EVOJUMP_DATABASE: postgres://evojump:${POSTGRES_PASSWORD:-evojump}@postgres:5432/evojump
+  EVOJUMP_DATABASE: postgres://evojump:${POSTGRES_PASSWORD:?set POSTGRES_PASSWORD}@postgres:5432/evojump
   EVOJUMP_LEASE: ${EVOJUMP_LEASE:-30s}
   RUST_LOG: ${RUST_LOG:-info}
 
@@ -35,7 +37,7 @@ services:
     restart: unless-stopped
     environment:
       POSTGRES_USER: evojump
-      POSTGRES_PASSWORD: ${POSTGRES_PASSWORD:-evojump}
+      POSTGRES_PASSWORD: ${POSTGRES_PASSWORD:?set POSTGRES_PASSWORD}
       POSTGRES_DB: evojump
     volumes:
       - pgdata:/var/lib/postgresql/data

@@ -38,10 +38,10 @@ pub struct DatabaseArgs {
     pub database: String,
     /// Lease length: a dead worker's trial is resumed elsewhere this long after its last
     /// heartbeat (e.g. 30s, 2m).
-    #[arg(long, env = "EVOJUMP_LEASE", default_value = "30s", value_parser = humantime::parse_duration)]
+    #[arg(long, env = "EVOJUMP_LEASE", default_value = "30s", value_parser = parse_lease)]
     pub lease: std::time::Duration,
-    /// Threads for simulations (default: all cores).
-    #[arg(long, env = "EVOJUMP_THREADS")]
+    /// Threads for simulations, 1–1024 (default: all cores).
+    #[arg(long, env = "EVOJUMP_THREADS", value_parser = parse_threads)]
     pub threads: Option<usize>,
 }
 
@@ -51,25 +51,173 @@ pub struct ServeArgs {
     /// Database and lease settings.
     #[command(flatten)]
     pub db: DatabaseArgs,
-    /// Address to listen on (port 0 picks a free port; the URL is printed).
+    /// Address to listen on (port 0 picks a free port; the URL is printed). A non-loopback
+    /// address needs EVOJUMP_TOKEN or --allow-anonymous-writes.
     #[arg(long, env = "EVOJUMP_BIND", default_value = "127.0.0.1:8080")]
     pub bind: String,
-    /// In-process workers (0 = API only). Default: one per core.
-    #[arg(long, env = "EVOJUMP_WORKERS")]
+    /// In-process workers, 0–1024 (0 = API only). Default: one per core.
+    #[arg(long, env = "EVOJUMP_WORKERS", value_parser = parse_serve_workers)]
     pub workers: Option<usize>,
-    /// Bearer token required for writes (POST); reads stay public.
-    #[arg(long, env = "EVOJUMP_TOKEN", hide_env_values = true)]
+    /// Bearer token required for writes (POST); reads stay public. At least 16 bytes, and not
+    /// a placeholder of `deploy/` (e.g. `openssl rand -hex 32`).
+    #[arg(long, env = "EVOJUMP_TOKEN", hide_env_values = true, value_parser = parse_token)]
     pub token: Option<String>,
-    /// Allow cross-origin requests from this origin (repeatable); CORS is off by default.
+    /// Serve writes without a token on a non-loopback address (anyone who reaches the port
+    /// can submit and cancel jobs).
+    #[arg(long, env = "EVOJUMP_ALLOW_ANONYMOUS_WRITES")]
+    pub allow_anonymous_writes: bool,
+    /// Allow cross-origin requests, writes included, from this origin (repeatable;
+    /// `scheme://host[:port]`, or `*` for any); CORS is off by default.
     #[arg(
         long = "cors-origin",
         env = "EVOJUMP_CORS_ORIGINS",
-        value_delimiter = ','
+        value_delimiter = ',',
+        value_parser = parse_cors_origin
     )]
     pub cors_origins: Vec<String>,
-    /// Request timeout.
-    #[arg(long, default_value = "30s", value_parser = humantime::parse_duration)]
+    /// Request timeout, 1 s – 1 h.
+    #[arg(long, env = "EVOJUMP_REQUEST_TIMEOUT", default_value = "30s", value_parser = parse_request_timeout)]
     pub request_timeout: std::time::Duration,
+    /// What one request may ask for.
+    #[command(flatten)]
+    pub limits: LimitArgs,
+}
+
+/// The API's limits (`serve`): each refusal names the limit and its value.
+#[derive(Debug, Clone, Args)]
+pub struct LimitArgs {
+    /// Most evaluations (trials × generations × population) one job may ask for.
+    #[arg(long, env = "EVOJUMP_MAX_EVALUATIONS_PER_JOB", default_value_t = 100_000_000, value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_evaluations_per_job: u64,
+    /// Most evaluation rows a job with `record_evaluations` may store (trials × generations ×
+    /// population).
+    #[arg(long, env = "EVOJUMP_MAX_RECORDED_EVALUATIONS", default_value_t = 1_000_000, value_parser = clap::value_parser!(u64))]
+    pub max_recorded_evaluations: u64,
+    /// Most free genes in one problem.
+    #[arg(long, env = "EVOJUMP_MAX_GENES", default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
+    pub max_genes: u32,
+    /// Most current steps per motor in one problem (the model's bound is 8).
+    #[arg(long, env = "EVOJUMP_MAX_STEPS", default_value_t = 8, value_parser = clap::value_parser!(u8).range(0..=8))]
+    pub max_steps: u8,
+    /// Most queued + running jobs; a submission past it gets 429 with Retry-After.
+    #[arg(long, env = "EVOJUMP_MAX_ACTIVE_JOBS", default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_active_jobs: u64,
+    /// Most job ids in one `/compare`.
+    #[arg(long, env = "EVOJUMP_MAX_COMPARE_JOBS", default_value_t = 20, value_parser = clap::value_parser!(u32).range(2..=1000))]
+    pub max_compare_jobs: u32,
+    /// Most samples one trajectory may have (the bound is 15 000 / stride + 2).
+    #[arg(long, env = "EVOJUMP_MAX_TRAJECTORY_SAMPLES", default_value_t = 8_000, value_parser = clap::value_parser!(u32).range(3..))]
+    pub max_trajectory_samples: u32,
+    /// Most simulations, trajectories and other CPU work of the API at once; more get 503
+    /// with Retry-After.
+    #[arg(long, env = "EVOJUMP_MAX_CONCURRENT_SIMULATIONS", default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub max_concurrent_simulations: u32,
+    /// Most CSV downloads and comparisons at once; more get 503 with Retry-After.
+    #[arg(long, env = "EVOJUMP_MAX_CONCURRENT_DOWNLOADS", default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub max_concurrent_downloads: u32,
+}
+
+/// Tokens that `deploy/` and the docs use as placeholders: never accepted.
+const PLACEHOLDER_TOKENS: [&str; 6] = [
+    "change-me",
+    "changeme",
+    "change_me",
+    "replace-me",
+    "placeholder",
+    "<token>",
+];
+
+/// Whether `secret` is (or contains) one of the placeholders of `deploy/`.
+pub fn is_placeholder(secret: &str) -> bool {
+    let lower = secret.to_ascii_lowercase();
+    PLACEHOLDER_TOKENS.iter().any(|p| lower.contains(p))
+}
+
+fn parse_token(text: &str) -> Result<String, String> {
+    if is_placeholder(text) {
+        return Err("this is a placeholder, not a secret: generate one (openssl rand -hex 32)".into());
+    }
+    if text.len() < 16 {
+        return Err(format!(
+            "a token must be at least 16 bytes, got {} (openssl rand -hex 32)",
+            text.len()
+        ));
+    }
+    Ok(text.to_string())
+}
+
+fn parse_lease(text: &str) -> Result<std::time::Duration, String> {
+    let lease = humantime::parse_duration(text).map_err(|e| e.to_string())?;
+    if lease < std::time::Duration::from_secs(1) || lease > std::time::Duration::from_secs(86_400) {
+        return Err(format!("the lease must be from 1s to 24h, got {text}"));
+    }
+    Ok(lease)
+}
+
+fn parse_request_timeout(text: &str) -> Result<std::time::Duration, String> {
+    let timeout = humantime::parse_duration(text).map_err(|e| e.to_string())?;
+    if timeout < std::time::Duration::from_secs(1) || timeout > std::time::Duration::from_secs(3600) {
+        return Err(format!("the request timeout must be from 1s to 1h, got {text}"));
+    }
+    Ok(timeout)
+}
+
+fn parse_count(text: &str, low: usize, high: usize) -> Result<usize, String> {
+    let n: usize = text
+        .parse()
+        .map_err(|_| format!("expected an integer from {low} to {high}, got {text:?}"))?;
+    if !(low..=high).contains(&n) {
+        return Err(format!("expected an integer from {low} to {high}, got {n}"));
+    }
+    Ok(n)
+}
+
+fn parse_threads(text: &str) -> Result<usize, String> {
+    parse_count(text, 1, 1024)
+}
+
+fn parse_serve_workers(text: &str) -> Result<usize, String> {
+    parse_count(text, 0, 1024)
+}
+
+fn parse_workers(text: &str) -> Result<usize, String> {
+    parse_count(text, 1, 1024)
+}
+
+/// `*`, or an origin as browsers send it: `http` or `https`, a host, an optional port, no
+/// path, no trailing slash.
+pub fn parse_cors_origin(text: &str) -> Result<String, String> {
+    if text == "*" {
+        return Ok(text.to_string());
+    }
+    let rule = "an origin is scheme://host[:port] (http or https, no path), or *";
+    let rest = text
+        .strip_prefix("http://")
+        .or_else(|| text.strip_prefix("https://"))
+        .ok_or_else(|| format!("{rule}; got {text:?}"))?;
+    let (host, port) = if let Some(close) = rest.strip_prefix('[').and_then(|r| r.find(']')) {
+        // [IPv6]:port
+        let (host, after) = rest.split_at(close + 2);
+        match after.strip_prefix(':') {
+            Some(port) => (host, Some(port)),
+            None if after.is_empty() => (host, None),
+            None => return Err(format!("{rule}; got {text:?}")),
+        }
+    } else {
+        match rest.split_once(':') {
+            Some((host, port)) => (host, Some(port)),
+            None => (rest, None),
+        }
+    };
+    let host_ok = !host.is_empty()
+        && host
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | '[' | ']' | ':'));
+    let port_ok = port.is_none_or(|p| p.parse::<u16>().is_ok_and(|p| p > 0));
+    if !host_ok || !port_ok {
+        return Err(format!("{rule}; got {text:?}"));
+    }
+    Ok(text.to_ascii_lowercase())
 }
 
 /// `evojump worker`.
@@ -78,8 +226,8 @@ pub struct WorkerArgs {
     /// Database and lease settings.
     #[command(flatten)]
     pub db: DatabaseArgs,
-    /// Workers in this process, each running one trial at a time.
-    #[arg(long, env = "EVOJUMP_WORKERS", default_value_t = 1)]
+    /// Workers in this process, each running one trial at a time, 1–1024.
+    #[arg(long, env = "EVOJUMP_WORKERS", default_value_t = 1, value_parser = parse_workers)]
     pub workers: usize,
 }
 
@@ -142,8 +290,8 @@ pub struct RunArgs {
     /// Write every generation record and the best genomes as JSON here.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Worker threads (default: all cores).
-    #[arg(long, env = "EVOJUMP_THREADS")]
+    /// Worker threads, 1–1024 (default: all cores).
+    #[arg(long, env = "EVOJUMP_THREADS", value_parser = parse_threads)]
     pub threads: Option<usize>,
     /// No progress bar.
     #[arg(long)]

@@ -44,7 +44,12 @@ fn main() -> ExitCode {
         }
         Err(error) => {
             eprintln!("evojump: {error:#}");
-            ExitCode::FAILURE
+            // A refused setting (a public bind without a token, say) is a usage error.
+            if error.downcast_ref::<cli::UsageError>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
 }

@@ -525,14 +525,14 @@ async fn trajectories_have_the_named_columns_and_data_arrays_of_equal_length() {
     }
     // A coarser stride gives fewer samples of the same jump.
     let fine = api
-        .get_json(&format!("/jobs/{id}/best/trajectory?stride=1"))
+        .get_json(&format!("/jobs/{id}/best/trajectory?stride=2"))
         .await;
     let coarse = api
         .get_json(&format!("/jobs/{id}/best/trajectory?stride=100"))
         .await;
     let samples = |v: &Value| v["trajectory"]["data"][0].as_array().expect("t").len();
     assert!(samples(&fine) > samples(&coarse));
-    assert_eq!(fine["trajectory"]["stride"], 1);
+    assert_eq!(fine["trajectory"]["stride"], 2);
 }
 
 #[tokio::test]

@@ -1,4 +1,6 @@
-# REPLACE BOTH VALUES before applying, and keep the real ones out of git. Alternatively drop
+# REPLACE BOTH VALUES before applying, and keep the real ones out of git: evojump refuses to
+# start while either is a placeholder (a token must also be at least 16 bytes), so a deploy
+# with this file as committed fails loudly, naming the setting. Alternatively drop
 # this file from kustomization.yaml and create the Secret by hand:
 #
 #   kubectl -n evojump create secret generic evojump \

@@ -34,6 +34,26 @@ pub enum ApiError {
     /// 401: a write without the right bearer token.
     #[error("{0}")]
     Unauthorized(String),
+    /// 403: a cross-site write, or a `Host` this server does not answer to.
+    #[error("{0}")]
+    Forbidden(String),
+    /// 415: a body that is not `Content-Type: application/json`.
+    #[error("{0}")]
+    UnsupportedMediaType(String),
+    /// 422: past one of the server's limits (the message names it and its value).
+    #[error("{message}")]
+    LimitExceeded {
+        /// The limit, its value and what was asked.
+        message: String,
+        /// The field that asked for too much.
+        field: String,
+    },
+    /// 429: too many queued and running jobs; retry later.
+    #[error("{0}")]
+    TooManyJobs(String),
+    /// 503: every slot for this kind of work is taken; retry in a moment.
+    #[error("{0}")]
+    Overloaded(String),
     /// 404: no such resource.
     #[error("{0}")]
     NotFound(String),
@@ -62,8 +82,9 @@ pub(crate) struct ErrorBody {
 /// The error object of every non-2xx response.
 #[derive(Serialize, utoipa::ToSchema)]
 pub(crate) struct ErrorDetail {
-    /// Machine-readable code: `invalid_json`, `invalid_request`, `unauthorized`, `not_found`,
-    /// `method_not_allowed`, `conflict`, `payload_too_large`, `internal`.
+    /// Machine-readable code: `invalid_json`, `invalid_request`, `unauthorized`, `forbidden`,
+    /// `not_found`, `method_not_allowed`, `conflict`, `payload_too_large`,
+    /// `unsupported_media_type`, `limit_exceeded`, `too_many_jobs`, `overloaded`, `internal`.
     code: &'static str,
     /// Human-readable message naming the problem.
     message: String,
@@ -86,6 +107,11 @@ impl ApiError {
             ApiError::InvalidJson { .. } => StatusCode::BAD_REQUEST,
             ApiError::Invalid { .. } => StatusCode::UNPROCESSABLE_ENTITY,
             ApiError::Unauthorized(_) => StatusCode::UNAUTHORIZED,
+            ApiError::Forbidden(_) => StatusCode::FORBIDDEN,
+            ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            ApiError::LimitExceeded { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+            ApiError::TooManyJobs(_) => StatusCode::TOO_MANY_REQUESTS,
+            ApiError::Overloaded(_) => StatusCode::SERVICE_UNAVAILABLE,
             ApiError::NotFound(_) => StatusCode::NOT_FOUND,
             ApiError::MethodNotAllowed(_) => StatusCode::METHOD_NOT_ALLOWED,
             ApiError::Conflict(_) => StatusCode::CONFLICT,
@@ -99,6 +125,11 @@ impl ApiError {
             ApiError::InvalidJson { .. } => "invalid_json",
             ApiError::Invalid { .. } => "invalid_request",
             ApiError::Unauthorized(_) => "unauthorized",
+            ApiError::Forbidden(_) => "forbidden",
+            ApiError::UnsupportedMediaType(_) => "unsupported_media_type",
+            ApiError::LimitExceeded { .. } => "limit_exceeded",
+            ApiError::TooManyJobs(_) => "too_many_jobs",
+            ApiError::Overloaded(_) => "overloaded",
             ApiError::NotFound(_) => "not_found",
             ApiError::MethodNotAllowed(_) => "method_not_allowed",
             ApiError::Conflict(_) => "conflict",
@@ -130,7 +161,13 @@ impl IntoResponse for ApiError {
             ApiError::InvalidJson { message, field } | ApiError::Invalid { message, field } => {
                 (message.clone(), field.clone())
             }
+            ApiError::LimitExceeded { message, field } => (message.clone(), Some(field.clone())),
             other => (other.to_string(), None),
+        };
+        let retry_after = match &self {
+            ApiError::TooManyJobs(_) => Some(super::limits::JOB_RETRY_AFTER_S),
+            ApiError::Overloaded(_) => Some(super::limits::RETRY_AFTER_S),
+            _ => None,
         };
         let body = ErrorBody {
             error: ErrorDetail {
@@ -139,12 +176,19 @@ impl IntoResponse for ApiError {
                 field,
             },
         };
-        (status, Json(body)).into_response()
+        let mut response = (status, Json(body)).into_response();
+        if let Some(seconds) = retry_after {
+            response
+                .headers_mut()
+                .insert(axum::http::header::RETRY_AFTER, seconds.into());
+        }
+        response
     }
 }
 
-/// A JSON body parsed with the path of any error, so the message names the field. Any
-/// content type is accepted (curl's `-d` sends form encoding by default).
+/// A JSON body parsed with the path of any error, so the message names the field. The body
+/// must say `Content-Type: application/json` (415 otherwise): a browser sends any other type
+/// cross-site without asking first, so accepting it would let any web page write.
 #[derive(Debug, Clone)]
 pub struct ApiJson<T>(pub T);
 
@@ -157,6 +201,16 @@ where
 
     async fn from_request(request: Request, state: &S) -> Result<Self, Self::Rejection> {
         let limit = super::BODY_LIMIT;
+        let content_type = request
+            .headers()
+            .get(axum::http::header::CONTENT_TYPE)
+            .and_then(|v| v.to_str().ok());
+        if !content_type.is_some_and(is_json) {
+            return Err(ApiError::UnsupportedMediaType(format!(
+                "the body must be sent with Content-Type: application/json, got {}",
+                content_type.map_or("none".to_string(), |t| format!("{t:?}"))
+            )));
+        }
         let bytes = Bytes::from_request(request, state)
             .await
             .map_err(|rejection| {
@@ -171,6 +225,12 @@ where
             })?;
         parse_json(&bytes).map(ApiJson)
     }
+}
+
+/// Whether a `Content-Type` value is JSON: `application/json`, with parameters or not.
+pub fn is_json(content_type: &str) -> bool {
+    let essence = content_type.split(';').next().unwrap_or("").trim();
+    essence.eq_ignore_ascii_case("application/json")
 }
 
 /// Parse JSON bytes: syntax errors are 400, type and rule errors 422, both naming the field.

@@ -2,19 +2,24 @@
 
 use std::collections::HashMap;
 use std::fmt::Write as _;
+use std::sync::Arc;
 
 use axum::Json;
+use axum::body::{Body, Bytes};
 use axum::extract::{Path, Query, State};
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
 
 use super::AppState;
 use super::error::{ApiError, ApiJson};
+use super::limits::{on_blocking_pool, too_large};
 use super::views::*;
-use crate::cli::{TRAJECTORY_COLUMNS, trajectory_row};
-use crate::model::{Leg, Trajectory, params};
+use crate::model::{Leg, TRAJECTORY_COLUMNS, Trajectory, params, trajectory_row};
 use crate::problem::{Evaluation, JobRequest, JobSpec};
-use crate::store::{CancelOutcome, JobRow, JobStatus, NewJob, TrialRow, TrialStatus, now_ms};
+use crate::store::{
+    CancelOutcome, GenerationRow, JobRow, JobStatus, NewJob, TrialRow, TrialStatus, TrialTotals,
+    now_ms,
+};
 
 type Params = Query<HashMap<String, String>>;
 
@@ -46,26 +51,26 @@ async fn job_row(state: &AppState, id: &str) -> Result<JobRow, ApiError> {
         .ok_or_else(|| ApiError::NotFound(format!("no job with id {id}")))
 }
 
-fn progress(job: &JobRow, trials: &[TrialRow]) -> Progress {
-    let count = |status: TrialStatus| trials.iter().filter(|t| t.status == status).count() as u32;
-    let generations_done: u64 = trials.iter().map(|t| u64::from(t.generations_done)).sum();
+fn progress(job: &JobRow, totals: &TrialTotals) -> Progress {
+    let generations_done = totals.generations_done;
     let generations_total = u64::from(job.trials) * u64::from(job.generations);
-    let evaluations: u64 = trials.iter().map(|t| t.evaluations).sum();
+    let evaluations = totals.evaluations;
     let elapsed_s = job
         .started_at
         .map(|start| (job.finished_at.unwrap_or_else(now_ms) - start).max(1) as f64 / 1000.0);
     let evaluations_per_s = elapsed_s.map(|s| evaluations as f64 / s);
     let eta_s = match (job.status, elapsed_s) {
-        (JobStatus::Queued | JobStatus::Running, Some(s)) if generations_done > 0 => {
-            Some((generations_total - generations_done) as f64 * s / generations_done as f64)
-        }
+        (JobStatus::Queued | JobStatus::Running, Some(s)) if generations_done > 0 => Some(
+            generations_total.saturating_sub(generations_done) as f64 * s
+                / generations_done as f64,
+        ),
         _ => None,
     };
     Progress {
-        trials_done: count(TrialStatus::Done),
-        trials_running: count(TrialStatus::Running),
-        trials_pending: count(TrialStatus::Pending),
-        trials_cancelled: count(TrialStatus::Cancelled),
+        trials_done: totals.done,
+        trials_running: totals.running,
+        trials_pending: totals.pending,
+        trials_cancelled: totals.cancelled,
         generations_done,
         generations_total,
         fraction: generations_done as f64 / generations_total.max(1) as f64,
@@ -88,7 +93,7 @@ fn best_trial(trials: &[TrialRow]) -> Option<&TrialRow> {
         })
 }
 
-fn job_view(state: &AppState, job: &JobRow, trials: &[TrialRow]) -> Result<JobView, ApiError> {
+fn job_view(state: &AppState, job: &JobRow, totals: &TrialTotals) -> Result<JobView, ApiError> {
     let spec = state.spec(job)?;
     let base = format!("/jobs/{}", job.id);
     Ok(JobView {
@@ -105,8 +110,8 @@ fn job_view(state: &AppState, job: &JobRow, trials: &[TrialRow]) -> Result<JobVi
         created_at: timestamp(job.created_at),
         started_at: job.started_at.map(timestamp),
         finished_at: job.finished_at.map(timestamp),
-        progress: progress(job, trials),
-        best_fitness: best_trial(trials).and_then(|t| t.best_fitness),
+        progress: progress(job, totals),
+        best_fitness: totals.best_fitness,
         spec: spec.to_request(),
         links: JobLinks {
             best: format!("{base}/best"),
@@ -120,9 +125,10 @@ fn job_view(state: &AppState, job: &JobRow, trials: &[TrialRow]) -> Result<JobVi
 
 /// The decoded, simulated best genome of a trial — cached: a trial's best at a given
 /// generation never changes, and simulating it on every poll is most of a `/best` request.
-fn best_genome(
+/// The simulation runs on the blocking pool.
+async fn best_genome(
     state: &AppState,
-    spec: &JobSpec,
+    spec: &Arc<JobSpec>,
     trial: &TrialRow,
 ) -> Result<Option<BestGenome>, ApiError> {
     let Some(generation) = trial.best_generation else {
@@ -132,7 +138,8 @@ fn best_genome(
     if let Some(best) = state.cached_best(key) {
         return Ok(Some(best));
     }
-    let best = simulate_best(spec, trial)?;
+    let (spec, row) = (spec.clone(), trial.clone());
+    let best = on_blocking_pool(&state.simulations, move || simulate_best(&spec, &row)).await?;
     if let Some(best) = &best {
         state.cache_best(key, best.clone());
     }
@@ -182,15 +189,114 @@ fn trajectory_view(leg: &Leg, x_f0: f64, stride: u32) -> (crate::model::Jump, Tr
     (jump, view)
 }
 
-fn stride_param(params: &HashMap<String, String>) -> Result<u32, ApiError> {
+fn stride_param(state: &AppState, params: &HashMap<String, String>) -> Result<u32, ApiError> {
     let stride = query_number::<u32>(params, "stride", "an integer from 1 to 1000")?.unwrap_or(10);
+    check_stride(state, stride)
+}
+
+/// A stride from 1 to 1000 whose trajectory cannot have more samples than the limit.
+fn check_stride(state: &AppState, stride: u32) -> Result<u32, ApiError> {
     if !(1..=1000).contains(&stride) {
         return Err(ApiError::invalid(
             "stride",
             format!("stride must be an integer from 1 to 1000, got {stride}"),
         ));
     }
+    let samples = most_samples(stride);
+    let limit = state.limits.max_trajectory_samples;
+    if samples > limit {
+        return Err(too_large(
+            "stride",
+            "max_trajectory_samples",
+            u64::from(limit),
+            u64::from(samples),
+            &format!("the most samples a trajectory at stride {stride} can have ({} steps / stride + 2)", params::STEPS),
+        ));
+    }
     Ok(stride)
+}
+
+/// The most samples a trajectory recorded every `stride` steps can have: every stride-th
+/// step of at most [`params::STEPS`], the first and the last.
+pub(crate) fn most_samples(stride: u32) -> u32 {
+    params::STEPS / stride.max(1) + 2
+}
+
+/// A JSON body already serialised (a cached answer).
+fn json_bytes(body: Bytes) -> Response {
+    ([(header::CONTENT_TYPE, "application/json")], body).into_response()
+}
+
+fn to_json_bytes<T: serde::Serialize>(value: &T) -> Result<Bytes, ApiError> {
+    serde_json::to_vec(value)
+        .map(Bytes::from)
+        .map_err(|e| ApiError::Internal(format!("serialising an answer: {e}")))
+}
+
+/// The job-size limits of a valid spec: evaluations, recorded rows, genes and steps.
+fn check_job_limits(state: &AppState, spec: &JobSpec) -> Result<(), ApiError> {
+    let limits = &state.limits;
+    let evaluations = u64::from(spec.trials)
+        * u64::from(spec.ga.generations)
+        * u64::from(spec.ga.population);
+    if evaluations > limits.max_evaluations_per_job {
+        return Err(too_large(
+            "trials",
+            "max_evaluations_per_job",
+            limits.max_evaluations_per_job,
+            evaluations,
+            "trials × ga.generations × ga.population",
+        ));
+    }
+    if spec.record_evaluations && evaluations > limits.max_recorded_evaluations {
+        return Err(too_large(
+            "record_evaluations",
+            "max_recorded_evaluations",
+            limits.max_recorded_evaluations,
+            evaluations,
+            "the evaluation rows to record (trials × ga.generations × ga.population)",
+        ));
+    }
+    for (field, steps) in [
+        ("problem.hip_steps", spec.problem.hip_steps),
+        ("problem.knee_steps", spec.problem.knee_steps),
+    ] {
+        if steps > limits.max_steps {
+            return Err(too_large(
+                field,
+                "max_steps",
+                u64::from(limits.max_steps),
+                u64::from(steps),
+                "the current steps per motor",
+            ));
+        }
+    }
+    let genes = spec.problem.free_names().len() as u64;
+    if genes > u64::from(limits.max_genes) {
+        return Err(too_large(
+            "problem.genes",
+            "max_genes",
+            u64::from(limits.max_genes),
+            genes,
+            "the number of free genes",
+        ));
+    }
+    Ok(())
+}
+
+/// Refuse a submission while `max_active_jobs` jobs are queued or running: 429.
+async fn check_active_jobs(state: &AppState) -> Result<(), ApiError> {
+    let (_, queued) = state.store.list_jobs(Some(JobStatus::Queued), 1, 0).await?;
+    let (_, running) = state.store.list_jobs(Some(JobStatus::Running), 1, 0).await?;
+    let active = queued + running;
+    let limit = state.limits.max_active_jobs;
+    if active >= limit {
+        return Err(ApiError::TooManyJobs(format!(
+            "{active} jobs are queued or running, the limit max_active_jobs = {limit} (serve \
+             --max-active-jobs, EVOJUMP_MAX_ACTIVE_JOBS); retry when one ends"
+        )));
+    }
+    Ok(())
 }
 
 /// Submit a job.
@@ -205,6 +311,10 @@ pub async fn create_job(
 ) -> Result<Response, ApiError> {
     let seed = rand::random::<u64>() & crate::problem::spec::MAX_SEED;
     let spec = request.validate(seed)?;
+    check_job_limits(&state, &spec)?;
+    // One submission at a time, so two cannot both pass the active-jobs check.
+    let _one_at_a_time = state.submit_lock.lock().await;
+    check_active_jobs(&state).await?;
     let spec_json = serde_json::to_string(&spec.to_request())
         .map_err(|e| ApiError::Internal(format!("spec does not serialise: {e}")))?;
     let job = state
@@ -219,10 +329,11 @@ pub async fn create_job(
             population: spec.ga.population,
         })
         .await?;
-    state.wake.notify_waiters();
+    drop(_one_at_a_time);
+    state.submitted.notify_waiters();
     tracing::info!(job_id = job.id, summary = %job.summary, "job submitted");
     let trials = state.store.trials(job.id).await?;
-    let view = job_view(&state, &job, &trials)?;
+    let view = job_view(&state, &job, &TrialTotals::of(&trials))?;
     let location = view.links.this.clone();
     Ok((
         StatusCode::CREATED,
@@ -262,10 +373,14 @@ pub async fn list_jobs(
     }
     let offset = query_number::<u64>(&params, "offset", "a non-negative integer")?.unwrap_or(0);
     let (rows, total) = state.store.list_jobs(status, limit, offset).await?;
+    // Every job's trial totals in one query, not one query per job.
+    let ids: Vec<i64> = rows.iter().map(|job| job.id).collect();
+    let totals: HashMap<i64, TrialTotals> =
+        state.store.trial_totals(&ids).await?.into_iter().collect();
+    let none = TrialTotals::default();
     let mut jobs = Vec::with_capacity(rows.len());
     for job in &rows {
-        let trials = state.store.trials(job.id).await?;
-        jobs.push(job_view(&state, job, &trials)?);
+        jobs.push(job_view(&state, job, totals.get(&job.id).unwrap_or(&none))?);
     }
     Ok(Json(JobList {
         jobs,
@@ -283,8 +398,9 @@ pub async fn get_job(
     Path(id): Path<String>,
 ) -> Result<Json<JobView>, ApiError> {
     let job = job_row(&state, &id).await?;
-    let trials = state.store.trials(job.id).await?;
-    Ok(Json(job_view(&state, &job, &trials)?))
+    let totals = state.store.trial_totals(&[job.id]).await?;
+    let totals = totals.into_iter().next().map(|(_, t)| t).unwrap_or_default();
+    Ok(Json(job_view(&state, &job, &totals)?))
 }
 
 /// The best genome so far, decoded, with its jump (also while the job runs).
@@ -300,7 +416,7 @@ pub async fn get_best(
         let spec = state.spec(&job)?;
         let trials = state.store.trials(job.id).await?;
         let best = match best_trial(&trials) {
-            Some(trial) => best_genome(&state, &spec, trial)?,
+            Some(trial) => best_genome(&state, &spec, trial).await?,
             None => None,
         };
         Ok(BestView {
@@ -320,13 +436,13 @@ pub async fn get_best_trajectory(
     State(state): State<AppState>,
     Path(id): Path<String>,
     Query(params): Params,
-) -> Result<Json<BestTrajectory>, ApiError> {
-    let stride = stride_param(&params)?;
+) -> Result<Response, ApiError> {
+    let stride = stride_param(&state, &params)?;
     let job = job_row(&state, &id).await?;
     let trials = state.store.trials(job.id).await?;
     let trial = best_trial(&trials)
         .ok_or_else(|| ApiError::NotFound(format!("job {} has no result yet", job.id)))?;
-    trial_trajectory(&state, &job, trial, stride)
+    trial_trajectory(&state, &job, trial, stride).await
 }
 
 /// The time series of one trial's best jump.
@@ -338,8 +454,8 @@ pub async fn get_trial_trajectory(
     State(state): State<AppState>,
     Path((id, trial)): Path<(String, String)>,
     Query(params): Params,
-) -> Result<Json<BestTrajectory>, ApiError> {
-    let stride = stride_param(&params)?;
+) -> Result<Response, ApiError> {
+    let stride = stride_param(&state, &params)?;
     let job = job_row(&state, &id).await?;
     let row = trial_row(&state, &job, &trial).await?;
     if row.best_genome.is_none() {
@@ -348,26 +464,43 @@ pub async fn get_trial_trajectory(
             row.trial, job.id
         )));
     }
-    trial_trajectory(&state, &job, &row, stride)
+    trial_trajectory(&state, &job, &row, stride).await
 }
 
-fn trial_trajectory(
+/// A trial's best jump with its time series: simulated on the blocking pool, and kept (a
+/// trial's best at a given generation never changes).
+async fn trial_trajectory(
     state: &AppState,
     job: &JobRow,
     trial: &TrialRow,
     stride: u32,
-) -> Result<Json<BestTrajectory>, ApiError> {
+) -> Result<Response, ApiError> {
+    let key = format!(
+        "trajectory {} {} {:?} {stride}",
+        job.id, trial.trial, trial.best_generation
+    );
+    if let Some(body) = state.jumps.get(&key) {
+        return Ok(json_bytes(body));
+    }
     let spec = state.spec(job)?;
-    let best = best_genome(state, &spec, trial)?
+    let best = best_genome(state, &spec, trial)
+        .await?
         .ok_or_else(|| ApiError::NotFound(format!("job {} has no result yet", job.id)))?;
-    let leg = Leg::new(&best.model_genome, spec.problem.model)
-        .map_err(|e| ApiError::Internal(format!("stored best genome does not simulate: {e}")))?;
-    let (_, trajectory) = trajectory_view(&leg, best.model_genome.x_f0, stride);
-    Ok(Json(BestTrajectory {
-        job_id: job.id,
-        best,
-        trajectory,
-    }))
+    let job_id = job.id;
+    let body = on_blocking_pool(&state.simulations, move || {
+        let leg = Leg::new(&best.model_genome, spec.problem.model).map_err(|e| {
+            ApiError::Internal(format!("stored best genome does not simulate: {e}"))
+        })?;
+        let (_, trajectory) = trajectory_view(&leg, best.model_genome.x_f0, stride);
+        to_json_bytes(&BestTrajectory {
+            job_id,
+            best,
+            trajectory,
+        })
+    })
+    .await?;
+    state.jumps.put(key, body.clone());
+    Ok(json_bytes(body))
 }
 
 async fn trial_row(state: &AppState, job: &JobRow, trial: &str) -> Result<TrialRow, ApiError> {
@@ -428,7 +561,7 @@ pub async fn get_trial(
         job_id: job.id,
         genes: spec.problem.free_names(),
         gamma_min: spec.ga.gamma_min,
-        best: best_genome(&state, &spec, &row)?,
+        best: best_genome(&state, &spec, &row).await?,
         trial: TrialView::from(&row),
         generations: generations
             .iter()
@@ -436,6 +569,10 @@ pub async fn get_trial(
             .collect(),
     }))
 }
+
+/// Rows per page of a CSV download: the most a download holds in memory at once (with
+/// the page being sent).
+const CSV_PAGE_ROWS: u32 = 2_000;
 
 /// Every generation row of every trial, as CSV (one column per free gene of the best genome).
 #[utoipa::path(get, path = "/jobs/{id}/generations.csv", params(("id" = i64, Path, description = "job id")),
@@ -446,9 +583,7 @@ pub async fn generations_csv(
 ) -> Result<Response, ApiError> {
     let job = job_row(&state, &id).await?;
     let spec = state.spec(&job)?;
-    let rows = state.store.generations(job.id, None, None).await?;
-    let mut writer = csv::Writer::from_writer(Vec::new());
-    let genes = spec.problem.free_names();
+    let permit = state.downloads.take()?;
     let mut header: Vec<String> = [
         "trial",
         "generation",
@@ -465,10 +600,63 @@ pub async fn generations_csv(
     .iter()
     .map(|s| s.to_string())
     .collect();
-    header.extend(genes.iter().map(|g| format!("best_{g}")));
-    let csv_error = |e: csv::Error| ApiError::Internal(format!("writing CSV: {e}"));
-    writer.write_record(&header).map_err(csv_error)?;
-    for row in &rows {
+    header.extend(spec.problem.free_names().iter().map(|g| format!("best_{g}")));
+    let first = csv_bytes(Some(&header), &[]).map_err(|e| ApiError::Internal(format!("writing CSV: {e}")))?;
+    // The rows stream from the database a page at a time through a channel of two pages: a
+    // slow client holds back the reads instead of filling memory.
+    let (sender, receiver) = tokio::sync::mpsc::channel::<Result<Bytes, std::io::Error>>(2);
+    let store = state.store.clone();
+    let job_id = job.id;
+    tokio::spawn(async move {
+        let _permit = permit;
+        if sender.send(Ok(first)).await.is_err() {
+            return;
+        }
+        let mut after = None;
+        loop {
+            let page = match store.generations_page(job_id, after, CSV_PAGE_ROWS).await {
+                Ok(page) => page,
+                Err(error) => {
+                    tracing::error!(job_id, %error, "reading generations for a CSV download");
+                    let _ = sender.send(Err(std::io::Error::other("storage failure"))).await;
+                    return;
+                }
+            };
+            let Some(last) = page.last() else {
+                return;
+            };
+            after = Some((last.trial, last.record.generation));
+            let full = page.len() == CSV_PAGE_ROWS as usize;
+            let bytes = tokio::task::spawn_blocking(move || csv_bytes(None, &page)).await;
+            let bytes = match bytes {
+                Ok(Ok(bytes)) => Ok(bytes),
+                Ok(Err(error)) => Err(std::io::Error::other(error.to_string())),
+                Err(error) => Err(std::io::Error::other(error.to_string())),
+            };
+            let failed = bytes.is_err();
+            if sender.send(bytes).await.is_err() || failed || !full {
+                return;
+            }
+        }
+    });
+    let filename = format!("attachment; filename=\"job-{}-generations.csv\"", job.id);
+    Ok((
+        [
+            (header::CONTENT_TYPE, "text/csv; charset=utf-8".to_string()),
+            (header::CONTENT_DISPOSITION, filename),
+        ],
+        Body::from_stream(ChannelStream(receiver)),
+    )
+        .into_response())
+}
+
+/// CSV text of an optional header and generation rows.
+fn csv_bytes(header: Option<&[String]>, rows: &[GenerationRow]) -> Result<Bytes, csv::Error> {
+    let mut writer = csv::Writer::from_writer(Vec::with_capacity(rows.len() * 160 + 256));
+    if let Some(header) = header {
+        writer.write_record(header)?;
+    }
+    for row in rows {
         let r = &row.record;
         let mut record = vec![
             row.trial.to_string(),
@@ -484,20 +672,26 @@ pub async fn generations_csv(
             r.evaluations.to_string(),
         ];
         record.extend(r.best_genome.iter().map(|v| v.to_string()));
-        writer.write_record(&record).map_err(csv_error)?;
+        writer.write_record(&record)?;
     }
-    let body = writer
+    writer
         .into_inner()
-        .map_err(|e| ApiError::Internal(format!("writing CSV: {e}")))?;
-    let filename = format!("attachment; filename=\"job-{}-generations.csv\"", job.id);
-    Ok((
-        [
-            (header::CONTENT_TYPE, "text/csv; charset=utf-8".to_string()),
-            (header::CONTENT_DISPOSITION, filename),
-        ],
-        body,
-    )
-        .into_response())
+        .map(Bytes::from)
+        .map_err(|e| csv::Error::from(e.into_error()))
+}
+
+/// The receiving end of a channel as a body stream.
+struct ChannelStream(tokio::sync::mpsc::Receiver<Result<Bytes, std::io::Error>>);
+
+impl futures_core::Stream for ChannelStream {
+    type Item = Result<Bytes, std::io::Error>;
+
+    fn poll_next(
+        mut self: std::pin::Pin<&mut Self>,
+        context: &mut std::task::Context<'_>,
+    ) -> std::task::Poll<Option<Self::Item>> {
+        self.0.poll_recv(context)
+    }
 }
 
 /// Cancel a queued or running job (409 when it already finished).
@@ -522,8 +716,11 @@ pub async fn cancel_job(
     }
     let job = job_row(&state, &id.to_string()).await?;
     let trials = state.store.trials(id).await?;
-    Ok(Json(job_view(&state, &job, &trials)?))
+    Ok(Json(job_view(&state, &job, &TrialTotals::of(&trials))?))
 }
+
+/// Most points of a comparison's convergence curve per job.
+const CONVERGENCE_POINTS: u32 = 100;
 
 /// Compare jobs: statistics of their trial bests, median convergence, pairwise tests.
 #[utoipa::path(get, path = "/compare", params(("jobs" = String, Query, description = "comma-separated job ids, 1–20")),
@@ -550,12 +747,20 @@ pub async fn compare(
             ids.push(id);
         }
     }
-    if ids.is_empty() || ids.len() > 20 {
-        return Err(ApiError::invalid(
+    if ids.is_empty() {
+        return Err(ApiError::invalid("jobs", "jobs must name at least 1 job id, got 0"));
+    }
+    let limit = state.limits.max_compare_jobs;
+    if ids.len() > limit as usize {
+        return Err(too_large(
             "jobs",
-            format!("jobs must name 1 to 20 job ids, got {}", ids.len()),
+            "max_compare_jobs",
+            u64::from(limit),
+            ids.len() as u64,
+            "the number of distinct job ids",
         ));
     }
+    let _permit = state.downloads.take()?;
     let mut jobs = Vec::with_capacity(ids.len());
     for &id in &ids {
         let job = state
@@ -563,29 +768,26 @@ pub async fn compare(
             .job(id)
             .await?
             .ok_or_else(|| ApiError::NotFound(format!("no job with id {id}")))?;
+        // The trial bests come from the trial rows; the convergence curve from at most
+        // CONVERGENCE_POINTS generations of each trial, never from every generation row.
         let trials = state.store.trials(id).await?;
         let trial_bests: Vec<f64> = trials.iter().filter_map(|t| t.best_fitness).collect();
-        let generations = state.store.generations(id, None, None).await?;
-        let mut by_generation: std::collections::BTreeMap<u32, Vec<f64>> = Default::default();
-        for row in &generations {
-            by_generation
-                .entry(row.record.generation)
-                .or_default()
-                .push(row.record.best_fitness);
-        }
-        let convergence = by_generation
-            .into_iter()
-            .filter_map(|(generation, values)| {
-                let s = crate::stats::summary(&values)?;
-                Some(ConvergencePoint {
-                    generation,
+        let every = job.generations.div_ceil(CONVERGENCE_POINTS).max(1);
+        let last = job.generations.saturating_sub(1);
+        let series = state.store.best_fitness_series(id, every, last).await?;
+        let mut convergence = Vec::new();
+        for points in series.chunk_by(|a, b| a.1 == b.1) {
+            let values: Vec<f64> = points.iter().map(|p| p.2).collect();
+            if let Some(s) = crate::stats::summary(&values) {
+                convergence.push(ConvergencePoint {
+                    generation: points[0].1,
                     median: s.median,
                     q1: s.q1,
                     q3: s.q3,
                     trials: s.count,
-                })
-            })
-            .collect();
+                });
+            }
+        }
         jobs.push(CompareJob {
             id,
             name: job.name,
@@ -619,8 +821,9 @@ pub async fn compare(
               (status = 401, body = super::error::ErrorBody), (status = 422, body = super::error::ErrorBody)),
     security(("bearer" = [])))]
 pub async fn simulate(
+    State(state): State<AppState>,
     ApiJson(request): ApiJson<SimulateRequest>,
-) -> Result<Json<SimulateResponse>, ApiError> {
+) -> Result<Response, ApiError> {
     let variant = request.model.unwrap_or_default();
     let leg = Leg::new(&request.genome, variant).map_err(|e| {
         ApiError::invalid(
@@ -628,23 +831,32 @@ pub async fn simulate(
             format!("genome.{}: {}", e.field, e.message),
         )
     })?;
-    let stride = request.stride.unwrap_or(10);
-    if !(1..=1000).contains(&stride) {
-        return Err(ApiError::invalid(
-            "stride",
-            format!("stride must be an integer from 1 to 1000, got {stride}"),
-        ));
+    let stride = check_stride(&state, request.stride.unwrap_or(10))?;
+    // A jump is a pure function of the request: keep the answer.
+    let genome = serde_json::to_string(&request.genome)
+        .map_err(|e| ApiError::Internal(format!("genome does not serialise: {e}")))?;
+    let key = format!(
+        "simulate {genome} {variant:?} {} {} {stride}",
+        request.enforce_slip, request.trajectory
+    );
+    if let Some(body) = state.jumps.get(&key) {
+        return Ok(json_bytes(body));
     }
-    let (jump, trajectory) = if request.trajectory {
-        let (jump, view) = trajectory_view(&leg, request.genome.x_f0, stride);
-        (jump, Some(view))
-    } else {
-        (leg.simulate(), None)
-    };
-    Ok(Json(SimulateResponse {
-        evaluation: Evaluation::of(&jump, request.enforce_slip),
-        trajectory,
-    }))
+    let body = on_blocking_pool(&state.simulations, move || {
+        let (jump, trajectory) = if request.trajectory {
+            let (jump, view) = trajectory_view(&leg, request.genome.x_f0, stride);
+            (jump, Some(view))
+        } else {
+            (leg.simulate(), None)
+        };
+        to_json_bytes(&SimulateResponse {
+            evaluation: Evaluation::of(&jump, request.enforce_slip),
+            trajectory,
+        })
+    })
+    .await?;
+    state.jumps.put(key, body.clone());
+    Ok(json_bytes(body))
 }
 
 /// Liveness and database check.
@@ -660,7 +872,6 @@ pub async fn healthz(State(state): State<AppState>) -> Result<Json<Health>, ApiE
 /// Prometheus metrics.
 #[utoipa::path(get, path = "/metrics", responses((status = 200, content_type = "text/plain", body = String)))]
 pub async fn metrics(State(state): State<AppState>) -> Result<Response, ApiError> {
-    use std::sync::atomic::Ordering::Relaxed;
     let stats = state.store.stats().await?;
     let mut out = String::new();
     let _ = writeln!(
@@ -702,27 +913,9 @@ pub async fn metrics(State(state): State<AppState>) -> Result<Response, ApiError
         "# HELP evojump_stored_evaluations Simulations recorded by all trials.\n# TYPE evojump_stored_evaluations gauge\nevojump_stored_evaluations {}",
         stats.evaluations
     );
-    let w = &state.worker_stats;
-    let _ = writeln!(
-        out,
-        "# HELP evojump_worker_generations_total Generations written by this process's workers.\n# TYPE evojump_worker_generations_total counter\nevojump_worker_generations_total {}",
-        w.generations.load(Relaxed)
-    );
-    let _ = writeln!(
-        out,
-        "# HELP evojump_worker_evaluations_total Simulations run by this process's workers.\n# TYPE evojump_worker_evaluations_total counter\nevojump_worker_evaluations_total {}",
-        w.evaluations.load(Relaxed)
-    );
-    let _ = writeln!(
-        out,
-        "# HELP evojump_worker_trials_completed_total Trials completed by this process's workers.\n# TYPE evojump_worker_trials_completed_total counter\nevojump_worker_trials_completed_total {}",
-        w.trials_completed.load(Relaxed)
-    );
-    let _ = writeln!(
-        out,
-        "# HELP evojump_worker_leases_lost_total Leases this process's workers lost.\n# TYPE evojump_worker_leases_lost_total counter\nevojump_worker_leases_lost_total {}",
-        w.leases_lost.load(Relaxed)
-    );
+    if let Some(write) = &state.metrics.0 {
+        write(&mut out);
+    }
     let _ = writeln!(
         out,
         "# HELP evojump_uptime_seconds Seconds since this process started.\n# TYPE evojump_uptime_seconds gauge\nevojump_uptime_seconds {:.3}",

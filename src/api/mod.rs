@@ -1,9 +1,13 @@
 //! HTTP: axum routes, the error shape, auth, OpenAPI and the dashboard's assets. The only
-//! module that knows HTTP; it talks to storage and the problem layer, never to workers.
+//! module that knows HTTP; it talks to storage and the problem layer, never to workers: a
+//! submission only notifies [`AppState::submitted`], and `/metrics` appends what the
+//! process hands it ([`AppState::with_metrics`]).
 
 mod dashboard;
 pub mod error;
+mod guard;
 mod handlers;
+pub mod limits;
 pub mod views;
 
 use std::collections::HashMap;
@@ -18,14 +22,15 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use subtle::ConstantTimeEq;
 use tokio::sync::Notify;
-use tower_http::cors::CorsLayer;
+use tower_http::cors::{AllowOrigin, CorsLayer};
 use tower_http::timeout::TimeoutLayer;
 use utoipa::OpenApi;
 
 use crate::problem::{JobRequest, JobSpec};
 use crate::store::{JobRow, Store};
-use crate::worker::WorkerStats;
 use error::ApiError;
+pub use limits::Limits;
+use limits::Slots;
 
 /// Largest request body, bytes.
 pub const BODY_LIMIT: usize = 1024 * 1024;
@@ -37,12 +42,23 @@ pub struct AppState {
     pub store: Arc<dyn Store>,
     /// Bearer token required for writes, when set.
     pub token: Option<Arc<str>>,
-    /// Wakes in-process workers when a job is submitted.
-    pub wake: Arc<Notify>,
-    /// Counters of this process's workers.
-    pub worker_stats: Arc<WorkerStats>,
+    /// Notified when a job is submitted (in-process workers wait on it).
+    pub submitted: Arc<Notify>,
+    /// More Prometheus text for `/metrics`, from the rest of the process.
+    metrics: MetricsHook,
     /// Process start, for uptime.
     pub started: Instant,
+    /// What one request may ask for.
+    limits: Arc<Limits>,
+    /// Slots for simulations and other CPU work (shed with 503 when full).
+    simulations: Slots,
+    /// Slots for CSV downloads and comparisons (shed with 503 when full).
+    downloads: Slots,
+    /// Submissions one at a time, so the active-jobs limit holds in this process.
+    submit_lock: Arc<tokio::sync::Mutex<()>>,
+    /// Answers of `POST /simulate` and the trajectory routes, by request: jumps are
+    /// immutable.
+    jumps: Arc<ByteCache>,
     /// Validated specs by job id: jobs are immutable, so parse each once.
     specs: Arc<Mutex<HashMap<i64, Arc<JobSpec>>>>,
     /// Simulated best genomes by (job, trial, generation found): immutable too.
@@ -71,20 +87,100 @@ type BestKey = (i64, u32, u32);
 /// Most cached best genomes before the cache starts over.
 const BEST_CACHE_LIMIT: usize = 10_000;
 
+/// A writer of extra `/metrics` lines.
+#[derive(Clone, Default)]
+struct MetricsHook(Option<Arc<dyn Fn(&mut String) + Send + Sync>>);
+
+impl std::fmt::Debug for MetricsHook {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.is_some() {
+            "MetricsHook(set)"
+        } else {
+            "MetricsHook(none)"
+        })
+    }
+}
+
+/// Response bodies by key, up to a total size; full, it starts over (entries are cheap to
+/// recompute, and starting over bounds memory without bookkeeping).
+#[derive(Debug)]
+pub(crate) struct ByteCache {
+    entries: Mutex<(HashMap<String, axum::body::Bytes>, usize)>,
+    budget: usize,
+}
+
+impl ByteCache {
+    fn new(budget: usize) -> ByteCache {
+        ByteCache {
+            entries: Mutex::new((HashMap::new(), 0)),
+            budget,
+        }
+    }
+
+    pub(crate) fn get(&self, key: &str) -> Option<axum::body::Bytes> {
+        let entries = self.entries.lock().unwrap_or_else(|p| p.into_inner());
+        entries.0.get(key).cloned()
+    }
+
+    pub(crate) fn put(&self, key: String, body: axum::body::Bytes) {
+        if body.len() > self.budget / 4 {
+            return;
+        }
+        let mut entries = self.entries.lock().unwrap_or_else(|p| p.into_inner());
+        if entries.1 + body.len() > self.budget {
+            entries.0.clear();
+            entries.1 = 0;
+        }
+        entries.1 += body.len();
+        if let Some(old) = entries.0.insert(key, body) {
+            entries.1 -= old.len();
+        }
+    }
+}
+
+/// Bytes of simulated answers kept.
+const JUMP_CACHE_BYTES: usize = 32 * 1024 * 1024;
+
 impl AppState {
-    /// State over `store`, with an optional write token.
+    /// State over `store`, with an optional write token and the default [`Limits`].
     pub fn new(store: Arc<dyn Store>, token: Option<String>) -> AppState {
+        let limits = Limits::default();
         AppState {
             store,
             token: token.filter(|t| !t.is_empty()).map(Arc::from),
-            wake: Arc::new(Notify::new()),
-            worker_stats: Arc::new(WorkerStats::default()),
+            submitted: Arc::new(Notify::new()),
+            metrics: MetricsHook::default(),
             started: Instant::now(),
+            simulations: Slots::new(limits.max_concurrent_simulations, "max_concurrent_simulations"),
+            downloads: Slots::new(limits.max_concurrent_downloads, "max_concurrent_downloads"),
+            limits: Arc::new(limits),
+            submit_lock: Arc::default(),
+            jumps: Arc::new(ByteCache::new(JUMP_CACHE_BYTES)),
             specs: Arc::default(),
             bests: Arc::default(),
             best_reads: Arc::default(),
             best_read_done: Arc::new(Notify::new()),
         }
+    }
+
+    /// The same state with these limits.
+    pub fn with_limits(mut self, limits: Limits) -> AppState {
+        self.simulations = Slots::new(limits.max_concurrent_simulations, "max_concurrent_simulations");
+        self.downloads = Slots::new(limits.max_concurrent_downloads, "max_concurrent_downloads");
+        self.limits = Arc::new(limits);
+        self
+    }
+
+    /// The same state with `write` appending Prometheus text to `/metrics` (the process's
+    /// workers' counters, say).
+    pub fn with_metrics(mut self, write: impl Fn(&mut String) + Send + Sync + 'static) -> AppState {
+        self.metrics = MetricsHook(Some(Arc::new(write)));
+        self
+    }
+
+    /// The limits in force.
+    pub fn limits(&self) -> &Limits {
+        &self.limits
     }
 
     /// Job `id`'s `/best` response, from a read of the database that started after this call
@@ -217,12 +313,26 @@ impl Drop for ReadTurn<'_> {
 }
 
 /// HTTP options beyond the state.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct HttpOptions {
-    /// Allowed CORS origins; empty = CORS off.
+    /// Allowed CORS origins (`scheme://host[:port]`, or `*`); empty = CORS off. They may
+    /// also write, which other origins may not.
     pub cors_origins: Vec<String>,
     /// Request timeout (default 30 s).
     pub request_timeout: Option<Duration>,
+    /// The server listens on loopback only: refuse a `Host` that is not a loopback name
+    /// (DNS rebinding). On by default.
+    pub loopback_only: bool,
+}
+
+impl Default for HttpOptions {
+    fn default() -> Self {
+        HttpOptions {
+            cors_origins: Vec::new(),
+            request_timeout: None,
+            loopback_only: true,
+        }
+    }
 }
 
 /// Writes (every method but GET/HEAD/OPTIONS) need the bearer token when one is set.
@@ -319,6 +429,17 @@ pub fn app_with(state: AppState, options: &HttpOptions) -> Router {
         .fallback(handlers::not_found)
         .method_not_allowed_fallback(handlers::method_not_allowed)
         .layer(middleware::from_fn_with_state(state.clone(), require_token))
+        .layer(middleware::from_fn_with_state(
+            guard::Guard {
+                loopback_only: options.loopback_only,
+                origins: options
+                    .cors_origins
+                    .iter()
+                    .map(|o| o.to_ascii_lowercase())
+                    .collect(),
+            },
+            guard::guard,
+        ))
         .layer(DefaultBodyLimit::max(BODY_LIMIT))
         .layer(TimeoutLayer::with_status_code(
             axum::http::StatusCode::REQUEST_TIMEOUT,
@@ -326,16 +447,23 @@ pub fn app_with(state: AppState, options: &HttpOptions) -> Router {
         ))
         .with_state(state);
     if !options.cors_origins.is_empty() {
-        let origins: Vec<HeaderValue> = options
-            .cors_origins
-            .iter()
-            .filter_map(|o| HeaderValue::from_str(o).ok())
-            .collect();
+        // `*` is "any origin": tower-http refuses it inside a list (it panicked here).
+        let allow = if options.cors_origins.iter().any(|o| o == "*") {
+            AllowOrigin::any()
+        } else {
+            AllowOrigin::list(
+                options
+                    .cors_origins
+                    .iter()
+                    .filter_map(|o| HeaderValue::from_str(o).ok()),
+            )
+        };
         router = router.layer(
             CorsLayer::new()
-                .allow_origin(origins)
+                .allow_origin(allow)
                 .allow_methods([Method::GET, Method::POST])
-                .allow_headers([header::AUTHORIZATION, header::CONTENT_TYPE]),
+                .allow_headers([header::AUTHORIZATION, header::CONTENT_TYPE])
+                .expose_headers([header::RETRY_AFTER, header::LOCATION]),
         );
     }
     router

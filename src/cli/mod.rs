@@ -6,7 +6,7 @@ pub mod simulate;
 
 use std::path::Path;
 
-use crate::model::Sample;
+use crate::model::{Sample, TRAJECTORY_COLUMNS, trajectory_row};
 
 /// Bad input on the command line: exit code 2 and one line on stderr naming the field.
 #[derive(Debug, Clone, PartialEq)]
@@ -50,20 +50,6 @@ impl std::fmt::Display for UsageError {
 }
 
 impl std::error::Error for UsageError {}
-
-/// The column names of a trajectory CSV, in order.
-pub const TRAJECTORY_COLUMNS: [&str; 15] = [
-    "t", "y", "y_dot", "theta_t", "theta_s", "theta_k", "theta_h", "tau_t", "tau_s", "f_x", "f_y",
-    "i_h_cmd", "i_h", "i_k_cmd", "i_k",
-];
-
-/// One sample as a CSV row, in [`TRAJECTORY_COLUMNS`] order.
-pub fn trajectory_row(s: &Sample) -> [f64; 15] {
-    [
-        s.t, s.y, s.y_dot, s.theta_t, s.theta_s, s.theta_k, s.theta_h, s.tau_t, s.tau_s, s.f_x,
-        s.f_y, s.i_h_cmd, s.i_h, s.i_k_cmd, s.i_k,
-    ]
-}
 
 /// Write a trajectory as CSV with a header row.
 pub fn write_trajectory_csv(path: &Path, samples: &[Sample]) -> Result<(), csv::Error> {

@@ -1,14 +1,17 @@
 //! `evojump serve` and `evojump worker`: the service processes.
 
+use std::fmt::Write as _;
 use std::sync::Arc;
+use std::sync::atomic::Ordering::Relaxed;
 
 use anyhow::Context;
 use axum::serve::ListenerExt;
 use tokio::sync::{Notify, watch};
 use tracing::info;
 
-use crate::api::{self, AppState, HttpOptions};
-use crate::config::{DatabaseArgs, ServeArgs, WorkerArgs};
+use super::UsageError;
+use crate::api::{self, AppState, HttpOptions, Limits};
+use crate::config::{DatabaseArgs, LimitArgs, ServeArgs, WorkerArgs, is_placeholder};
 use crate::store;
 use crate::worker::{self, WorkerStats};
 
@@ -59,13 +62,95 @@ async fn join_workers(
     Ok(())
 }
 
+/// A database URL whose password is a placeholder of `deploy/` is refused: the deploy fails
+/// loudly until a real secret is set.
+fn check_database_url(url: &str) -> Result<(), UsageError> {
+    let password = url
+        .split_once("://")
+        .and_then(|(_, rest)| rest.split_once('@'))
+        .and_then(|(credentials, _)| credentials.split_once(':'))
+        .map(|(_, password)| password);
+    if password.is_some_and(is_placeholder) {
+        return Err(UsageError::field(
+            Some("--database".into()),
+            "the database password is a placeholder (CHANGE-ME): set a real one".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// The API's limits from the command line.
+fn limits(args: &LimitArgs) -> Limits {
+    Limits {
+        max_evaluations_per_job: args.max_evaluations_per_job,
+        max_recorded_evaluations: args.max_recorded_evaluations,
+        max_genes: args.max_genes,
+        max_steps: args.max_steps,
+        max_active_jobs: args.max_active_jobs,
+        max_compare_jobs: args.max_compare_jobs,
+        max_trajectory_samples: args.max_trajectory_samples,
+        max_concurrent_simulations: args.max_concurrent_simulations,
+        max_concurrent_downloads: args.max_concurrent_downloads,
+    }
+}
+
+/// This process's worker counters as Prometheus text (the API only appends it).
+fn write_worker_metrics(stats: &WorkerStats, out: &mut String) {
+    for (name, help, value) in [
+        (
+            "evojump_worker_generations_total",
+            "Generations written by this process's workers.",
+            stats.generations.load(Relaxed),
+        ),
+        (
+            "evojump_worker_evaluations_total",
+            "Simulations run by this process's workers.",
+            stats.evaluations.load(Relaxed),
+        ),
+        (
+            "evojump_worker_trials_completed_total",
+            "Trials completed by this process's workers.",
+            stats.trials_completed.load(Relaxed),
+        ),
+        (
+            "evojump_worker_leases_lost_total",
+            "Leases this process's workers lost.",
+            stats.leases_lost.load(Relaxed),
+        ),
+    ] {
+        let _ = writeln!(out, "# HELP {name} {help}\n# TYPE {name} counter\n{name} {value}");
+    }
+}
+
 /// `evojump serve`: the API and dashboard plus in-process workers.
 pub async fn serve(args: &ServeArgs) -> anyhow::Result<()> {
+    check_database_url(&args.db.database)?;
+    // Bind first: whether the address is loopback decides what the server may allow.
+    let listener = tokio::net::TcpListener::bind(&args.bind)
+        .await
+        .with_context(|| format!("binding {}", args.bind))?;
+    let address = listener.local_addr().context("reading the bound address")?;
+    let loopback = address.ip().is_loopback();
+    if !loopback && args.token.is_none() && !args.allow_anonymous_writes {
+        return Err(UsageError::field(
+            Some("--bind".into()),
+            format!(
+                "{address} is not a loopback address: anyone who reaches it could submit and \
+                 cancel jobs; set EVOJUMP_TOKEN (at least 16 bytes), or pass \
+                 --allow-anonymous-writes to serve writes to anyone"
+            ),
+        )
+        .into());
+    }
     init_threads(&args.db)?;
     let store = store::open(&args.db.database)
         .await
         .with_context(|| format!("opening {}", args.db.database))?;
-    let state = AppState::new(store.clone(), args.token.clone());
+    let worker_stats = Arc::new(WorkerStats::default());
+    let metrics_stats = worker_stats.clone();
+    let state = AppState::new(store.clone(), args.token.clone())
+        .with_limits(limits(&args.limits))
+        .with_metrics(move |out| write_worker_metrics(&metrics_stats, out));
     let workers = args
         .workers
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -75,18 +160,23 @@ pub async fn serve(args: &ServeArgs) -> anyhow::Result<()> {
         workers,
         args.db.lease,
         stopped,
-        state.wake.clone(),
-        state.worker_stats.clone(),
+        state.submitted.clone(),
+        worker_stats,
     );
-    let listener = tokio::net::TcpListener::bind(&args.bind)
-        .await
-        .with_context(|| format!("binding {}", args.bind))?;
-    let address = listener.local_addr().context("reading the bound address")?;
     let options = HttpOptions {
         cors_origins: args.cors_origins.clone(),
         request_timeout: Some(args.request_timeout),
+        loopback_only: loopback,
     };
-    info!(%address, workers, database = %args.db.database, auth = state.token.is_some(), "serving");
+    let writes = match (&state.token, loopback) {
+        (Some(_), _) => "bearer token",
+        (None, true) => "anonymous (loopback only)",
+        (None, false) => "ANONYMOUS: anyone who reaches this address can write (--allow-anonymous-writes)",
+    };
+    if args.cors_origins.iter().any(|o| o == "*") {
+        tracing::warn!("--cors-origin '*': any web page may read and, with the token, write");
+    }
+    info!(%address, workers, database = %args.db.database, writes, limits = ?state.limits(), "serving");
     // The one line on stdout: scripts and tests read the URL from it.
     println!("evojump listening on http://{address}");
     // TCP_NODELAY: without it a response written in two segments waits for the client's
@@ -110,6 +200,7 @@ pub async fn serve(args: &ServeArgs) -> anyhow::Result<()> {
 
 /// `evojump worker`: workers only.
 pub async fn worker(args: &WorkerArgs) -> anyhow::Result<()> {
+    check_database_url(&args.db.database)?;
     init_threads(&args.db)?;
     let store = store::open(&args.db.database)
         .await

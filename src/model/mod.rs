@@ -4,6 +4,7 @@
 //! [`Leg`] through [`Leg::new`], which rejects anything that cannot be simulated with a
 //! [`GenomeError`] naming the field; [`Leg::simulate`] then always returns a [`Jump`].
 
+mod columns;
 mod genome;
 mod kernel;
 pub mod kinematics;
@@ -11,6 +12,7 @@ mod lanes;
 pub mod params;
 mod sim;
 
+pub use columns::{TRAJECTORY_COLUMNS, trajectory_row};
 pub use genome::{Genome, GenomeError, Profile, Variant};
 pub use params::{Motor, Plant};
 pub use sim::{

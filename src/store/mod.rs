@@ -287,6 +287,55 @@ pub enum CancelOutcome {
     AlreadyFinished(JobStatus),
 }
 
+/// What a job's trials add up to: enough for its progress without reading every trial.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TrialTotals {
+    /// Trials done.
+    pub done: u32,
+    /// Trials running.
+    pub running: u32,
+    /// Trials pending.
+    pub pending: u32,
+    /// Trials cancelled.
+    pub cancelled: u32,
+    /// Generations written, over all trials.
+    pub generations_done: u64,
+    /// Simulations run, over all trials.
+    pub evaluations: u64,
+    /// The best fitness of any trial that has a best genome.
+    pub best_fitness: Option<f64>,
+}
+
+impl TrialTotals {
+    /// The totals of trials already read.
+    pub fn of(trials: &[TrialRow]) -> TrialTotals {
+        let count = |status: TrialStatus| trials.iter().filter(|t| t.status == status).count() as u32;
+        TrialTotals {
+            done: count(TrialStatus::Done),
+            running: count(TrialStatus::Running),
+            pending: count(TrialStatus::Pending),
+            cancelled: count(TrialStatus::Cancelled),
+            generations_done: trials.iter().map(|t| u64::from(t.generations_done)).sum(),
+            evaluations: trials.iter().map(|t| t.evaluations).sum(),
+            best_fitness: trials
+                .iter()
+                .filter(|t| t.best_genome.is_some())
+                .filter_map(|t| t.best_fitness)
+                .reduce(f64::max),
+        }
+    }
+}
+
+/// The columns of [`Store::trial_totals`] (SQLite; PostgreSQL casts its sums back to
+/// `BIGINT`).
+pub(crate) const TRIAL_TOTALS_COLUMNS: &str = "job_id, \
+    SUM(CASE WHEN status = 'done' THEN 1 ELSE 0 END) AS done, \
+    SUM(CASE WHEN status = 'running' THEN 1 ELSE 0 END) AS running, \
+    SUM(CASE WHEN status = 'pending' THEN 1 ELSE 0 END) AS pending, \
+    SUM(CASE WHEN status = 'cancelled' THEN 1 ELSE 0 END) AS cancelled, \
+    SUM(generations_done) AS generations_done, SUM(evaluations) AS evaluations, \
+    MAX(CASE WHEN best_genome IS NOT NULL THEN best_fitness END) AS best_fitness";
+
 /// Counts for `/metrics`.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct StoreStats {
@@ -326,6 +375,22 @@ pub trait Store: Send + Sync + std::fmt::Debug {
         trial: Option<u32>,
         after: Option<u32>,
     ) -> Result<Vec<GenerationRow>, StoreError>;
+    /// At most `limit` generation rows of a job after `after` = (trial, generation), by
+    /// trial and generation: one page of a download, read by key, never by offset. The
+    /// default reads every row (backends override it).
+    async fn generations_page(
+        &self,
+        job_id: i64,
+        after: Option<(u32, u32)>,
+        limit: u32,
+    ) -> Result<Vec<GenerationRow>, StoreError> {
+        let rows = self.generations(job_id, None, None).await?;
+        Ok(rows
+            .into_iter()
+            .filter(|row| after.is_none_or(|after| (row.trial, row.record.generation) > after))
+            .take(limit as usize)
+            .collect())
+    }
     /// Cancel a queued or running job and its unfinished trials.
     async fn cancel_job(&self, id: i64) -> Result<CancelOutcome, StoreError>;
     /// Mark a job failed (its unfinished trials are cancelled).
@@ -388,6 +453,37 @@ pub trait Store: Send + Sync + std::fmt::Debug {
     async fn release_trial(&self, claim: &Claim) -> Result<(), StoreError>;
     /// Counts for metrics.
     async fn stats(&self) -> Result<StoreStats, StoreError>;
+    /// The trial totals of each of `job_ids` that has trials, in one query (the default
+    /// reads each job's trials: backends override it).
+    async fn trial_totals(&self, job_ids: &[i64]) -> Result<Vec<(i64, TrialTotals)>, StoreError> {
+        let mut totals = Vec::with_capacity(job_ids.len());
+        for &id in job_ids {
+            let trials = self.trials(id).await?;
+            if !trials.is_empty() {
+                totals.push((id, TrialTotals::of(&trials)));
+            }
+        }
+        Ok(totals)
+    }
+    /// (trial, generation, best fitness) of a job's generations that are multiples of
+    /// `every` or equal to `last`, by generation then trial: a convergence curve without
+    /// reading every generation row (the default does read them: backends override it).
+    async fn best_fitness_series(
+        &self,
+        job_id: i64,
+        every: u32,
+        last: u32,
+    ) -> Result<Vec<(u32, u32, f64)>, StoreError> {
+        let mut series: Vec<(u32, u32, f64)> = self
+            .generations(job_id, None, None)
+            .await?
+            .iter()
+            .map(|row| (row.trial, row.record.generation, row.record.best_fitness))
+            .filter(|(_, k, _)| k.is_multiple_of(every.max(1)) || *k == last)
+            .collect();
+        series.sort_by_key(|(trial, k, _)| (*k, *trial));
+        Ok(series)
+    }
 }
 
 /// Open the store a URL names, running migrations: `sqlite://PATH` (created if missing) or
@@ -432,6 +528,25 @@ pub(crate) fn genome_json(genome: &[f64]) -> String {
 /// both schemas store every integer as a 64-bit integer).
 macro_rules! row_decoders {
     ($row:ty) => {
+        /// One row of [`TRIAL_TOTALS_COLUMNS`](super::TRIAL_TOTALS_COLUMNS) (sums as `i64`).
+        fn totals_from(row: &$row) -> Result<(i64, super::TrialTotals), StoreError> {
+            let count = |name: &str| -> Result<u64, StoreError> {
+                Ok(row.try_get::<Option<i64>, _>(name)?.unwrap_or(0).max(0) as u64)
+            };
+            Ok((
+                row.try_get("job_id")?,
+                super::TrialTotals {
+                    done: count("done")? as u32,
+                    running: count("running")? as u32,
+                    pending: count("pending")? as u32,
+                    cancelled: count("cancelled")? as u32,
+                    generations_done: count("generations_done")?,
+                    evaluations: count("evaluations")?,
+                    best_fitness: row.try_get("best_fitness")?,
+                },
+            ))
+        }
+
         fn job_from(row: &$row) -> Result<JobRow, StoreError> {
             let status: String = row.try_get("status")?;
             Ok(JobRow {

@@ -12,8 +12,8 @@ use std::str::FromStr;
 
 use super::{
     CancelOutcome, Claim, GenerationRow, GenerationWrite, JobRow, JobStatus, NewJob, Store,
-    StoreError, StoreStats, TrialRow, TrialStatus, WriteOutcome, genome_from, genome_json,
-    mode_from,
+    StoreError, StoreStats, TrialRow, TrialStatus, TrialTotals, WriteOutcome, genome_from,
+    genome_json, mode_from,
 };
 use crate::ga::GenerationRecord;
 
@@ -197,6 +197,28 @@ impl Store for PostgresStore {
         .bind(job_id)
         .bind(trial.map(i64::from))
         .bind(after.map(i64::from))
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter().map(generation_from).collect()
+    }
+
+    async fn generations_page(
+        &self,
+        job_id: i64,
+        after: Option<(u32, u32)>,
+        limit: u32,
+    ) -> Result<Vec<GenerationRow>, StoreError> {
+        let (trial, generation) = after.map_or((-1, -1), |(t, k)| (i64::from(t), i64::from(k)));
+        let rows = sqlx::query(
+            "SELECT trial, generation, best_fitness, mean_fitness, worst_fitness, diversity, \
+             mode, p_c, p_m, sigma, best_genome, evaluations, created_at FROM generations \
+             WHERE job_id = $1 AND (trial, generation) > ($2, $3) \
+             ORDER BY trial, generation LIMIT $4",
+        )
+        .bind(job_id)
+        .bind(trial)
+        .bind(generation)
+        .bind(i64::from(limit))
         .fetch_all(&self.pool)
         .await?;
         rows.iter().map(generation_from).collect()
@@ -437,6 +459,52 @@ impl Store for PostgresStore {
         .execute(&self.pool)
         .await?;
         Ok(())
+    }
+
+    async fn trial_totals(&self, job_ids: &[i64]) -> Result<Vec<(i64, TrialTotals)>, StoreError> {
+        // PostgreSQL's SUM of BIGINT is NUMERIC: cast back.
+        let rows = sqlx::query(
+            "SELECT job_id, \
+             SUM(CASE WHEN status = 'done' THEN 1 ELSE 0 END)::BIGINT AS done, \
+             SUM(CASE WHEN status = 'running' THEN 1 ELSE 0 END)::BIGINT AS running, \
+             SUM(CASE WHEN status = 'pending' THEN 1 ELSE 0 END)::BIGINT AS pending, \
+             SUM(CASE WHEN status = 'cancelled' THEN 1 ELSE 0 END)::BIGINT AS cancelled, \
+             SUM(generations_done)::BIGINT AS generations_done, \
+             SUM(evaluations)::BIGINT AS evaluations, \
+             MAX(CASE WHEN best_genome IS NOT NULL THEN best_fitness END) AS best_fitness \
+             FROM trials WHERE job_id = ANY($1) GROUP BY job_id",
+        )
+        .bind(job_ids)
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter().map(totals_from).collect()
+    }
+
+    async fn best_fitness_series(
+        &self,
+        job_id: i64,
+        every: u32,
+        last: u32,
+    ) -> Result<Vec<(u32, u32, f64)>, StoreError> {
+        let rows = sqlx::query(
+            "SELECT trial, generation, best_fitness FROM generations \
+             WHERE job_id = $1 AND (generation % $2 = 0 OR generation = $3) \
+             ORDER BY generation, trial",
+        )
+        .bind(job_id)
+        .bind(i64::from(every.max(1)))
+        .bind(i64::from(last))
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter()
+            .map(|row| {
+                Ok((
+                    row.try_get::<i64, _>("trial")? as u32,
+                    row.try_get::<i64, _>("generation")? as u32,
+                    row.try_get::<f64, _>("best_fitness")?,
+                ))
+            })
+            .collect()
     }
 
     async fn stats(&self) -> Result<StoreStats, StoreError> {

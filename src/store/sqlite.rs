@@ -24,8 +24,8 @@ use sqlx::{Row, SqlitePool};
 
 use super::{
     CancelOutcome, Claim, GenerationRow, GenerationWrite, JobRow, JobStatus, NewJob, Store,
-    StoreError, StoreStats, TrialRow, TrialStatus, WriteOutcome, genome_from, genome_json,
-    mode_from, now_ms,
+    StoreError, StoreStats, TRIAL_TOTALS_COLUMNS, TrialRow, TrialStatus, TrialTotals, WriteOutcome,
+    genome_from, genome_json, mode_from, now_ms,
 };
 use crate::ga::GenerationRecord;
 
@@ -496,6 +496,28 @@ impl Store for SqliteStore {
         rows.iter().map(generation_from).collect()
     }
 
+    async fn generations_page(
+        &self,
+        job_id: i64,
+        after: Option<(u32, u32)>,
+        limit: u32,
+    ) -> Result<Vec<GenerationRow>, StoreError> {
+        let (trial, generation) = after.map_or((-1, -1), |(t, k)| (i64::from(t), i64::from(k)));
+        let rows = sqlx::query(
+            "SELECT trial, generation, best_fitness, mean_fitness, worst_fitness, diversity, \
+             mode, p_c, p_m, sigma, best_genome, evaluations, created_at FROM generations \
+             WHERE job_id = ?1 AND (trial, generation) > (?2, ?3) \
+             ORDER BY trial, generation LIMIT ?4",
+        )
+        .bind(job_id)
+        .bind(trial)
+        .bind(generation)
+        .bind(i64::from(limit))
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter().map(generation_from).collect()
+    }
+
     async fn cancel_job(&self, id: i64) -> Result<CancelOutcome, StoreError> {
         let _writer = self.write_lock.lock().await;
         let mut tx = self.pool.begin_with("BEGIN IMMEDIATE").await?;
@@ -636,6 +658,47 @@ impl Store for SqliteStore {
         .execute(&self.pool)
         .await?;
         Ok(())
+    }
+
+    async fn trial_totals(&self, job_ids: &[i64]) -> Result<Vec<(i64, TrialTotals)>, StoreError> {
+        // The ids go in as one JSON array parameter, never as SQL text.
+        let ids = serde_json::to_string(job_ids)
+            .map_err(|e| StoreError::Corrupt(format!("job ids: {e}")))?;
+        let rows = sqlx::query(&format!(
+            "SELECT {TRIAL_TOTALS_COLUMNS} FROM trials \
+             WHERE job_id IN (SELECT value FROM json_each(?1)) GROUP BY job_id"
+        ))
+        .bind(ids)
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter().map(totals_from).collect()
+    }
+
+    async fn best_fitness_series(
+        &self,
+        job_id: i64,
+        every: u32,
+        last: u32,
+    ) -> Result<Vec<(u32, u32, f64)>, StoreError> {
+        let rows = sqlx::query(
+            "SELECT trial, generation, best_fitness FROM generations \
+             WHERE job_id = ?1 AND (generation % ?2 = 0 OR generation = ?3) \
+             ORDER BY generation, trial",
+        )
+        .bind(job_id)
+        .bind(i64::from(every.max(1)))
+        .bind(i64::from(last))
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter()
+            .map(|row| {
+                Ok((
+                    row.try_get::<i64, _>("trial")? as u32,
+                    row.try_get::<i64, _>("generation")? as u32,
+                    row.try_get::<f64, _>("best_fitness")?,
+                ))
+            })
+            .collect()
     }
 
     async fn stats(&self) -> Result<StoreStats, StoreError> {
