@@ -300,7 +300,7 @@ async fn check_active_jobs(state: &AppState) -> Result<(), ApiError> {
 }
 
 /// Submit a job.
-#[utoipa::path(post, path = "/jobs", request_body = JobRequest,
+#[utoipa::path(post, path = "/jobs", request_body = super::wire::JobRequestDoc,
     responses((status = 201, body = JobView), (status = 400, body = super::error::ErrorBody),
               (status = 401, body = super::error::ErrorBody), (status = 413, body = super::error::ErrorBody),
               (status = 422, body = super::error::ErrorBody)),
@@ -345,9 +345,9 @@ pub async fn create_job(
 
 /// List jobs, newest first.
 #[utoipa::path(get, path = "/jobs",
-    params(("status" = Option<String>, Query, description = "queued, running, done, cancelled or failed"),
-           ("limit" = Option<u32>, Query, description = "page size, 1–500 (default 50)"),
-           ("offset" = Option<u64>, Query, description = "jobs to skip")),
+    params(("status" = Option<crate::store::JobStatus>, Query, description = "only jobs with this status"),
+           ("limit" = Option<u32>, Query, description = "page size (default 50)", minimum = 1, maximum = 500),
+           ("offset" = Option<u64>, Query, description = "jobs to skip", minimum = 0)),
     responses((status = 200, body = JobList), (status = 422, body = super::error::ErrorBody)))]
 pub async fn list_jobs(
     State(state): State<AppState>,
@@ -430,7 +430,7 @@ pub async fn get_best(
 
 /// The time series of the best jump.
 #[utoipa::path(get, path = "/jobs/{id}/best/trajectory",
-    params(("id" = i64, Path, description = "job id"), ("stride" = Option<u32>, Query, description = "steps between samples, 1–1000 (default 10)")),
+    params(("id" = i64, Path, description = "job id"), ("stride" = Option<u32>, Query, description = "steps between samples (default 10); 15 000 / stride + 2 must not exceed max_trajectory_samples (8000 by default, so stride ≥ 2)", minimum = 2, maximum = 1000)),
     responses((status = 200, body = BestTrajectory), (status = 404, body = super::error::ErrorBody)))]
 pub async fn get_best_trajectory(
     State(state): State<AppState>,
@@ -447,8 +447,8 @@ pub async fn get_best_trajectory(
 
 /// The time series of one trial's best jump.
 #[utoipa::path(get, path = "/jobs/{id}/trials/{trial}/trajectory",
-    params(("id" = i64, Path, description = "job id"), ("trial" = u32, Path, description = "trial index"),
-           ("stride" = Option<u32>, Query, description = "steps between samples, 1–1000 (default 10)")),
+    params(("id" = i64, Path, description = "job id"), ("trial" = u32, Path, description = "trial index", minimum = 0),
+           ("stride" = Option<u32>, Query, description = "steps between samples (default 10); 15 000 / stride + 2 must not exceed max_trajectory_samples (8000 by default, so stride ≥ 2)", minimum = 2, maximum = 1000)),
     responses((status = 200, body = BestTrajectory), (status = 404, body = super::error::ErrorBody)))]
 pub async fn get_trial_trajectory(
     State(state): State<AppState>,
@@ -541,8 +541,8 @@ pub async fn list_trials(
 
 /// One trial with its generation history (`?after=k`: only generations after k).
 #[utoipa::path(get, path = "/jobs/{id}/trials/{trial}",
-    params(("id" = i64, Path, description = "job id"), ("trial" = u32, Path, description = "trial index"),
-           ("after" = Option<u32>, Query, description = "only generations after this one")),
+    params(("id" = i64, Path, description = "job id"), ("trial" = u32, Path, description = "trial index", minimum = 0),
+           ("after" = Option<u32>, Query, description = "only generations after this one", minimum = 0)),
     responses((status = 200, body = TrialDetail), (status = 404, body = super::error::ErrorBody), (status = 422, body = super::error::ErrorBody)))]
 pub async fn get_trial(
     State(state): State<AppState>,
@@ -723,7 +723,7 @@ pub async fn cancel_job(
 const CONVERGENCE_POINTS: u32 = 100;
 
 /// Compare jobs: statistics of their trial bests, median convergence, pairwise tests.
-#[utoipa::path(get, path = "/compare", params(("jobs" = String, Query, description = "comma-separated job ids, 1–20")),
+#[utoipa::path(get, path = "/compare", params(("jobs" = String, Query, description = "comma-separated job ids, at most max_compare_jobs (20 by default) distinct ones", pattern = "^[0-9]{1,18}(,[0-9]{1,18}){0,19}$")),
     responses((status = 200, body = CompareView), (status = 404, body = super::error::ErrorBody), (status = 422, body = super::error::ErrorBody)))]
 pub async fn compare(
     State(state): State<AppState>,
@@ -816,7 +816,7 @@ pub async fn compare(
 }
 
 /// Simulate one genome.
-#[utoipa::path(post, path = "/simulate", request_body = SimulateRequest,
+#[utoipa::path(post, path = "/simulate", request_body = super::wire::SimulateRequestDoc,
     responses((status = 200, body = SimulateResponse), (status = 400, body = super::error::ErrorBody),
               (status = 401, body = super::error::ErrorBody), (status = 422, body = super::error::ErrorBody)),
     security(("bearer" = [])))]

@@ -9,6 +9,7 @@ mod guard;
 mod handlers;
 pub mod limits;
 pub mod views;
+pub mod wire;
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -371,9 +372,84 @@ async fn require_token(State(state): State<AppState>, request: Request, next: Ne
         handlers::get_trial_trajectory, handlers::generations_csv, handlers::cancel_job,
         handlers::compare, handlers::simulate, handlers::healthz, handlers::metrics
     ),
-    modifiers(&BearerAuth)
+    modifiers(&BearerAuth, &ErrorResponses)
 )]
 pub struct ApiDoc;
+
+/// Adds to every operation each error status it can answer, with the error schema (and
+/// `Retry-After` on 429 and 503), from one table rather than one list per handler.
+struct ErrorResponses;
+
+/// The error statuses of `method path`, beyond what the handler's own annotation lists.
+fn error_statuses(method: &str, path: &str) -> &'static [u16] {
+    match (method, path) {
+        ("post", "/jobs") => &[400, 401, 403, 413, 415, 422, 429, 500],
+        ("post", "/simulate") => &[400, 401, 403, 413, 415, 422, 500, 503],
+        ("post", _) => &[401, 403, 404, 409, 415, 500],
+        ("get", "/jobs") => &[403, 422, 500],
+        ("get", "/compare") => &[403, 404, 422, 500, 503],
+        ("get", "/healthz" | "/metrics") => &[403, 500],
+        ("get", p) if p.ends_with("/trajectory") => &[403, 404, 422, 500, 503],
+        ("get", "/jobs/{id}/trials/{trial}") => &[403, 404, 422, 500, 503],
+        ("get", "/jobs/{id}/best" | "/jobs/{id}/generations.csv") => &[403, 404, 500, 503],
+        _ => &[403, 404, 500],
+    }
+}
+
+fn error_description(status: u16) -> &'static str {
+    match status {
+        400 => "The body is not JSON.",
+        401 => "A write without the right bearer token (when the server has one).",
+        403 => "A cross-site write (Origin or Sec-Fetch-Site), or a Host that is not a loopback name on a loopback server.",
+        404 => "No such job, trial or result.",
+        409 => "The job already ended.",
+        413 => "The body is larger than 1 MiB.",
+        415 => "The body is not Content-Type: application/json.",
+        422 => "Breaks a rule or a server limit; `error.field` names the field, the message the rule or the limit and its value.",
+        429 => "max_active_jobs jobs are queued or running; retry after Retry-After seconds.",
+        500 => "Internal error (the message has a request id; the cause is logged).",
+        503 => "Every slot for this kind of work is taken (max_concurrent_simulations or max_concurrent_downloads); retry after Retry-After seconds.",
+        _ => "Error.",
+    }
+}
+
+impl utoipa::Modify for ErrorResponses {
+    fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
+        use utoipa::openapi::{
+            ContentBuilder, Ref, ResponseBuilder, header::HeaderBuilder, schema::Type,
+        };
+        for (path, item) in openapi.paths.paths.iter_mut() {
+            for (method, operation) in [("get", &mut item.get), ("post", &mut item.post)] {
+                let Some(operation) = operation.as_mut() else {
+                    continue;
+                };
+                for &status in error_statuses(method, path) {
+                    let mut response = ResponseBuilder::new()
+                        .description(error_description(status))
+                        .content(
+                            "application/json",
+                            ContentBuilder::new()
+                                .schema(Some(Ref::from_schema_name("ErrorBody")))
+                                .build(),
+                        );
+                    if matches!(status, 429 | 503) {
+                        response = response.header(
+                            "Retry-After",
+                            HeaderBuilder::new()
+                                .schema(utoipa::openapi::ObjectBuilder::new().schema_type(Type::Integer).minimum(Some(1)))
+                                .description(Some("Seconds to wait before retrying."))
+                                .build(),
+                        );
+                    }
+                    operation
+                        .responses
+                        .responses
+                        .insert(status.to_string(), response.build().into());
+                }
+            }
+        }
+    }
+}
 
 struct BearerAuth;
 

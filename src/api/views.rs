@@ -89,6 +89,7 @@ pub struct JobView {
     /// Best fitness so far over all trials.
     pub best_fitness: Option<f64>,
     /// The fully explicit spec (resubmit it to repeat the job).
+    #[schema(value_type = super::wire::JobRequestDoc)]
     pub spec: JobRequest,
     /// Links.
     pub links: JobLinks,
@@ -121,7 +122,7 @@ pub struct BestGenome {
     /// Every parameter with its unit and range (null range = fixed).
     pub genome: Vec<GeneValue>,
     /// The genome in the model's JSON form (`POST /simulate`, `evojump simulate`).
-    #[schema(value_type = Object)]
+    #[schema(value_type = super::wire::GenomeDoc)]
     pub model_genome: crate::model::Genome,
     /// The simulated jump.
     pub evaluation: Evaluation,
@@ -284,17 +285,15 @@ pub struct BestTrajectory {
     pub trajectory: TrajectoryView,
 }
 
-/// `POST /simulate` body.
-#[derive(Debug, Clone, Deserialize, ToSchema)]
+/// `POST /simulate` body (documented as [`super::wire::SimulateRequestDoc`]).
+#[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SimulateRequest {
     /// The genome (model-spec §2).
-    #[schema(value_type = Object)]
     #[serde(deserialize_with = "crate::json::object")]
     pub genome: crate::model::Genome,
     /// Model variant (default `default`).
     #[serde(default)]
-    #[schema(value_type = Option<String>)]
     pub model: Option<crate::model::Variant>,
     /// Multiply the fitness by f1.
     #[serde(default)]

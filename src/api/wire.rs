@@ -1,0 +1,325 @@
+//! The API's own wire types for what its OpenAPI document must state exactly: the request
+//! bodies with every bound, `additionalProperties: false` and the genome typed field by field.
+//! The handlers parse into the domain types (`problem::JobRequest`, `model::Genome`), which
+//! stay free of schema concerns; the tests check that both accept the same fields.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+/// A search as submitted (`POST /jobs`, `run --spec`): a preset and/or an explicit problem,
+/// GA settings, trials, seed. Every field is optional; the job must also stay within the
+/// server's limits (trials × generations × population ≤ `max_evaluations_per_job`, …),
+/// which a refusal names.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = JobRequest)]
+pub struct JobRequestDoc {
+    /// A name to find the job by, 1–200 characters, no control characters (default: the
+    /// preset's name, or `custom`).
+    #[schema(min_length = 1, max_length = 200)]
+    pub name: Option<String>,
+    /// The preset to start from.
+    pub preset: Option<PresetName>,
+    /// Problem settings (override the preset's).
+    pub problem: Option<ProblemRequestDoc>,
+    /// GA settings.
+    pub ga: Option<GaRequestDoc>,
+    /// Independent GA runs (default 30).
+    #[schema(minimum = 1, maximum = 1000)]
+    pub trials: Option<u32>,
+    /// Random seed (default: drawn at submission and stored).
+    #[schema(minimum = 0, maximum = 9_007_199_254_740_991_u64)]
+    pub seed: Option<u64>,
+    /// Store every evaluated individual (default false).
+    pub record_evaluations: Option<bool>,
+}
+
+/// A preset: a filled-in problem reproducing a table of the paper.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, ToSchema)]
+pub enum PresetName {
+    /// Table III: y_b0, i_h0, i_k0.
+    #[serde(rename = "crouch")]
+    Crouch,
+    /// Table IV: one current step per motor.
+    #[serde(rename = "profile1")]
+    Profile1,
+    /// One step per motor, the foot position x_f0 free, slip enforced.
+    #[serde(rename = "profile1-noslip")]
+    Profile1NoSlip,
+    /// The alias of `profile1-noslip`.
+    #[serde(rename = "profile-noslip")]
+    ProfileNoSlip,
+    /// Four steps per motor, slip enforced.
+    #[serde(rename = "profile4-noslip")]
+    Profile4NoSlip,
+    /// Tables V–VI: y_b0, ρ, n_h, n_k, K_t, K_s at full current.
+    #[serde(rename = "actuator")]
+    Actuator,
+}
+
+/// The model variant (`model-spec.md` §5).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum VariantName {
+    /// The corrected equations.
+    Default,
+    /// The equations as printed in the paper.
+    AsPrinted,
+}
+
+/// The problem part of a request. Omitted fields come from the preset or the defaults
+/// (Table II ranges for y_b0 and the profile, the prototype otherwise).
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = ProblemRequest)]
+pub struct ProblemRequestDoc {
+    /// Current steps on the hip motor (0 when `full_current`).
+    #[schema(minimum = 0, maximum = 8)]
+    pub hip_steps: Option<u8>,
+    /// Current steps on the knee motor (0 when `full_current`).
+    #[schema(minimum = 0, maximum = 8)]
+    pub knee_steps: Option<u8>,
+    /// No current profile: full extending current from t = 0 (Section V).
+    pub full_current: Option<bool>,
+    /// Multiply the fitness by the slip factor f1.
+    pub enforce_slip: Option<bool>,
+    /// Model variant.
+    pub model: Option<VariantName>,
+    /// Parameter settings by gene name; the group keys `i_h`, `t_h`, `i_k`, `t_k` set every
+    /// step of a motor at once, a named step overrides its group. A step gene beyond the
+    /// problem's steps is refused. Units: m (y_b0, x_f0), A (i_…), s (t_…, in [0, 1.5],
+    /// increasing), 1 (rho ∈ {0, 1}, n_h, n_k > 0), N·m/rad (K_t, K_s > 0). Ranges must lie
+    /// within physics: |i_h| ≤ 7.5 A at a rigid hip (12 A when ρ may be 1), |i_k| ≤ 12 A,
+    /// 0 < y_b0 < 0.2794 m.
+    pub genes: Option<BTreeMap<GeneName, GeneRequestDoc>>,
+}
+
+/// A parameter's setting: evolve it in a range, or hold it fixed.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+#[serde(untagged)]
+#[schema(as = GeneRequest)]
+pub enum GeneRequestDoc {
+    /// Evolve in [lo, hi].
+    Range(GeneRange),
+    /// Hold at this value.
+    Fixed(GeneFixed),
+}
+
+/// `{"range": [lo, hi]}`, lo ≤ hi, both finite, in the gene's unit.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GeneRange {
+    /// [lo, hi].
+    #[schema(min_items = 2, max_items = 2)]
+    pub range: Vec<f64>,
+}
+
+/// `{"fixed": value}`, finite, in the gene's unit.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct GeneFixed {
+    /// The value.
+    pub fixed: f64,
+}
+
+/// The name of a gene, or of a group of genes (`i_h`, `t_h`, `i_k`, `t_k`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize, ToSchema)]
+#[allow(non_camel_case_types, missing_docs)]
+pub enum GeneName {
+    y_b0,
+    x_f0,
+    i_h,
+    t_h,
+    i_k,
+    t_k,
+    i_h0,
+    i_h1,
+    i_h2,
+    i_h3,
+    i_h4,
+    i_h5,
+    i_h6,
+    i_h7,
+    i_h8,
+    t_h1,
+    t_h2,
+    t_h3,
+    t_h4,
+    t_h5,
+    t_h6,
+    t_h7,
+    t_h8,
+    i_k0,
+    i_k1,
+    i_k2,
+    i_k3,
+    i_k4,
+    i_k5,
+    i_k6,
+    i_k7,
+    i_k8,
+    t_k1,
+    t_k2,
+    t_k3,
+    t_k4,
+    t_k5,
+    t_k6,
+    t_k7,
+    t_k8,
+    rho,
+    n_h,
+    n_k,
+    K_t,
+    K_s,
+}
+
+/// GA settings; omitted ones take the defaults.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = GaRequest)]
+pub struct GaRequestDoc {
+    /// Population size S (default 150).
+    #[schema(minimum = 2, maximum = 10000)]
+    pub population: Option<u32>,
+    /// Generations N per trial (default 200).
+    #[schema(minimum = 1, maximum = 10000)]
+    pub generations: Option<u32>,
+    /// Elite count χ, smaller than the population (default 2).
+    #[schema(minimum = 0, maximum = 9999)]
+    pub elite: Option<u32>,
+    /// Crossover fraction in exploration (default 0.5).
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub p_c1: Option<f64>,
+    /// Crossover fraction in exploitation (default 0.8).
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub p_c2: Option<f64>,
+    /// Per-gene rate of uniform mutation in exploration (default 0.6).
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub p_m1: Option<f64>,
+    /// Per-gene rate of Gaussian mutation in exploitation (default 0.5).
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub p_m2: Option<f64>,
+    /// Diversity threshold γ_min, finite (default 0.05·√d, d = free genes).
+    #[schema(minimum = 0.0)]
+    pub gamma_min: Option<f64>,
+    /// Initial Gaussian σ as a fraction of each range (default 0.08).
+    #[schema(exclusive_minimum = 0.0, maximum = 10.0)]
+    pub sigma_scale: Option<f64>,
+    /// Linear shrink of σ to k = N (default 1).
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub sigma_shrink: Option<f64>,
+}
+
+/// One genome of the model (`model-spec.md` §2), SI units. A missing `i_h`/`i_k` is full
+/// extending current from t = 0; `i_h` has one more entry than `t_h` (and `i_k` than
+/// `t_k`). The leg must also be able to stand at y_b0 and the springs must be stable at
+/// Δt (the refusal names the field).
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = Genome)]
+pub struct GenomeDoc {
+    /// Initial hip height, m.
+    #[schema(exclusive_minimum = 0.0, exclusive_maximum = 0.2794)]
+    pub y_b0: f64,
+    /// Foot position relative to the hip, m (default 0: under the hip).
+    #[serde(default)]
+    #[schema(minimum = -0.2794, maximum = 0.2794)]
+    pub x_f0: f64,
+    /// Hip current profile, A: `i_h[0]` from t = 0, `i_h[j]` from `t_h[j−1]` on.
+    #[schema(min_items = 1, max_items = 9)]
+    pub i_h: Option<Vec<f64>>,
+    /// Hip time stamps, s, each in [0, 1.5].
+    #[serde(default)]
+    #[schema(max_items = 8)]
+    pub t_h: Vec<f64>,
+    /// Knee current profile, A.
+    #[schema(min_items = 1, max_items = 9)]
+    pub i_k: Option<Vec<f64>>,
+    /// Knee time stamps, s, each in [0, 1.5].
+    #[serde(default)]
+    #[schema(max_items = 8)]
+    pub t_k: Vec<f64>,
+    /// 1 = SEA at the hip (EC 40 motor, 12 A amplifier), 0 = rigid hip (EC 32).
+    #[serde(default)]
+    #[schema(minimum = 0, maximum = 1)]
+    pub rho: u8,
+    /// Hip gear ratio (default 33).
+    #[serde(default)]
+    #[schema(exclusive_minimum = 0.0, maximum = 1.0e6)]
+    pub n_h: f64,
+    /// Knee gear ratio (default 66).
+    #[serde(default)]
+    #[schema(exclusive_minimum = 0.0, maximum = 1.0e6)]
+    pub n_k: f64,
+    /// Hip SEA spring stiffness, N·m/rad (> 0 when rho = 1; default 0).
+    #[serde(default, rename = "K_t")]
+    #[schema(minimum = 0.0)]
+    pub k_t: f64,
+    /// Knee SEA spring stiffness, N·m/rad (default 16.54).
+    #[serde(default, rename = "K_s")]
+    #[schema(exclusive_minimum = 0.0)]
+    pub k_s: f64,
+}
+
+/// `POST /simulate` body.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = SimulateRequest)]
+pub struct SimulateRequestDoc {
+    /// The genome.
+    pub genome: GenomeDoc,
+    /// Model variant (default `default`).
+    pub model: Option<VariantName>,
+    /// Multiply the fitness by f1 (default false).
+    #[serde(default)]
+    pub enforce_slip: bool,
+    /// Also return the time series (default false).
+    #[serde(default)]
+    pub trajectory: bool,
+    /// Steps between samples (default 10); 15 000 / stride + 2 must not exceed the
+    /// server's `max_trajectory_samples` (8000 by default, so stride ≥ 2).
+    #[schema(minimum = 2, maximum = 1000)]
+    pub stride: Option<u32>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::Preset;
+
+    /// Every preset's fully explicit spec, as stored, reads as the documented request: the
+    /// document names every field the API takes.
+    #[test]
+    fn every_stored_spec_reads_as_the_documented_job_request() {
+        for name in [
+            "crouch",
+            "profile1",
+            "profile1-noslip",
+            "profile4-noslip",
+            "actuator",
+        ] {
+            let preset = Preset::parse(name).expect("preset");
+            let request = crate::problem::JobRequest {
+                preset: Some(preset),
+                ..Default::default()
+            };
+            let explicit = request.validate(1).expect("valid").to_request();
+            let json = serde_json::to_value(&explicit).expect("serialises");
+            let documented: Result<JobRequestDoc, _> = serde_json::from_value(json.clone());
+            assert!(documented.is_ok(), "{name}: {documented:?}\n{json}");
+        }
+    }
+
+    /// The published genomes, as the model writes them, read as the documented genome.
+    #[test]
+    fn the_published_genomes_read_as_the_documented_genome() {
+        for name in crate::problem::published::NAMES {
+            let genome = crate::problem::published::genome(name).expect("published");
+            let json = serde_json::to_value(&genome).expect("serialises");
+            let documented: Result<GenomeDoc, _> = serde_json::from_value(json.clone());
+            assert!(documented.is_ok(), "{name}: {documented:?}\n{json}");
+        }
+    }
+}
