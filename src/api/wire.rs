@@ -287,7 +287,6 @@ pub struct SimulateRequestDoc {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::problem::Preset;
 
     /// Every preset's fully explicit spec, as stored, reads as the documented request: the
     /// document names every field the API takes.
@@ -300,9 +299,8 @@ mod tests {
             "profile4-noslip",
             "actuator",
         ] {
-            let preset = Preset::parse(name).expect("preset");
             let request = crate::problem::JobRequest {
-                preset: Some(preset),
+                preset: Some(name.to_string()),
                 ..Default::default()
             };
             let explicit = request.validate(1).expect("valid").to_request();
