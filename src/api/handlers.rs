@@ -347,7 +347,7 @@ pub async fn create_job(
 #[utoipa::path(get, path = "/jobs",
     params(("status" = Option<crate::store::JobStatus>, Query, description = "only jobs with this status"),
            ("limit" = Option<u32>, Query, description = "page size (default 50)", minimum = 1, maximum = 500),
-           ("offset" = Option<u64>, Query, description = "jobs to skip", minimum = 0)),
+           ("offset" = Option<u64>, Query, description = "jobs to skip", minimum = 0, maximum = 9_223_372_036_854_775_807_u64)),
     responses((status = 200, body = JobList), (status = 422, body = super::error::ErrorBody)))]
 pub async fn list_jobs(
     State(state): State<AppState>,
@@ -372,6 +372,12 @@ pub async fn list_jobs(
         ));
     }
     let offset = query_number::<u64>(&params, "offset", "a non-negative integer")?.unwrap_or(0);
+    if offset > i64::MAX as u64 {
+        return Err(ApiError::invalid(
+            "offset",
+            format!("offset must be at most {}, got {offset}", i64::MAX),
+        ));
+    }
     let (rows, total) = state.store.list_jobs(status, limit, offset).await?;
     // Every job's trial totals in one query, not one query per job.
     let ids: Vec<i64> = rows.iter().map(|job| job.id).collect();

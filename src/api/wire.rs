@@ -18,7 +18,11 @@ use utoipa::ToSchema;
 pub struct JobRequestDoc {
     /// A name to find the job by, 1–200 characters, no control characters (default: the
     /// preset's name, or `custom`).
-    #[schema(min_length = 1, max_length = 200)]
+    #[schema(
+        min_length = 1,
+        max_length = 200,
+        pattern = "^\\s*[^\\x00-\\x1f\\x7f-\\x9f]*[^\\s\\x00-\\x1f\\x7f-\\x9f][^\\x00-\\x1f\\x7f-\\x9f]*\\s*$"
+    )]
     pub name: Option<String>,
     /// The preset to start from.
     pub preset: Option<PresetName>,
@@ -93,7 +97,8 @@ pub struct ProblemRequestDoc {
     /// increasing), 1 (rho ∈ {0, 1}, n_h, n_k > 0), N·m/rad (K_t, K_s > 0). Ranges must lie
     /// within physics: |i_h| ≤ 7.5 A at a rigid hip (12 A when ρ may be 1), |i_k| ≤ 12 A,
     /// 0 < y_b0 < 0.2794 m.
-    pub genes: Option<BTreeMap<GeneName, GeneRequestDoc>>,
+    #[serde(default)]
+    pub genes: BTreeMap<GeneName, GeneRequestDoc>,
 }
 
 /// A parameter's setting: evolve it in a range, or hold it fixed.
@@ -220,12 +225,14 @@ pub struct GaRequestDoc {
 #[serde(deny_unknown_fields)]
 #[schema(as = Genome)]
 pub struct GenomeDoc {
-    /// Initial hip height, m.
-    #[schema(exclusive_minimum = 0.0, exclusive_maximum = 0.2794)]
+    /// Initial hip height, m: the leg must be neither collapsed nor extended,
+    /// 10⁻³ < √(x_f0² + y_b0²)/2l < 1 − 10⁻⁴ with 2l = 0.2794 m (the bounds shown are those
+    /// of x_f0 = 0).
+    #[schema(exclusive_minimum = 0.0002794, exclusive_maximum = 0.27937206)]
     pub y_b0: f64,
-    /// Foot position relative to the hip, m (default 0: under the hip).
+    /// Foot position relative to the hip, m (default 0: under the hip); see y_b0.
     #[serde(default)]
-    #[schema(minimum = -0.2794, maximum = 0.2794)]
+    #[schema(exclusive_minimum = -0.27937206, exclusive_maximum = 0.27937206)]
     pub x_f0: f64,
     /// Hip current profile, A: `i_h[0]` from t = 0, `i_h[j]` from `t_h[j−1]` on.
     #[schema(min_items = 1, max_items = 9)]
