@@ -135,7 +135,9 @@ pub fn is_placeholder(secret: &str) -> bool {
 
 fn parse_token(text: &str) -> Result<String, String> {
     if is_placeholder(text) {
-        return Err("this is a placeholder, not a secret: generate one (openssl rand -hex 32)".into());
+        return Err(
+            "this is a placeholder, not a secret: generate one (openssl rand -hex 32)".into(),
+        );
     }
     if text.len() < 16 {
         return Err(format!(
@@ -156,8 +158,11 @@ fn parse_lease(text: &str) -> Result<std::time::Duration, String> {
 
 fn parse_request_timeout(text: &str) -> Result<std::time::Duration, String> {
     let timeout = humantime::parse_duration(text).map_err(|e| e.to_string())?;
-    if timeout < std::time::Duration::from_secs(1) || timeout > std::time::Duration::from_secs(3600) {
-        return Err(format!("the request timeout must be from 1s to 1h, got {text}"));
+    if timeout < std::time::Duration::from_secs(1) || timeout > std::time::Duration::from_secs(3600)
+    {
+        return Err(format!(
+            "the request timeout must be from 1s to 1h, got {text}"
+        ));
     }
     Ok(timeout)
 }

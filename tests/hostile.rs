@@ -12,8 +12,8 @@ use serde_json::{Value, json};
 use tower::ServiceExt;
 
 use evojump::api::{AppState, HttpOptions, Limits, app_with};
-use evojump::store::sqlite::SqliteStore;
 use evojump::store::Store;
+use evojump::store::sqlite::SqliteStore;
 use evojump::worker::{TrialEnd, Worker, WorkerConfig, WorkerStats};
 
 struct Api {
@@ -51,9 +51,7 @@ impl Api {
         for (name, value) in headers {
             request = request.header(*name, *value);
         }
-        let request = request
-            .body(Body::from(body.to_string()))
-            .expect("request");
+        let request = request.body(Body::from(body.to_string())).expect("request");
         let response = self
             .router
             .clone()
@@ -95,7 +93,10 @@ impl Api {
         let mut worker = Worker::new(self.store.clone(), config, Arc::new(WorkerStats::default()));
         let (_stop, stopped) = tokio::sync::watch::channel(false);
         while let Some(claim) = self.store.claim_trial(&owner, lease).await.expect("claim") {
-            let end = worker.run_claim(&claim, &stopped).await.expect("trial runs");
+            let end = worker
+                .run_claim(&claim, &stopped)
+                .await
+                .expect("trial runs");
             assert_eq!(end, TrialEnd::Completed);
         }
     }
@@ -138,7 +139,12 @@ async fn a_body_that_is_not_declared_json_is_415_and_writes_nothing() {
         }
     }
     let reply = api
-        .send(Method::POST, "/jobs/1/cancel", &[("content-type", "text/plain")], "x")
+        .send(
+            Method::POST,
+            "/jobs/1/cancel",
+            &[("content-type", "text/plain")],
+            "x",
+        )
         .await;
     refused(&reply, 415, "unsupported_media_type", &["application/json"]);
     assert_eq!(api.job_total().await, 0);
@@ -179,17 +185,37 @@ async fn cross_site_writes_are_403_and_the_servers_own_origin_may_write() {
     assert_eq!(api.job_total().await, 0);
     // Reads stay open to any page (CORS decides what the page may see).
     let reply = api
-        .send(Method::GET, "/jobs", &[host, ("sec-fetch-site", "cross-site")], "")
+        .send(
+            Method::GET,
+            "/jobs",
+            &[host, ("sec-fetch-site", "cross-site")],
+            "",
+        )
         .await;
     assert_eq!(reply.status, StatusCode::OK);
     // The server's own page, same-origin fetches, an allowed origin and non-browser clients.
     for headers in [
-        vec![json_type, host, ("origin", "http://localhost:8080"), ("sec-fetch-site", "same-origin")],
-        vec![json_type, host, ("origin", "https://lab.example"), ("sec-fetch-site", "cross-site")],
+        vec![
+            json_type,
+            host,
+            ("origin", "http://localhost:8080"),
+            ("sec-fetch-site", "same-origin"),
+        ],
+        vec![
+            json_type,
+            host,
+            ("origin", "https://lab.example"),
+            ("sec-fetch-site", "cross-site"),
+        ],
         vec![json_type, host],
     ] {
         let reply = api.send(Method::POST, "/jobs", &headers, &body).await;
-        assert_eq!(reply.status, StatusCode::CREATED, "{headers:?}: {}", reply.body);
+        assert_eq!(
+            reply.status,
+            StatusCode::CREATED,
+            "{headers:?}: {}",
+            reply.body
+        );
     }
     assert_eq!(api.job_total().await, 3);
 }
@@ -197,12 +223,21 @@ async fn cross_site_writes_are_403_and_the_servers_own_origin_may_write() {
 #[tokio::test]
 async fn on_loopback_a_foreign_host_is_403_and_on_a_public_bind_it_is_not_checked() {
     let api = Api::default().await;
-    for host in ["evil.example", "evil.example:8080", "localhost.evil.example", "10.1.2.3:8080"] {
-        let reply = api.send(Method::GET, "/healthz", &[("host", host)], "").await;
+    for host in [
+        "evil.example",
+        "evil.example:8080",
+        "localhost.evil.example",
+        "10.1.2.3:8080",
+    ] {
+        let reply = api
+            .send(Method::GET, "/healthz", &[("host", host)], "")
+            .await;
         refused(&reply, 403, "forbidden", &["loopback", host]);
     }
     for host in ["localhost:8080", "127.0.0.1:8080", "[::1]:8080"] {
-        let reply = api.send(Method::GET, "/healthz", &[("host", host)], "").await;
+        let reply = api
+            .send(Method::GET, "/healthz", &[("host", host)], "")
+            .await;
         assert_eq!(reply.status, StatusCode::OK, "{host}");
     }
     let public = Api::new(
@@ -214,7 +249,12 @@ async fn on_loopback_a_foreign_host_is_403_and_on_a_public_bind_it_is_not_checke
     )
     .await;
     let reply = public
-        .send(Method::GET, "/healthz", &[("host", "evojump.example:8080")], "")
+        .send(
+            Method::GET,
+            "/healthz",
+            &[("host", "evojump.example:8080")],
+            "",
+        )
         .await;
     assert_eq!(reply.status, StatusCode::OK);
 }
@@ -233,15 +273,28 @@ async fn job_size_limits_accept_their_bound_and_refuse_one_past_it_naming_limit_
     let reply = api.post_json("/jobs", &job(2, 5, 100)).await;
     assert_eq!(reply.status, StatusCode::CREATED, "{}", reply.body);
     let reply = api.post_json("/jobs", &job(2, 5, 101)).await;
-    refused(&reply, 422, "limit_exceeded", &["max_evaluations_per_job", "1000", "1010"]);
+    refused(
+        &reply,
+        422,
+        "limit_exceeded",
+        &["max_evaluations_per_job", "1000", "1010"],
+    );
     assert_eq!(reply.body["error"]["field"], "trials");
     // Recorded rows: 2 × 10 × 10 = 200 is the bound.
     let mut recorded = job(2, 10, 10);
     recorded["record_evaluations"] = json!(true);
-    assert_eq!(api.post_json("/jobs", &recorded).await.status, StatusCode::CREATED);
+    assert_eq!(
+        api.post_json("/jobs", &recorded).await.status,
+        StatusCode::CREATED
+    );
     recorded["ga"]["population"] = json!(11);
     let reply = api.post_json("/jobs", &recorded).await;
-    refused(&reply, 422, "limit_exceeded", &["max_recorded_evaluations", "200", "220"]);
+    refused(
+        &reply,
+        422,
+        "limit_exceeded",
+        &["max_recorded_evaluations", "200", "220"],
+    );
     assert_eq!(reply.body["error"]["field"], "record_evaluations");
     // Genes: crouch has 3 free genes; one more (x_f0) is past the bound.
     let mut genes = job(1, 2, 4);
@@ -271,7 +324,10 @@ async fn a_full_queue_answers_429_with_retry_after_until_a_job_ends() {
     };
     let api = Api::new(limits, HttpOptions::default()).await;
     for _ in 0..2 {
-        assert_eq!(api.post_json("/jobs", &job(1, 2, 4)).await.status, StatusCode::CREATED);
+        assert_eq!(
+            api.post_json("/jobs", &job(1, 2, 4)).await.status,
+            StatusCode::CREATED
+        );
     }
     let reply = api.post_json("/jobs", &job(1, 2, 4)).await;
     refused(&reply, 429, "too_many_jobs", &["max_active_jobs", "2"]);
@@ -284,7 +340,10 @@ async fn a_full_queue_answers_429_with_retry_after_until_a_job_ends() {
     assert_eq!(api.job_total().await, 2);
     // Once the jobs are done, there is room again.
     api.run_all().await;
-    assert_eq!(api.post_json("/jobs", &job(1, 2, 4)).await.status, StatusCode::CREATED);
+    assert_eq!(
+        api.post_json("/jobs", &job(1, 2, 4)).await.status,
+        StatusCode::CREATED
+    );
 }
 
 #[tokio::test]
@@ -302,16 +361,29 @@ async fn compare_ids_and_trajectory_samples_are_limited_at_their_bounds() {
     let reply = api.send(Method::GET, "/compare?jobs=1,2", &[], "").await;
     assert_eq!(reply.status, StatusCode::OK, "{}", reply.body);
     let reply = api.send(Method::GET, "/compare?jobs=1,2,3", &[], "").await;
-    refused(&reply, 422, "limit_exceeded", &["max_compare_jobs", "= 2", "3"]);
+    refused(
+        &reply,
+        422,
+        "limit_exceeded",
+        &["max_compare_jobs", "= 2", "3"],
+    );
     assert_eq!(reply.body["error"]["field"], "jobs");
     // 15 000 steps at stride 10 are at most 1502 samples: the bound; stride 9 is past it.
     let reply = api
         .send(Method::GET, "/jobs/1/best/trajectory?stride=10", &[], "")
         .await;
     assert_eq!(reply.status, StatusCode::OK, "{}", reply.body);
-    for uri in ["/jobs/1/best/trajectory?stride=9", "/jobs/1/trials/0/trajectory?stride=9"] {
+    for uri in [
+        "/jobs/1/best/trajectory?stride=9",
+        "/jobs/1/trials/0/trajectory?stride=9",
+    ] {
         let reply = api.send(Method::GET, uri, &[], "").await;
-        refused(&reply, 422, "limit_exceeded", &["max_trajectory_samples", "1502", "1668"]);
+        refused(
+            &reply,
+            422,
+            "limit_exceeded",
+            &["max_trajectory_samples", "1502", "1668"],
+        );
         assert_eq!(reply.body["error"]["field"], "stride");
     }
     let genome = json!({"genome": {"y_b0": 0.119, "i_h": [-7.5], "i_k": [12.0]}, "trajectory": true, "stride": 9});
@@ -340,7 +412,12 @@ async fn with_every_download_slot_taken_a_download_is_shed_with_503_and_retry_af
     assert_eq!(held.status(), StatusCode::OK);
     for uri in ["/jobs/1/generations.csv", "/compare?jobs=1"] {
         let reply = api.send(Method::GET, uri, &[], "").await;
-        refused(&reply, 503, "overloaded", &["max_concurrent_downloads", "1"]);
+        refused(
+            &reply,
+            503,
+            "overloaded",
+            &["max_concurrent_downloads", "1"],
+        );
         assert_eq!(reply.headers[header::RETRY_AFTER], "1");
     }
     // Reading it to the end frees the slot; the CSV has every row once.

@@ -48,28 +48,68 @@ fn bad_flag_values_exit_2_naming_the_flag() {
         (&["--lease", "soon"][..], "--lease", ""),
         (&["--workers", "100000"][..], "--workers", "0 to 1024"),
         (&["--threads", "0"][..], "--threads", "1 to 1024"),
-        (&["--cors-origin", "evil.example"][..], "--cors-origin", "scheme://host"),
-        (&["--cors-origin", "https://a.example/path"][..], "--cors-origin", "no path"),
-        (&["--cors-origin", "https://a.example:99999"][..], "--cors-origin", "origin"),
+        (
+            &["--cors-origin", "evil.example"][..],
+            "--cors-origin",
+            "scheme://host",
+        ),
+        (
+            &["--cors-origin", "https://a.example/path"][..],
+            "--cors-origin",
+            "no path",
+        ),
+        (
+            &["--cors-origin", "https://a.example:99999"][..],
+            "--cors-origin",
+            "origin",
+        ),
         (&["--request-timeout", "0s"][..], "--request-timeout", "1s"),
-        (&["--max-evaluations-per-job", "0"][..], "--max-evaluations-per-job", "0"),
+        (
+            &["--max-evaluations-per-job", "0"][..],
+            "--max-evaluations-per-job",
+            "0",
+        ),
         (&["--max-steps", "9"][..], "--max-steps", "9"),
-        (&["--max-concurrent-simulations", "0"][..], "--max-concurrent-simulations", "0"),
+        (
+            &["--max-concurrent-simulations", "0"][..],
+            "--max-concurrent-simulations",
+            "0",
+        ),
         (&["--token", "short"][..], "--token", "at least 16 bytes"),
-        (&["--token", "CHANGE-ME-CHANGE-ME-CHANGE-ME"][..], "--token", "placeholder"),
+        (
+            &["--token", "CHANGE-ME-CHANGE-ME-CHANGE-ME"][..],
+            "--token",
+            "placeholder",
+        ),
     ] {
         refused(&run(args, &[]), flag, why);
     }
     // The same rules hold for the environment.
-    refused(&run(&[], &[("EVOJUMP_TOKEN", "change-me")]), "--token", "placeholder");
+    refused(
+        &run(&[], &[("EVOJUMP_TOKEN", "change-me")]),
+        "--token",
+        "placeholder",
+    );
     refused(&run(&[], &[("EVOJUMP_LEASE", "0s")]), "--lease", "1s");
 }
 
 #[test]
 fn a_public_bind_without_a_token_is_refused_unless_anonymous_writes_are_allowed() {
-    refused(&run(&["--bind", "0.0.0.0:0"], &[]), "--bind", "EVOJUMP_TOKEN");
     refused(
-        &run(&["--bind", "127.0.0.1:0", "--database", "postgres://u:CHANGE-ME@db/evojump"], &[]),
+        &run(&["--bind", "0.0.0.0:0"], &[]),
+        "--bind",
+        "EVOJUMP_TOKEN",
+    );
+    refused(
+        &run(
+            &[
+                "--bind",
+                "127.0.0.1:0",
+                "--database",
+                "postgres://u:CHANGE-ME@db/evojump",
+            ],
+            &[],
+        ),
         "--database",
         "placeholder",
     );
@@ -84,7 +124,11 @@ fn a_public_bind_without_a_token_is_refused_unless_anonymous_writes_are_allowed(
             &[("EVOJUMP_TOKEN", "0123456789abcdef0123")][..],
             "bearer token",
         ),
-        (&["--bind", "127.0.0.1:0", "--cors-origin", "*"][..], &[][..], "loopback only"),
+        (
+            &["--bind", "127.0.0.1:0", "--cors-origin", "*"][..],
+            &[][..],
+            "loopback only",
+        ),
     ] {
         let dir = tempfile::tempdir().expect("temp dir");
         let mut child = serve(args, env, &dir)
@@ -100,7 +144,13 @@ fn a_public_bind_without_a_token_is_refused_unless_anonymous_writes_are_allowed(
         let _ = child.kill();
         let output = child.wait_with_output().expect("exits");
         let stderr = String::from_utf8_lossy(&output.stderr);
-        assert!(line.starts_with("evojump listening on http://"), "{args:?}: {line:?} {stderr}");
-        assert!(stderr.contains(log), "{args:?}: the log does not say {log:?}: {stderr}");
+        assert!(
+            line.starts_with("evojump listening on http://"),
+            "{args:?}: {line:?} {stderr}"
+        );
+        assert!(
+            stderr.contains(log),
+            "{args:?}: the log does not say {log:?}: {stderr}"
+        );
     }
 }

@@ -61,8 +61,7 @@ fn progress(job: &JobRow, totals: &TrialTotals) -> Progress {
     let evaluations_per_s = elapsed_s.map(|s| evaluations as f64 / s);
     let eta_s = match (job.status, elapsed_s) {
         (JobStatus::Queued | JobStatus::Running, Some(s)) if generations_done > 0 => Some(
-            generations_total.saturating_sub(generations_done) as f64 * s
-                / generations_done as f64,
+            generations_total.saturating_sub(generations_done) as f64 * s / generations_done as f64,
         ),
         _ => None,
     };
@@ -210,7 +209,10 @@ fn check_stride(state: &AppState, stride: u32) -> Result<u32, ApiError> {
             "max_trajectory_samples",
             u64::from(limit),
             u64::from(samples),
-            &format!("the most samples a trajectory at stride {stride} can have ({} steps / stride + 2)", params::STEPS),
+            &format!(
+                "the most samples a trajectory at stride {stride} can have ({} steps / stride + 2)",
+                params::STEPS
+            ),
         ));
     }
     Ok(stride)
@@ -236,9 +238,8 @@ fn to_json_bytes<T: serde::Serialize>(value: &T) -> Result<Bytes, ApiError> {
 /// The job-size limits of a valid spec: evaluations, recorded rows, genes and steps.
 fn check_job_limits(state: &AppState, spec: &JobSpec) -> Result<(), ApiError> {
     let limits = &state.limits;
-    let evaluations = u64::from(spec.trials)
-        * u64::from(spec.ga.generations)
-        * u64::from(spec.ga.population);
+    let evaluations =
+        u64::from(spec.trials) * u64::from(spec.ga.generations) * u64::from(spec.ga.population);
     if evaluations > limits.max_evaluations_per_job {
         return Err(too_large(
             "trials",
@@ -287,7 +288,10 @@ fn check_job_limits(state: &AppState, spec: &JobSpec) -> Result<(), ApiError> {
 /// Refuse a submission while `max_active_jobs` jobs are queued or running: 429.
 async fn check_active_jobs(state: &AppState) -> Result<(), ApiError> {
     let (_, queued) = state.store.list_jobs(Some(JobStatus::Queued), 1, 0).await?;
-    let (_, running) = state.store.list_jobs(Some(JobStatus::Running), 1, 0).await?;
+    let (_, running) = state
+        .store
+        .list_jobs(Some(JobStatus::Running), 1, 0)
+        .await?;
     let active = queued + running;
     let limit = state.limits.max_active_jobs;
     if active >= limit {
@@ -405,7 +409,11 @@ pub async fn get_job(
 ) -> Result<Json<JobView>, ApiError> {
     let job = job_row(&state, &id).await?;
     let totals = state.store.trial_totals(&[job.id]).await?;
-    let totals = totals.into_iter().next().map(|(_, t)| t).unwrap_or_default();
+    let totals = totals
+        .into_iter()
+        .next()
+        .map(|(_, t)| t)
+        .unwrap_or_default();
     Ok(Json(job_view(&state, &job, &totals)?))
 }
 
@@ -606,8 +614,14 @@ pub async fn generations_csv(
     .iter()
     .map(|s| s.to_string())
     .collect();
-    header.extend(spec.problem.free_names().iter().map(|g| format!("best_{g}")));
-    let first = csv_bytes(Some(&header), &[]).map_err(|e| ApiError::Internal(format!("writing CSV: {e}")))?;
+    header.extend(
+        spec.problem
+            .free_names()
+            .iter()
+            .map(|g| format!("best_{g}")),
+    );
+    let first = csv_bytes(Some(&header), &[])
+        .map_err(|e| ApiError::Internal(format!("writing CSV: {e}")))?;
     // The rows stream from the database a page at a time through a channel of two pages: a
     // slow client holds back the reads instead of filling memory.
     let (sender, receiver) = tokio::sync::mpsc::channel::<Result<Bytes, std::io::Error>>(2);
@@ -624,7 +638,9 @@ pub async fn generations_csv(
                 Ok(page) => page,
                 Err(error) => {
                     tracing::error!(job_id, %error, "reading generations for a CSV download");
-                    let _ = sender.send(Err(std::io::Error::other("storage failure"))).await;
+                    let _ = sender
+                        .send(Err(std::io::Error::other("storage failure")))
+                        .await;
                     return;
                 }
             };
@@ -754,7 +770,10 @@ pub async fn compare(
         }
     }
     if ids.is_empty() {
-        return Err(ApiError::invalid("jobs", "jobs must name at least 1 job id, got 0"));
+        return Err(ApiError::invalid(
+            "jobs",
+            "jobs must name at least 1 job id, got 0",
+        ));
     }
     let limit = state.limits.max_compare_jobs;
     if ids.len() > limit as usize {

@@ -114,6 +114,8 @@ where
     .await;
     match outcome {
         Ok(result) => result,
-        Err(error) => Err(ApiError::Internal(format!("a simulation task failed: {error}"))),
+        Err(error) => Err(ApiError::Internal(format!(
+            "a simulation task failed: {error}"
+        ))),
     }
 }

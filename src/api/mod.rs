@@ -88,9 +88,12 @@ type BestKey = (i64, u32, u32);
 /// Most cached best genomes before the cache starts over.
 const BEST_CACHE_LIMIT: usize = 10_000;
 
+/// Appends Prometheus text to a `/metrics` answer.
+type MetricsWriter = dyn Fn(&mut String) + Send + Sync;
+
 /// A writer of extra `/metrics` lines.
 #[derive(Clone, Default)]
-struct MetricsHook(Option<Arc<dyn Fn(&mut String) + Send + Sync>>);
+struct MetricsHook(Option<Arc<MetricsWriter>>);
 
 impl std::fmt::Debug for MetricsHook {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -152,7 +155,10 @@ impl AppState {
             submitted: Arc::new(Notify::new()),
             metrics: MetricsHook::default(),
             started: Instant::now(),
-            simulations: Slots::new(limits.max_concurrent_simulations, "max_concurrent_simulations"),
+            simulations: Slots::new(
+                limits.max_concurrent_simulations,
+                "max_concurrent_simulations",
+            ),
             downloads: Slots::new(limits.max_concurrent_downloads, "max_concurrent_downloads"),
             limits: Arc::new(limits),
             submit_lock: Arc::default(),
@@ -166,7 +172,10 @@ impl AppState {
 
     /// The same state with these limits.
     pub fn with_limits(mut self, limits: Limits) -> AppState {
-        self.simulations = Slots::new(limits.max_concurrent_simulations, "max_concurrent_simulations");
+        self.simulations = Slots::new(
+            limits.max_concurrent_simulations,
+            "max_concurrent_simulations",
+        );
         self.downloads = Slots::new(limits.max_concurrent_downloads, "max_concurrent_downloads");
         self.limits = Arc::new(limits);
         self
@@ -400,15 +409,21 @@ fn error_description(status: u16) -> &'static str {
     match status {
         400 => "The body is not JSON.",
         401 => "A write without the right bearer token (when the server has one).",
-        403 => "A cross-site write (Origin or Sec-Fetch-Site), or a Host that is not a loopback name on a loopback server.",
+        403 => {
+            "A cross-site write (Origin or Sec-Fetch-Site), or a Host that is not a loopback name on a loopback server."
+        }
         404 => "No such job, trial or result.",
         409 => "The job already ended.",
         413 => "The body is larger than 1 MiB.",
         415 => "The body is not Content-Type: application/json.",
-        422 => "Breaks a rule or a server limit; `error.field` names the field, the message the rule or the limit and its value.",
+        422 => {
+            "Breaks a rule or a server limit; `error.field` names the field, the message the rule or the limit and its value."
+        }
         429 => "max_active_jobs jobs are queued or running; retry after Retry-After seconds.",
         500 => "Internal error (the message has a request id; the cause is logged).",
-        503 => "Every slot for this kind of work is taken (max_concurrent_simulations or max_concurrent_downloads); retry after Retry-After seconds.",
+        503 => {
+            "Every slot for this kind of work is taken (max_concurrent_simulations or max_concurrent_downloads); retry after Retry-After seconds."
+        }
         _ => "Error.",
     }
 }
@@ -436,7 +451,11 @@ impl utoipa::Modify for ErrorResponses {
                         response = response.header(
                             "Retry-After",
                             HeaderBuilder::new()
-                                .schema(utoipa::openapi::ObjectBuilder::new().schema_type(Type::Integer).minimum(Some(1)))
+                                .schema(
+                                    utoipa::openapi::ObjectBuilder::new()
+                                        .schema_type(Type::Integer)
+                                        .minimum(Some(1)),
+                                )
                                 .description(Some("Seconds to wait before retrying."))
                                 .build(),
                         );

@@ -118,7 +118,10 @@ fn write_worker_metrics(stats: &WorkerStats, out: &mut String) {
             stats.leases_lost.load(Relaxed),
         ),
     ] {
-        let _ = writeln!(out, "# HELP {name} {help}\n# TYPE {name} counter\n{name} {value}");
+        let _ = writeln!(
+            out,
+            "# HELP {name} {help}\n# TYPE {name} counter\n{name} {value}"
+        );
     }
 }
 
@@ -171,7 +174,9 @@ pub async fn serve(args: &ServeArgs) -> anyhow::Result<()> {
     let writes = match (&state.token, loopback) {
         (Some(_), _) => "bearer token",
         (None, true) => "anonymous (loopback only)",
-        (None, false) => "ANONYMOUS: anyone who reaches this address can write (--allow-anonymous-writes)",
+        (None, false) => {
+            "ANONYMOUS: anyone who reaches this address can write (--allow-anonymous-writes)"
+        }
     };
     if args.cors_origins.iter().any(|o| o == "*") {
         tracing::warn!("--cors-origin '*': any web page may read and, with the token, write");

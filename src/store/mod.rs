@@ -309,7 +309,8 @@ pub struct TrialTotals {
 impl TrialTotals {
     /// The totals of trials already read.
     pub fn of(trials: &[TrialRow]) -> TrialTotals {
-        let count = |status: TrialStatus| trials.iter().filter(|t| t.status == status).count() as u32;
+        let count =
+            |status: TrialStatus| trials.iter().filter(|t| t.status == status).count() as u32;
         TrialTotals {
             done: count(TrialStatus::Done),
             running: count(TrialStatus::Running),
