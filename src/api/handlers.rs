@@ -595,9 +595,10 @@ pub async fn generations_csv(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
+    // Shed before any read: a refused download should cost next to nothing.
+    let permit = state.downloads.take()?;
     let job = job_row(&state, &id).await?;
     let spec = state.spec(&job)?;
-    let permit = state.downloads.take()?;
     let mut header: Vec<String> = [
         "trial",
         "generation",
