@@ -1,24 +1,19 @@
 //! The OpenAPI schema of the robot object (`model::RobotInput` on the wire): every field with
-//! its unit and bounds. The model's types stay free of HTTP; this module only describes them,
-//! and [`RobotSchemas`] points the `robot` properties of the job spec and the genome at it.
+//! its unit and bounds, for `wire.rs`'s job request and genome. The model's types stay free of
+//! HTTP; this module only describes them.
 
-#![allow(
-    dead_code,
-    reason = "wire descriptions: read by utoipa, never constructed"
-)]
 #![allow(
     clippy::approx_constant,
     reason = "utoipa's bounds take literals: π to the digits the document prints"
 )]
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
-use utoipa::openapi::{RefOr, Schema};
 
 /// The leg's constants (Table I and `docs/model.md`, "The robot"). Every field is optional:
 /// the missing ones are the prototype's (`evojump robot` prints them all). Unknown fields are
 /// refused. Angles in radians.
-#[derive(Deserialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 #[schema(as = Robot)]
 pub struct RobotWire {
@@ -66,7 +61,7 @@ pub struct RobotWire {
 
 /// A motor: `"EC40"`, `"EC32"`, or its numbers (any subset; the rest from the prototype's
 /// motor in that place).
-#[derive(Deserialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 #[serde(untagged)]
 #[schema(as = Motor)]
 pub enum MotorWire {
@@ -77,7 +72,7 @@ pub enum MotorWire {
 }
 
 /// A motor of Table I.
-#[derive(Deserialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 #[schema(as = MotorName)]
 pub enum MotorNameWire {
     /// Maxon EC 40: J 9.44e-6 kg·m², B 8.6e-6 kg·m²/s, η_f 0.75, η_b 0.375, K 0.043 N·m/A,
@@ -89,7 +84,7 @@ pub enum MotorNameWire {
 }
 
 /// A motor with its gearbox and amplifier, by its numbers.
-#[derive(Deserialize, ToSchema)]
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 #[schema(as = MotorFields)]
 pub struct MotorFieldsWire {
@@ -121,35 +116,4 @@ pub struct MotorFieldsWire {
     #[serde(rename = "I_max")]
     #[schema(exclusive_minimum = 0.0)]
     i_max: Option<f64>,
-}
-
-/// Adds the robot schemas and points the `robot` properties of the job spec and of a genome
-/// at them.
-pub struct RobotSchemas;
-
-impl utoipa::Modify for RobotSchemas {
-    fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
-        let components = openapi.components.get_or_insert_with(Default::default);
-        let mut schemas = Vec::new();
-        <RobotWire as ToSchema>::schemas(&mut schemas);
-        schemas.push((
-            <RobotWire as utoipa::ToSchema>::name().into_owned(),
-            <RobotWire as utoipa::PartialSchema>::schema(),
-        ));
-        for (name, schema) in schemas {
-            components.schemas.insert(name, schema);
-        }
-        let reference = || {
-            RefOr::Ref(utoipa::openapi::Ref::from_schema_name(
-                <RobotWire as utoipa::ToSchema>::name(),
-            ))
-        };
-        for owner in ["JobRequest", "Genome"] {
-            if let Some(RefOr::T(Schema::Object(object))) = components.schemas.get_mut(owner)
-                && object.properties.contains_key("robot")
-            {
-                object.properties.insert("robot".into(), reference());
-            }
-        }
-    }
 }

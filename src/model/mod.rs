@@ -4,6 +4,7 @@
 //! [`Leg`] through [`Leg::new`], which rejects anything that cannot be simulated with a
 //! [`GenomeError`] naming the field; [`Leg::simulate`] then always returns a [`Jump`].
 
+mod columns;
 mod genome;
 mod kernel;
 pub mod kinematics;
@@ -12,6 +13,7 @@ pub mod params;
 mod robot;
 mod sim;
 
+pub use columns::{TRAJECTORY_COLUMNS, trajectory_row};
 pub use genome::{Genome, GenomeError, Profile, Variant};
 pub use genome::{MAX_OSCILLATION_STEP, oscillation_step};
 pub use robot::{DT_RANGE, MAX_T_MAX, Motor, MotorFields, MotorInput, Robot, RobotInput};
