@@ -1,6 +1,6 @@
 //! Cost of one generation's write as a worker makes it: the checkpoint's serialisation and
 //! the fenced SQLite transaction (row, checkpoint, trial's best) through
-//! `write_generation_blocking`, on a real profile1 population halfway through a trial.
+//! the store's inline writer (`InlineWriter::write_generation`), on a real profile1 population halfway through a trial.
 //!
 //! Run: `cargo bench --bench store -- --warm-up-time 1 --measurement-time 3`.
 
@@ -65,7 +65,7 @@ fn generation_write(c: &mut Criterion) {
             .expect("claim")
             .expect("a trial")
     });
-    let handle = runtime.handle().clone();
+    let writer = store.inline_writer().expect("SQLite writes inline");
     let mut write = computed.write;
     let mut generation = 0;
     c.bench_function("generation_write/sqlite", |b| {
@@ -73,8 +73,8 @@ fn generation_write(c: &mut Criterion) {
             let started = Instant::now();
             for _ in 0..iterations {
                 write.record.generation = generation;
-                let outcome = store
-                    .write_generation_blocking(&handle, &claim, &write, lease)
+                let outcome = writer
+                    .write_generation(&claim, &write, lease)
                     .expect("write");
                 assert_eq!(outcome, evojump::store::WriteOutcome::Written);
                 generation += 1;

@@ -282,7 +282,7 @@
       if (!trialTable) {
         trialTable = EJ.sortableTable("trials", [
           { key: "trial", label: "trial", numeric: true, value: (r) => r.trial.trial, cell: (r) => h("a", { href: `#/jobs/${id}/trials/${r.trial.trial}`, "data-trial-link": String(r.trial.trial) }, `trial ${r.trial.trial}`) },
-          { key: "status", label: "status", value: (r) => r.trial.status, cell: (r) => EJ.badge(r.trial.status) },
+          { key: "status", label: "status", value: (r) => r.trial.status, cell: (r) => h("span", {}, EJ.badge(r.trial.status), r.trial.error ? h("div", { class: "muted small", "data-trial-error": String(r.trial.trial) }, r.trial.error) : null) },
           { key: "height", label: "best height (m)", numeric: true, value: (r) => (r.best ? r.best.height : null), cell: (r) => (r.best ? EJ.num(r.best.height, 4) : "—") },
           { key: "fitness", label: "best fitness", numeric: true, value: (r) => r.trial.best_fitness, cell: (r) => EJ.num(r.trial.best_fitness, 4) },
           { key: "found", label: "generation found", numeric: true, value: (r) => r.trial.best_generation, cell: (r) => (r.trial.best_generation === null ? "—" : String(r.trial.best_generation)) },
@@ -400,7 +400,8 @@
             ["generation found", t.best_generation === null ? "—" : String(t.best_generation)],
             ["generations", `${t.generations_done}/${job.generations}`],
             ["evaluations", EJ.int(t.evaluations)],
-            ["attempts", String(t.attempts)],
+            ["attempts", t.failures ? `${t.attempts} (${t.failures} ended in an error)` : String(t.attempts)],
+            ...(t.error ? [["error", t.error]] : []),
             ["started", EJ.time(t.started_at)],
             ["finished", EJ.time(t.finished_at)],
           ]));
@@ -438,7 +439,7 @@
           ready = true;
           context.ready();
         }
-        if (!EJ.isFinished(job.status) && !["done", "cancelled"].includes(t.status)) context.later(refresh, 2000, "poll");
+        if (!EJ.isFinished(job.status) && !["done", "cancelled", "failed"].includes(t.status)) context.later(refresh, 2000, "poll");
       } catch (error) {
         if (!context.active) return;
         if (!ready) {

@@ -43,6 +43,25 @@ pub struct DatabaseArgs {
     /// Threads for simulations (default: all cores).
     #[arg(long, env = "EVOJUMP_THREADS")]
     pub threads: Option<usize>,
+    /// Claims of one trial that may end in an error fatal for it (a panic, a spec or
+    /// checkpoint that cannot be used); the last makes the trial `failed`.
+    #[arg(long, env = "EVOJUMP_MAX_ATTEMPTS", default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..))]
+    pub max_attempts: u32,
+    /// How long the database may stay unreachable before a worker gives up and the
+    /// process exits non-zero (so a supervisor restarts it); e.g. 60s, 5m.
+    #[arg(long, env = "EVOJUMP_STORE_DEADLINE", default_value = "60s", value_parser = humantime::parse_duration)]
+    pub store_deadline: std::time::Duration,
+}
+
+impl DatabaseArgs {
+    /// The workers' failure policy these settings ask for.
+    pub fn failure_policy(&self) -> crate::worker::FailurePolicy {
+        crate::worker::FailurePolicy {
+            max_attempts: self.max_attempts,
+            store_deadline: self.store_deadline,
+            ..Default::default()
+        }
+    }
 }
 
 /// `evojump serve`.

@@ -6,7 +6,11 @@
 //! (coloured pixels on their canvases, SVG elements), that labels and numbers match the API,
 //! and that a hostile job name shows as text. Screenshots go to `target/screenshots/`.
 //!
-//! Without `/usr/bin/chromium` the test says so and passes (CI installs Debian's `chromium`).
+//! Without `/usr/bin/chromium` the test says "SKIPPED" (and `.ci/run`, which installs Debian's
+//! `chromium`, fails when it was skipped there).
+
+#[path = "support/skip.rs"]
+mod skip;
 
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
@@ -538,10 +542,10 @@ fn text_of(browser: &mut Browser, selector: &str) -> String {
 #[test]
 fn the_dashboard_renders_every_page_and_clicks_through_in_headless_chromium() {
     if !Path::new(CHROMIUM).exists() {
-        // Straight to stderr: the test harness captures eprintln! of passing tests.
-        let _ = writeln!(
-            std::io::stderr(),
-            "SKIPPED the dashboard browser test: {CHROMIUM} is missing (apt-get install chromium)"
+        skip::skipped(
+            "chromium",
+            "the dashboard browser test",
+            &format!("{CHROMIUM} is missing (apt-get install chromium)"),
         );
         return;
     }

@@ -3,6 +3,9 @@
 //! be the same bits as an uninterrupted run: every generation row exactly once, every best
 //! genome identical.
 
+#[path = "support/skip.rs"]
+mod skip;
+
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -46,7 +49,11 @@ fn sqlite() -> Database {
 
 fn postgres() -> Option<Database> {
     let Ok(admin) = std::env::var("EVOJUMP_TEST_POSTGRES") else {
-        eprintln!("EVOJUMP_TEST_POSTGRES is not set: skipping the PostgreSQL run of this test");
+        skip::skipped(
+            "postgres",
+            "the PostgreSQL run of this test",
+            "EVOJUMP_TEST_POSTGRES is not set (scripts/pg-test-server start)",
+        );
         return None;
     };
     let name = format!("evojump_{}_{}", std::process::id(), rand::random::<u32>());

@@ -6,9 +6,13 @@
 use std::sync::Arc;
 use std::time::Duration;
 
+#[path = "support/skip.rs"]
+mod skip;
+
 use evojump::ga::{GenerationRecord, Mode};
 use evojump::store::{
-    CancelOutcome, Claim, GenerationWrite, JobStatus, NewJob, Store, TrialStatus, WriteOutcome,
+    CancelOutcome, Claim, GenerationWrite, JobStatus, NewJob, Store, TrialFailure, TrialStatus,
+    WriteOutcome,
 };
 
 struct Backend {
@@ -47,7 +51,11 @@ async fn backends() -> Vec<Backend> {
                 _dir: tempfile::tempdir().expect("temp dir"),
             });
         }
-        Err(_) => eprintln!("EVOJUMP_TEST_POSTGRES is not set: PostgreSQL store tests skipped"),
+        Err(_) => skip::skipped(
+            "postgres",
+            "the PostgreSQL run of this store test",
+            "EVOJUMP_TEST_POSTGRES is not set (scripts/pg-test-server start)",
+        ),
     }
     backends
 }
@@ -80,32 +88,33 @@ fn record(generation: u32) -> GenerationRecord {
     }
 }
 
-/// Write one generation through one of the three paths, by generation modulo 3:
-/// `write_generation`; `write_generation_blocking` on a blocking thread (as workers do);
-/// `try_write_generation_blocking`, retried while the writer is busy (as workers do when
-/// another worker is writing). Every contract below holds for all three.
+/// Write one generation through one of the store's paths, by generation modulo 3:
+/// `write_generation`; where the store has an inline writer, its `write_generation` on a
+/// blocking thread (as workers do), and its `try_write_generation`, retried while the
+/// writer is busy (as workers do when another worker is writing). Every contract below
+/// holds for all of them.
 async fn write(store: &Arc<dyn Store>, claim: &Claim, generation: u32) -> WriteOutcome {
     let record = record(generation);
     let genome = record.best_genome.clone();
     let write = GenerationWrite {
         checkpoint_json: format!("{{\"generation\": {}}}", generation + 1),
+        checkpoint_format: 1,
         best: Some((record.best_fitness, genome, generation)),
         evaluations: None,
         record,
     };
     let lease = Duration::from_secs(30);
     let (store, claim) = (store.clone(), claim.clone());
-    let runtime = tokio::runtime::Handle::current();
-    let outcome = match generation % 3 {
-        0 => store.write_generation(&claim, &write, lease).await,
-        1 => tokio::task::spawn_blocking(move || {
-            store.write_generation_blocking(&runtime, &claim, &write, lease)
+    let outcome = match (generation % 3, store.inline_writer()) {
+        (0, _) | (_, None) => store.write_generation(&claim, &write, lease).await,
+        (1, Some(writer)) => tokio::task::spawn_blocking(move || {
+            writer.write_generation(&claim, &write, lease)
         })
         .await
         .expect("blocking write task"),
-        _ => tokio::task::spawn_blocking(move || {
+        (_, Some(writer)) => tokio::task::spawn_blocking(move || {
             loop {
-                match store.try_write_generation_blocking(&runtime, &claim, &write, lease) {
+                match writer.try_write_generation(&claim, &write, lease) {
                     Ok(None) => std::thread::sleep(Duration::from_millis(1)),
                     Ok(Some(outcome)) => break Ok(outcome),
                     Err(error) => break Err(error),
@@ -191,14 +200,14 @@ async fn claims_are_exclusive_and_fenced_and_generations_are_written_once_in_ord
             "{}: a generation row does not round-trip",
             backend.name
         );
-        let (generation, state) = store
+        let checkpoint = store
             .checkpoint(created.id, a.trial)
             .await
             .unwrap()
             .unwrap();
         assert_eq!(
-            (generation, state.as_str()),
-            (2, "{\"generation\": 2}"),
+            (checkpoint.generation, checkpoint.format, checkpoint.state.as_str()),
+            (2, 1, "{\"generation\": 2}"),
             "{}",
             backend.name
         );
@@ -276,25 +285,22 @@ async fn an_expired_lease_is_taken_over_and_the_old_owner_is_fenced_out() {
     for backend in backends().await {
         let store = &backend.store;
         let created = store.create_job(&job(1)).await.expect("create");
+        // Leases long enough to hold however loaded the machine is, and one that has
+        // already run out: no test here depends on how fast it runs.
         let old = store
-            .claim_trial("old", Duration::from_millis(50))
+            .claim_trial("old", LONG)
             .await
             .unwrap()
             .expect("a trial");
         assert_eq!(write(store, &old, 0).await, WriteOutcome::Written);
-        // write_generation extended the lease to 30 s: let a short heartbeat set it back.
-        assert!(
-            store
-                .heartbeat(&old, Duration::from_millis(50))
-                .await
-                .unwrap()
-        );
         assert!(
             store.claim_trial("new", LONG).await.unwrap().is_none(),
             "{}: stolen early",
             backend.name
         );
-        tokio::time::sleep(Duration::from_millis(150)).await;
+        // A heartbeat of a zero lease sets the expiry to now; a few ms later it is past.
+        assert!(store.heartbeat(&old, Duration::ZERO).await.unwrap());
+        tokio::time::sleep(Duration::from_millis(5)).await;
         let new = store
             .claim_trial("new", LONG)
             .await
@@ -389,6 +395,122 @@ async fn cancelling_stops_writes_and_releasing_makes_a_trial_claimable_again() {
     }
 }
 
+/// A fatal end of a claim is counted on the trial; the last allowed one fails it, and
+/// the job ends `failed` (naming the trial and its reason) only once no trial is pending
+/// or running, keeping its completed trials; a deferred trial is not claimable for its
+/// delay.
+#[tokio::test]
+async fn failed_trials_are_counted_and_end_their_job_only_when_no_trial_can_succeed() {
+    for backend in backends().await {
+        let (store, name) = (&backend.store, backend.name);
+        let created = store.create_job(&job(2)).await.expect("create");
+        let first = store.claim_trial("w", LONG).await.unwrap().expect("trial 0");
+        assert_eq!(
+            store.fail_trial(&first, "boom", 2).await.unwrap(),
+            TrialFailure::Retry(1),
+            "{name}"
+        );
+        // A stale claim records nothing.
+        assert_eq!(
+            store.fail_trial(&first, "stale", 2).await.unwrap(),
+            TrialFailure::LeaseLost,
+            "{name}"
+        );
+        let again = store.claim_trial("w", LONG).await.unwrap().expect("trial 0 again");
+        assert_eq!((again.trial, again.attempt), (0, 2), "{name}");
+        assert_eq!(
+            store.fail_trial(&again, "boom twice", 2).await.unwrap(),
+            TrialFailure::Failed,
+            "{name}"
+        );
+        let job_row = store.job(created.id).await.unwrap().unwrap();
+        assert_eq!(job_row.status, JobStatus::Running, "{name}: trial 1 can still succeed");
+        let second = store.claim_trial("w", LONG).await.unwrap().expect("trial 1");
+        assert_eq!(second.trial, 1, "{name}: a failed trial is not claimed");
+        for generation in 0..3 {
+            assert_eq!(write(store, &second, generation).await, WriteOutcome::Written);
+        }
+        assert_eq!(store.complete_trial(&second).await.unwrap(), WriteOutcome::Written);
+        let job_row = store.job(created.id).await.unwrap().unwrap();
+        assert_eq!(job_row.status, JobStatus::Failed, "{name}");
+        let error = job_row.error.unwrap_or_default();
+        assert!(
+            error.contains("trial 0 failed: boom twice") && error.contains("1 of 2"),
+            "{name}: {error}"
+        );
+        let trials = store.trials(created.id).await.unwrap();
+        assert_eq!(
+            (trials[0].status, trials[0].failures, trials[0].error.as_deref()),
+            (TrialStatus::Failed, 2, Some("boom twice")),
+            "{name}"
+        );
+        assert_eq!((trials[1].status, trials[1].generations_done), (TrialStatus::Done, 3));
+        assert_eq!(store.generations(created.id, Some(1), None).await.unwrap().len(), 3);
+
+        // Deferred: handed back, but not claimable until the delay is over.
+        let other = store.create_job(&job(1)).await.expect("create");
+        let claim = store.claim_trial("w", LONG).await.unwrap().expect("a trial");
+        assert_eq!(claim.job_id, other.id);
+        store.defer_trial(&claim, LONG).await.unwrap();
+        assert!(store.claim_trial("w", LONG).await.unwrap().is_none(), "{name}");
+        let trial = &store.trials(other.id).await.unwrap()[0];
+        assert_eq!((trial.status, trial.lease_owner.as_deref()), (TrialStatus::Running, None));
+        store.defer_trial(&claim, Duration::ZERO).await.unwrap();
+        tokio::time::sleep(Duration::from_millis(5)).await;
+        let again = store.claim_trial("w", LONG).await.unwrap().expect("claimable again");
+        assert_eq!((again.trial, again.attempt), (0, 2), "{name}");
+    }
+}
+
+/// Cancels race trials that complete, claims and generation writes, on every backend:
+/// no deadlock (PostgreSQL would abort one side with 40P01), no error at all, and each job
+/// ends consistent — cancelled with no trial running, or done with every trial done.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn cancels_racing_completing_trials_never_deadlock_or_fail() {
+    for backend in backends().await {
+        let (store, name) = (&backend.store, backend.name);
+        for round in 0..10 {
+            let trials = 6;
+            let created = store.create_job(&job(trials)).await.expect("create");
+            let mut claims = Vec::new();
+            for _ in 0..trials - 1 {
+                let claim = store.claim_trial("w", LONG).await.unwrap().expect("a trial");
+                for generation in 0..3 {
+                    write(store, &claim, generation).await;
+                }
+                claims.push(claim);
+            }
+            // The last trial stays pending: a claim races the cancel too.
+            let mut tasks = tokio::task::JoinSet::new();
+            for claim in claims {
+                let store = store.clone();
+                tasks.spawn(async move { store.complete_trial(&claim).await.map(|_| ()) });
+            }
+            let cancel = store.clone();
+            let id = created.id;
+            tasks.spawn(async move { cancel.cancel_job(id).await.map(|_| ()) });
+            let claimer = store.clone();
+            tasks.spawn(async move { claimer.claim_trial("late", LONG).await.map(|_| ()) });
+            while let Some(result) = tasks.join_next().await {
+                result
+                    .expect("task")
+                    .unwrap_or_else(|e| panic!("{name}, round {round}: {e}"));
+            }
+            let job_row = store.job(created.id).await.unwrap().unwrap();
+            let trials = store.trials(created.id).await.unwrap();
+            match job_row.status {
+                JobStatus::Cancelled => assert!(
+                    trials
+                        .iter()
+                        .all(|t| matches!(t.status, TrialStatus::Done | TrialStatus::Cancelled)),
+                    "{name}: {trials:?}"
+                ),
+                other => panic!("{name}, round {round}: the cancel must win or the job stay open, got {other:?}"),
+            }
+        }
+    }
+}
+
 #[tokio::test]
 async fn recorded_evaluations_are_written_with_their_generation_or_not_at_all() {
     let dir = tempfile::tempdir().expect("temp dir");
@@ -414,6 +536,7 @@ async fn recorded_evaluations_are_written_with_their_generation_or_not_at_all() 
             let write = GenerationWrite {
                 record,
                 checkpoint_json: "{}".into(),
+                checkpoint_format: 1,
                 best: None,
                 evaluations: Some(evaluated),
             };

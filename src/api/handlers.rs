@@ -66,6 +66,7 @@ fn progress(job: &JobRow, trials: &[TrialRow]) -> Progress {
         trials_running: count(TrialStatus::Running),
         trials_pending: count(TrialStatus::Pending),
         trials_cancelled: count(TrialStatus::Cancelled),
+        trials_failed: count(TrialStatus::Failed),
         generations_done,
         generations_total,
         fraction: generations_done as f64 / generations_total.max(1) as f64,
@@ -651,8 +652,11 @@ pub async fn simulate(
 #[utoipa::path(get, path = "/healthz", responses((status = 200, body = Health), (status = 500, body = super::error::ErrorBody)))]
 pub async fn healthz(State(state): State<AppState>) -> Result<Json<Health>, ApiError> {
     state.store.ping().await?;
+    // Degraded while this process's workers retry a store failure (a full disk, say).
+    let reason = state.worker_stats.degraded();
     Ok(Json(Health {
-        status: "ok".into(),
+        status: if reason.is_some() { "degraded" } else { "ok" }.into(),
+        reason,
         version: env!("CARGO_PKG_VERSION").into(),
     }))
 }
@@ -679,12 +683,7 @@ pub async fn metrics(State(state): State<AppState>) -> Result<Response, ApiError
         out,
         "# HELP evojump_trials Trials by status.\n# TYPE evojump_trials gauge"
     );
-    for status in [
-        TrialStatus::Pending,
-        TrialStatus::Running,
-        TrialStatus::Done,
-        TrialStatus::Cancelled,
-    ] {
+    for status in TrialStatus::ALL {
         let n = stats
             .trials
             .iter()
@@ -722,6 +721,38 @@ pub async fn metrics(State(state): State<AppState>) -> Result<Response, ApiError
         out,
         "# HELP evojump_worker_leases_lost_total Leases this process's workers lost.\n# TYPE evojump_worker_leases_lost_total counter\nevojump_worker_leases_lost_total {}",
         w.leases_lost.load(Relaxed)
+    );
+    for (fault, counter) in [
+        ("busy", &w.store_retries_busy),
+        ("full", &w.store_retries_full),
+        ("unreachable", &w.store_retries_unreachable),
+    ] {
+        if fault == "busy" {
+            let _ = writeln!(
+                out,
+                "# HELP evojump_worker_store_retries_total Store operations this process's workers retried after a transient failure, by kind.\n# TYPE evojump_worker_store_retries_total counter"
+            );
+        }
+        let _ = writeln!(
+            out,
+            "evojump_worker_store_retries_total{{fault=\"{fault}\"}} {}",
+            counter.load(Relaxed)
+        );
+    }
+    let _ = writeln!(
+        out,
+        "# HELP evojump_worker_trial_failures_total Claims that ended in an error fatal for the trial.\n# TYPE evojump_worker_trial_failures_total counter\nevojump_worker_trial_failures_total {}",
+        w.trial_failures.load(Relaxed)
+    );
+    let _ = writeln!(
+        out,
+        "# HELP evojump_worker_trials_failed_total Trials this process's workers marked failed.\n# TYPE evojump_worker_trials_failed_total counter\nevojump_worker_trials_failed_total {}",
+        w.trials_failed.load(Relaxed)
+    );
+    let _ = writeln!(
+        out,
+        "# HELP evojump_worker_checkpoints_recomputed_total Trials recomputed from their seed because the checkpoint was missing or unusable.\n# TYPE evojump_worker_checkpoints_recomputed_total counter\nevojump_worker_checkpoints_recomputed_total {}",
+        w.checkpoints_recomputed.load(Relaxed)
     );
     let _ = writeln!(
         out,

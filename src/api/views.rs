@@ -25,6 +25,8 @@ pub struct Progress {
     pub trials_pending: u32,
     /// Trials cancelled.
     pub trials_cancelled: u32,
+    /// Trials failed (too many claims ended in an error fatal for them).
+    pub trials_failed: u32,
     /// Generation rows written, over all trials.
     pub generations_done: u64,
     /// trials × generations.
@@ -161,6 +163,11 @@ pub struct TrialView {
     pub started_at: Option<String>,
     /// Completion.
     pub finished_at: Option<String>,
+    /// Claims that ended in an error fatal for the trial (a panic, a spec or checkpoint
+    /// that could not be used); `--max-attempts` of them make it `failed`.
+    pub failures: u32,
+    /// The last such error: why the trial failed, once `failed`.
+    pub error: Option<String>,
 }
 
 impl From<&TrialRow> for TrialView {
@@ -176,6 +183,8 @@ impl From<&TrialRow> for TrialView {
             lease_owner: row.lease_owner.clone(),
             started_at: row.started_at.map(timestamp),
             finished_at: row.finished_at.map(timestamp),
+            failures: row.failures,
+            error: row.error.clone(),
         }
     }
 }
@@ -375,8 +384,12 @@ pub struct CompareView {
 /// `GET /healthz`.
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct Health {
-    /// `ok`.
+    /// `ok`, or `degraded` while this process's workers retry a store failure (a full
+    /// disk, an unreachable database): then `reason` says which.
     pub status: String,
+    /// Why the status is `degraded`; absent when `ok`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
     /// Crate version.
     pub version: String,
 }

@@ -47,16 +47,44 @@ async fn shutdown_signal() {
     info!("shutdown requested: no new claims; finishing the generations in flight");
 }
 
-async fn join_workers(
+/// Watch the workers: the first that stops with an error (its store stayed unreachable
+/// past the deadline) stops the others and `failed` is notified; the returned task ends
+/// with that error once every worker has stopped, so the process exits non-zero.
+fn supervise(
     handles: Vec<tokio::task::JoinHandle<Result<(), worker::WorkerError>>>,
-) -> anyhow::Result<()> {
+    stop: Arc<watch::Sender<bool>>,
+    failed: Arc<Notify>,
+) -> tokio::task::JoinHandle<anyhow::Result<()>> {
+    let (ended, mut endings) = tokio::sync::mpsc::unbounded_channel();
+    let count = handles.len();
     for handle in handles {
-        handle
-            .await
-            .context("a worker task panicked")?
-            .context("a worker stopped with an error")?;
+        let ended = ended.clone();
+        tokio::spawn(async move {
+            let _ = ended.send(handle.await);
+        });
     }
-    Ok(())
+    tokio::spawn(async move {
+        let mut first_error = None;
+        for _ in 0..count {
+            let Some(ending) = endings.recv().await else {
+                break;
+            };
+            let error = match ending {
+                Ok(Ok(())) => continue,
+                Ok(Err(error)) => anyhow::Error::new(error).context("a worker stopped with an error"),
+                Err(error) => anyhow::Error::new(error).context("a worker task panicked"),
+            };
+            tracing::error!("{error:#}; stopping every worker");
+            let _ = stop.send(true);
+            failed.notify_one();
+            first_error.get_or_insert(error);
+        }
+        first_error.map_or(Ok(()), Err)
+    })
+}
+
+async fn join_workers(supervisor: tokio::task::JoinHandle<anyhow::Result<()>>) -> anyhow::Result<()> {
+    supervisor.await.context("the worker supervisor panicked")?
 }
 
 /// `evojump serve`: the API and dashboard plus in-process workers.
@@ -70,14 +98,18 @@ pub async fn serve(args: &ServeArgs) -> anyhow::Result<()> {
         .workers
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let (stop, stopped) = watch::channel(false);
+    let stop = Arc::new(stop);
     let handles = worker::spawn_pool(
         store,
         workers,
         args.db.lease,
+        args.db.failure_policy(),
         stopped,
         state.wake.clone(),
         state.worker_stats.clone(),
     );
+    let failed = Arc::new(Notify::new());
+    let supervisor = supervise(handles, stop.clone(), failed.clone());
     let listener = tokio::net::TcpListener::bind(&args.bind)
         .await
         .with_context(|| format!("binding {}", args.bind))?;
@@ -98,12 +130,15 @@ pub async fn serve(args: &ServeArgs) -> anyhow::Result<()> {
     });
     axum::serve(listener, api::app_with(state, &options))
         .with_graceful_shutdown(async move {
-            shutdown_signal().await;
+            tokio::select! {
+                _ = shutdown_signal() => {}
+                _ = failed.notified() => {}
+            }
             let _ = stop.send(true);
         })
         .await
         .context("serving HTTP")?;
-    join_workers(handles).await?;
+    join_workers(supervisor).await?;
     info!("stopped");
     Ok(())
 }
@@ -115,19 +150,22 @@ pub async fn worker(args: &WorkerArgs) -> anyhow::Result<()> {
         .await
         .with_context(|| format!("opening {}", args.db.database))?;
     let (stop, stopped) = watch::channel(false);
+    let stop = Arc::new(stop);
     let handles = worker::spawn_pool(
         store,
         args.workers.max(1),
         args.db.lease,
+        args.db.failure_policy(),
         stopped,
         Arc::new(Notify::new()),
         Arc::new(WorkerStats::default()),
     );
+    let supervisor = supervise(handles, stop.clone(), Arc::new(Notify::new()));
     tokio::spawn(async move {
         shutdown_signal().await;
         let _ = stop.send(true);
     });
-    join_workers(handles).await?;
+    join_workers(supervisor).await?;
     info!("stopped");
     Ok(())
 }

@@ -12,6 +12,7 @@
 //!   generation can only be written right after the previous one, so no row is ever written
 //!   twice or skipped.
 
+pub mod faults;
 pub mod postgres;
 pub mod sqlite;
 
@@ -45,6 +46,116 @@ pub enum StoreError {
     Url(String),
 }
 
+/// What kind of failure a [`StoreError`] is, for the worker's failure policy
+/// (ARCHITECTURE.md, "Failure policy").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Fault {
+    /// Contention: a lock, a busy file, a serialisation failure or deadlock the database
+    /// broke. Transient: retry the same operation.
+    Busy,
+    /// No space (a full disk, a database at its size limit, out of memory on the server).
+    /// Transient: retry until space returns.
+    Full,
+    /// The database cannot be reached or used (connection refused or lost, pool timed
+    /// out, server shutting down, the file gone, moved, unreadable or read-only).
+    /// Transient, up to the worker's store deadline.
+    Unreachable,
+    /// Anything else (a constraint, corrupt stored data, a bug): retrying the same thing
+    /// will not help.
+    Other,
+}
+
+impl Fault {
+    /// The name used in logs, metrics and `/healthz`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Fault::Busy => "busy",
+            Fault::Full => "full",
+            Fault::Unreachable => "unreachable",
+            Fault::Other => "other",
+        }
+    }
+
+    /// Whether retrying the same operation can succeed.
+    pub fn is_transient(self) -> bool {
+        self != Fault::Other
+    }
+}
+
+impl StoreError {
+    /// Classify this error (see [`Fault`]).
+    pub fn fault(&self) -> Fault {
+        match self {
+            StoreError::Database(error) => sqlx_fault(error),
+            StoreError::Sqlite(error) => rusqlite_fault(error),
+            StoreError::Migration(_)
+            | StoreError::Task(_)
+            | StoreError::Corrupt(_)
+            | StoreError::Url(_) => Fault::Other,
+        }
+    }
+}
+
+fn sqlx_fault(error: &sqlx::Error) -> Fault {
+    match error {
+        sqlx::Error::Io(_)
+        | sqlx::Error::Tls(_)
+        | sqlx::Error::Protocol(_)
+        | sqlx::Error::PoolTimedOut
+        | sqlx::Error::PoolClosed
+        | sqlx::Error::WorkerCrashed => Fault::Unreachable,
+        sqlx::Error::Database(error) => {
+            let code = error.code().map(|c| c.into_owned()).unwrap_or_default();
+            match code.parse::<i32>() {
+                // SQLite: the extended result code; its low byte is the primary code.
+                Ok(extended) => sqlite_code_fault(extended & 0xff),
+                // PostgreSQL: the SQLSTATE.
+                Err(_) => sqlstate_fault(&code),
+            }
+        }
+        _ => Fault::Other,
+    }
+}
+
+/// SQLite primary result codes (sqlite3.h).
+fn sqlite_code_fault(primary: i32) -> Fault {
+    match primary {
+        5 | 6 => Fault::Busy,                     // SQLITE_BUSY, SQLITE_LOCKED
+        7 | 13 => Fault::Full,                    // SQLITE_NOMEM, SQLITE_FULL
+        8 | 10 | 11 | 14 | 26 => Fault::Unreachable, // READONLY, IOERR, CORRUPT, CANTOPEN, NOTADB
+        _ => Fault::Other,
+    }
+}
+
+/// PostgreSQL SQLSTATE classes (Appendix A of its manual).
+fn sqlstate_fault(code: &str) -> Fault {
+    match code {
+        "40001" | "40P01" | "55P03" | "53300" => Fault::Busy, // serialisation, deadlock, lock, connections
+        "53100" | "53200" => Fault::Full,                    // disk full, out of memory
+        "25006" | "57P01" | "57P02" | "57P03" => Fault::Unreachable, // read-only, shutting down
+        _ if code.starts_with("08") => Fault::Unreachable,  // connection exceptions
+        _ => Fault::Other,
+    }
+}
+
+pub(crate) fn rusqlite_fault(error: &rusqlite::Error) -> Fault {
+    use rusqlite::ErrorCode;
+    match error {
+        rusqlite::Error::SqliteFailure(failure, _) => match failure.code {
+            ErrorCode::DatabaseBusy | ErrorCode::DatabaseLocked => Fault::Busy,
+            ErrorCode::DiskFull | ErrorCode::OutOfMemory => Fault::Full,
+            ErrorCode::ReadOnly
+            | ErrorCode::SystemIoFailure
+            | ErrorCode::DatabaseCorrupt
+            | ErrorCode::CannotOpen
+            | ErrorCode::NotADatabase
+            | ErrorCode::PermissionDenied => Fault::Unreachable,
+            _ => Fault::Other,
+        },
+        _ => Fault::Other,
+    }
+}
+
 /// Lifecycle of a job.
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, serde::Deserialize, utoipa::ToSchema,
@@ -59,7 +170,8 @@ pub enum JobStatus {
     Done,
     /// Cancelled by a user.
     Cancelled,
-    /// A worker could not run it (e.g. its spec no longer validates).
+    /// No trial can still succeed: every trial ended, and at least one of them `failed`
+    /// (its reason is in `error`; the completed trials stay queryable).
     Failed,
 }
 
@@ -113,9 +225,21 @@ pub enum TrialStatus {
     Done,
     /// Its job was cancelled.
     Cancelled,
+    /// Too many claims ended in an error fatal for the trial (`--max-attempts`); the last
+    /// reason is kept.
+    Failed,
 }
 
 impl TrialStatus {
+    /// Every status.
+    pub const ALL: [TrialStatus; 5] = [
+        TrialStatus::Pending,
+        TrialStatus::Running,
+        TrialStatus::Done,
+        TrialStatus::Cancelled,
+        TrialStatus::Failed,
+    ];
+
     /// The stored name.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -123,19 +247,13 @@ impl TrialStatus {
             TrialStatus::Running => "running",
             TrialStatus::Done => "done",
             TrialStatus::Cancelled => "cancelled",
+            TrialStatus::Failed => "failed",
         }
     }
 
     /// Parse a stored name.
     pub fn parse(text: &str) -> Option<TrialStatus> {
-        [
-            TrialStatus::Pending,
-            TrialStatus::Running,
-            TrialStatus::Done,
-            TrialStatus::Cancelled,
-        ]
-        .into_iter()
-        .find(|s| s.as_str() == text)
+        TrialStatus::ALL.into_iter().find(|s| s.as_str() == text)
     }
 }
 
@@ -218,6 +336,21 @@ pub struct TrialRow {
     pub started_at: Option<i64>,
     /// Unix ms of completion.
     pub finished_at: Option<i64>,
+    /// Claims that ended in an error fatal for the trial.
+    pub failures: u32,
+    /// The last such error (why the trial failed, once `failed`).
+    pub error: Option<String>,
+}
+
+/// A trial's latest checkpoint, as stored.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct StoredCheckpoint {
+    /// Generations done when it was written (the next generation to compute).
+    pub generation: u32,
+    /// The format its writer declared ([`GenerationWrite::checkpoint_format`]).
+    pub format: u32,
+    /// The GA state, as JSON (opaque to the store).
+    pub state: String,
 }
 
 /// A stored generation row.
@@ -251,6 +384,9 @@ pub struct GenerationWrite {
     pub record: GenerationRecord,
     /// The GA state after the generation, as JSON.
     pub checkpoint_json: String,
+    /// The format of `checkpoint_json` (the writer's version of it; stored beside it so a
+    /// reader can tell a checkpoint newer than it understands).
+    pub checkpoint_format: u32,
     /// The trial's best so far: (fitness, genome, generation).
     pub best: Option<(f64, Vec<f64>, u32)>,
     /// Every evaluated individual (genome, fitness), when the job records them.
@@ -274,6 +410,18 @@ pub enum WriteOutcome {
     LeaseLost,
     /// The job was cancelled: nothing was written.
     Cancelled,
+}
+
+/// What recording a fatal end of a claim did ([`Store::fail_trial`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrialFailure {
+    /// Counted; the trial is pending again (this many fatal ends so far).
+    Retry(u32),
+    /// Counted, and that was the last allowed: the trial is `failed` (and its job too when
+    /// no trial of it can still succeed).
+    Failed,
+    /// The lease was gone or the job finished: nothing was recorded.
+    LeaseLost,
 }
 
 /// What cancelling a job did.
@@ -335,12 +483,12 @@ pub trait Store: Send + Sync + std::fmt::Debug {
     async fn claim_trial(&self, owner: &str, lease: Duration) -> Result<Option<Claim>, StoreError>;
     /// Extend a lease; false when it was lost.
     async fn heartbeat(&self, claim: &Claim, lease: Duration) -> Result<bool, StoreError>;
-    /// The latest checkpoint of a trial: (generations done, state JSON).
+    /// The latest checkpoint of a trial.
     async fn checkpoint(
         &self,
         job_id: i64,
         trial: u32,
-    ) -> Result<Option<(u32, String)>, StoreError>;
+    ) -> Result<Option<StoredCheckpoint>, StoreError>;
     /// Write one generation (row, checkpoint, best, evaluations), fenced.
     async fn write_generation(
         &self,
@@ -348,46 +496,55 @@ pub trait Store: Send + Sync + std::fmt::Debug {
         write: &GenerationWrite,
         lease: Duration,
     ) -> Result<WriteOutcome, StoreError>;
-    /// Whether a worker should write each generation from its simulation thread, before it
-    /// computes the next (an embedded database, where a write is a little CPU work on this
-    /// host and handing it to another thread costs more than it saves), or queue it for a
-    /// writer task and compute on meanwhile (the default: a database server, where a write
-    /// is mostly waiting for round trips).
-    fn writes_inline(&self) -> bool {
-        false
+    /// The store's synchronous write path, when it has one worth using from a worker's
+    /// simulation thread (an embedded database, where a write is a little CPU work on this
+    /// host and handing it to another thread costs more than it saves). None (the default):
+    /// a database server, where a write is mostly waiting for round trips, and a worker
+    /// pipelines [`Store::write_generation`] instead.
+    fn inline_writer(&self) -> Option<std::sync::Arc<dyn InlineWriter>> {
+        None
     }
-    /// The same write from a blocking thread (a worker's simulation thread), waiting for
-    /// it; never call it from async code. The default runs [`Store::write_generation`] on
-    /// `runtime`; SQLite writes on the calling thread itself, with no hand-off to another
-    /// thread.
-    fn write_generation_blocking(
-        &self,
-        runtime: &tokio::runtime::Handle,
-        claim: &Claim,
-        write: &GenerationWrite,
-        lease: Duration,
-    ) -> Result<WriteOutcome, StoreError> {
-        runtime.block_on(self.write_generation(claim, write, lease))
-    }
-    /// [`Store::write_generation_blocking`] unless the store's writer is busy with another
-    /// write: then `None`, nothing is written, and the caller may compute on and try again.
-    /// The default always waits.
-    fn try_write_generation_blocking(
-        &self,
-        runtime: &tokio::runtime::Handle,
-        claim: &Claim,
-        write: &GenerationWrite,
-        lease: Duration,
-    ) -> Result<Option<WriteOutcome>, StoreError> {
-        self.write_generation_blocking(runtime, claim, write, lease)
-            .map(Some)
-    }
-    /// Mark a fully written trial done, and its job done when it was the last; fenced.
+    /// Mark a fully written trial done; fenced. When no trial of the job is pending or
+    /// running any more, the job ends: `done`, or `failed` if a trial failed.
     async fn complete_trial(&self, claim: &Claim) -> Result<WriteOutcome, StoreError>;
     /// Give a lease back (the trial becomes pending, its checkpoint stays); fenced.
     async fn release_trial(&self, claim: &Claim) -> Result<(), StoreError>;
+    /// Give a lease back but keep the trial from being claimed for `delay` (it stays
+    /// `running` with no owner and a lease that expires then); fenced. For a trial this
+    /// binary must leave alone (a checkpoint from a newer binary).
+    async fn defer_trial(&self, claim: &Claim, delay: Duration) -> Result<(), StoreError>;
+    /// Record that this claim ended in an error fatal for the trial: count it and keep
+    /// `reason`; the trial becomes pending again, or `failed` once it has `max_failures`
+    /// such ends, and then its job ends as [`Store::complete_trial`] says. Fenced.
+    async fn fail_trial(
+        &self,
+        claim: &Claim,
+        reason: &str,
+        max_failures: u32,
+    ) -> Result<TrialFailure, StoreError>;
     /// Counts for metrics.
     async fn stats(&self) -> Result<StoreStats, StoreError>;
+}
+
+/// A store's synchronous generation writes ([`Store::inline_writer`]), for a worker's
+/// simulation thread; never call them from async code. Same guarantees as
+/// [`Store::write_generation`].
+pub trait InlineWriter: Send + Sync + std::fmt::Debug {
+    /// Write one generation, waiting for the store's writer.
+    fn write_generation(
+        &self,
+        claim: &Claim,
+        write: &GenerationWrite,
+        lease: Duration,
+    ) -> Result<WriteOutcome, StoreError>;
+    /// The same unless the store's writer is busy with another write: then `None`, nothing
+    /// is written, and the caller may compute on and try again.
+    fn try_write_generation(
+        &self,
+        claim: &Claim,
+        write: &GenerationWrite,
+        lease: Duration,
+    ) -> Result<Option<WriteOutcome>, StoreError>;
 }
 
 /// Open the store a URL names, running migrations: `sqlite://PATH` (created if missing) or
@@ -472,6 +629,8 @@ macro_rules! row_decoders {
                     .map(|g| g as u32),
                 started_at: row.try_get("started_at")?,
                 finished_at: row.try_get("finished_at")?,
+                failures: row.try_get::<i64, _>("failures")? as u32,
+                error: row.try_get("error")?,
             })
         }
 

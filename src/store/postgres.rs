@@ -2,6 +2,13 @@
 //! `FOR UPDATE SKIP LOCKED` in one short transaction (never a transaction held open for a
 //! trial); every fenced write locks its trial row for the length of its transaction only.
 //! Lease times come from the database clock, so workers' clocks need not agree.
+//!
+//! Lock order, everywhere: a job's row before any of its trial rows. A transaction that
+//! changes both (completing or failing a trial, cancelling or failing a job) locks the job
+//! row first; one that locks a trial row (a claim, a generation's write, a heartbeat, a
+//! release) locks no job row after it — a claim that starts a queued job marks it running
+//! in a statement of its own, after its transaction. So a cancel that meets a finishing
+//! trial waits for it instead of deadlocking (`tests/store.rs` races them).
 
 use std::time::Duration;
 
@@ -12,8 +19,8 @@ use std::str::FromStr;
 
 use super::{
     CancelOutcome, Claim, GenerationRow, GenerationWrite, JobRow, JobStatus, NewJob, Store,
-    StoreError, StoreStats, TrialRow, TrialStatus, WriteOutcome, genome_from, genome_json,
-    mode_from,
+    StoreError, StoreStats, StoredCheckpoint, TrialFailure, TrialRow, TrialStatus, WriteOutcome,
+    genome_from, genome_json, mode_from,
 };
 use crate::ga::GenerationRecord;
 
@@ -24,7 +31,21 @@ const JOB_COLUMNS: &str = "id, name, summary, spec, seed, trials, generations, p
                            status, error, created_at, started_at, finished_at";
 const TRIAL_COLUMNS: &str = "job_id, trial, status, lease_owner, lease_expires_at, attempt, \
                              generations_done, evaluations, best_fitness, best_genome, \
-                             best_generation, started_at, finished_at";
+                             best_generation, started_at, finished_at, failures, error";
+
+/// End a job none of whose trials is pending or running any more: `failed` (naming the
+/// first failed trial's reason and how many failed) if any trial failed, else `done`.
+/// $1 = job. Run with the job row locked.
+const END_SETTLED_JOB: &str = "UPDATE jobs SET \
+    status = CASE WHEN EXISTS (SELECT 1 FROM trials WHERE job_id = $1 AND status = 'failed') \
+        THEN 'failed' ELSE 'done' END, \
+    error = (SELECT 'trial ' || t.trial || ' failed: ' || COALESCE(t.error, 'no reason') \
+        || ' (' || (SELECT COUNT(*) FROM trials f WHERE f.job_id = $1 AND f.status = 'failed') \
+        || ' of ' || jobs.trials || ' trials failed)' \
+        FROM trials t WHERE t.job_id = $1 AND t.status = 'failed' ORDER BY t.trial LIMIT 1), \
+    finished_at = (EXTRACT(EPOCH FROM clock_timestamp()) * 1000)::BIGINT \
+    WHERE id = $1 AND status IN ('queued', 'running') \
+    AND NOT EXISTS (SELECT 1 FROM trials WHERE job_id = $1 AND status IN ('pending', 'running'))";
 
 /// The PostgreSQL store.
 #[derive(Debug, Clone)]
@@ -49,6 +70,15 @@ impl PostgresStore {
             .await?;
         sqlx::migrate!("./migrations/postgres").run(&pool).await?;
         Ok(PostgresStore { pool })
+    }
+
+    /// Lock a job's row for this transaction (first: see the module docs' lock order).
+    async fn lock_job(tx: &mut sqlx::PgConnection, job_id: i64) -> Result<(), StoreError> {
+        sqlx::query("SELECT id FROM jobs WHERE id = $1 FOR UPDATE")
+            .bind(job_id)
+            .execute(&mut *tx)
+            .await?;
+        Ok(())
     }
 
     /// Lock the trial row for this transaction and check the claim still holds.
@@ -234,7 +264,7 @@ impl Store for PostgresStore {
         // SKIP LOCKED: concurrent claimers never wait on each other or take the same trial.
         let row = sqlx::query(&format!(
             "WITH next AS ( \
-                 SELECT t.job_id, t.trial FROM trials t JOIN jobs j ON j.id = t.job_id \
+                 SELECT t.job_id, t.trial, j.status AS job_status FROM trials t JOIN jobs j ON j.id = t.job_id \
                  WHERE j.status IN ('queued', 'running') \
                    AND (t.status = 'pending' OR (t.status = 'running' AND t.lease_expires_at < {NOW})) \
                  ORDER BY t.job_id, t.trial LIMIT 1 FOR UPDATE OF t SKIP LOCKED) \
@@ -242,7 +272,7 @@ impl Store for PostgresStore {
                  lease_expires_at = {NOW} + $2, attempt = trials.attempt + 1, \
                  started_at = COALESCE(trials.started_at, {NOW}) \
              FROM next WHERE trials.job_id = next.job_id AND trials.trial = next.trial \
-             RETURNING trials.job_id, trials.trial, trials.attempt"
+             RETURNING trials.job_id, trials.trial, trials.attempt, next.job_status"
         ))
         .bind(owner)
         .bind(lease_ms(lease))
@@ -258,14 +288,23 @@ impl Store for PostgresStore {
             attempt: row.try_get::<i64, _>("attempt")? as u32,
             owner: owner.to_string(),
         };
-        sqlx::query(&format!(
-            "UPDATE jobs SET status = 'running', started_at = COALESCE(started_at, {NOW}) \
-             WHERE id = $1 AND status = 'queued'"
-        ))
-        .bind(claim.job_id)
-        .execute(&mut *tx)
-        .await?;
+        let job_status: String = row.try_get("job_status")?;
         tx.commit().await?;
+        if job_status == "queued" {
+            // After the claim's transaction, which holds the trial row: locking the job
+            // row inside it would invert the lock order. Should this fail, the job shows
+            // `queued` until its next claim; the lease is valid all the same.
+            let started = sqlx::query(&format!(
+                "UPDATE jobs SET status = 'running', started_at = COALESCE(started_at, {NOW}) \
+                 WHERE id = $1 AND status = 'queued'"
+            ))
+            .bind(claim.job_id)
+            .execute(&self.pool)
+            .await;
+            if let Err(error) = started {
+                tracing::warn!(%error, job_id = claim.job_id, "marking a claimed job running failed");
+            }
+        }
         Ok(Some(claim))
     }
 
@@ -287,19 +326,20 @@ impl Store for PostgresStore {
         &self,
         job_id: i64,
         trial: u32,
-    ) -> Result<Option<(u32, String)>, StoreError> {
+    ) -> Result<Option<StoredCheckpoint>, StoreError> {
         let row = sqlx::query(
-            "SELECT generation, state FROM checkpoints WHERE job_id = $1 AND trial = $2",
+            "SELECT generation, format, state FROM checkpoints WHERE job_id = $1 AND trial = $2",
         )
         .bind(job_id)
         .bind(i64::from(trial))
         .fetch_optional(&self.pool)
         .await?;
         row.map(|row| -> Result<_, StoreError> {
-            Ok((
-                row.try_get::<i64, _>("generation")? as u32,
-                row.try_get("state")?,
-            ))
+            Ok(StoredCheckpoint {
+                generation: row.try_get::<i64, _>("generation")? as u32,
+                format: row.try_get::<i64, _>("format")? as u32,
+                state: row.try_get("state")?,
+            })
         })
         .transpose()
     }
@@ -360,14 +400,15 @@ impl Store for PostgresStore {
         .execute(&mut *tx)
         .await?;
         sqlx::query(
-            "INSERT INTO checkpoints (job_id, trial, generation, state) VALUES ($1, $2, $3, $4) \
-             ON CONFLICT (job_id, trial) DO UPDATE SET generation = excluded.generation, \
-             state = excluded.state",
+            "INSERT INTO checkpoints (job_id, trial, generation, state, format) \
+             VALUES ($1, $2, $3, $4, $5) ON CONFLICT (job_id, trial) DO UPDATE SET \
+             generation = excluded.generation, state = excluded.state, format = excluded.format",
         )
         .bind(claim.job_id)
         .bind(i64::from(claim.trial))
         .bind(i64::from(record.generation) + 1)
         .bind(&write.checkpoint_json)
+        .bind(i64::from(write.checkpoint_format))
         .execute(&mut *tx)
         .await?;
         if let Some(evaluations) = &write.evaluations {
@@ -396,6 +437,9 @@ impl Store for PostgresStore {
 
     async fn complete_trial(&self, claim: &Claim) -> Result<WriteOutcome, StoreError> {
         let mut tx = self.pool.begin().await?;
+        // The job row first (the lock order), so two workers finishing the last trials at
+        // once agree, and a cancel waits for this or this for it.
+        Self::lock_job(&mut tx, claim.job_id).await?;
         let fence = Self::fence(&mut tx, claim).await?;
         if fence != WriteOutcome::Written {
             tx.rollback().await?;
@@ -410,20 +454,66 @@ impl Store for PostgresStore {
         .bind(i64::from(claim.attempt))
         .execute(&mut *tx)
         .await?;
-        // Lock the job row so two workers finishing the last trials at once agree.
-        sqlx::query("SELECT id FROM jobs WHERE id = $1 FOR UPDATE")
+        sqlx::query(END_SETTLED_JOB)
             .bind(claim.job_id)
             .execute(&mut *tx)
             .await?;
-        sqlx::query(&format!(
-            "UPDATE jobs SET status = 'done', finished_at = {NOW} WHERE id = $1 AND status = 'running' \
-             AND NOT EXISTS (SELECT 1 FROM trials WHERE job_id = $1 AND status <> 'done')"
-        ))
-        .bind(claim.job_id)
-        .execute(&mut *tx)
-        .await?;
         tx.commit().await?;
         Ok(WriteOutcome::Written)
+    }
+
+    async fn defer_trial(&self, claim: &Claim, delay: Duration) -> Result<(), StoreError> {
+        sqlx::query(&format!(
+            "UPDATE trials SET lease_owner = NULL, lease_expires_at = {NOW} + $4 \
+             WHERE job_id = $1 AND trial = $2 AND attempt = $3 AND status = 'running'"
+        ))
+        .bind(claim.job_id)
+        .bind(i64::from(claim.trial))
+        .bind(i64::from(claim.attempt))
+        .bind(lease_ms(delay))
+        .execute(&self.pool)
+        .await?;
+        Ok(())
+    }
+
+    async fn fail_trial(
+        &self,
+        claim: &Claim,
+        reason: &str,
+        max_failures: u32,
+    ) -> Result<TrialFailure, StoreError> {
+        let mut tx = self.pool.begin().await?;
+        Self::lock_job(&mut tx, claim.job_id).await?;
+        if Self::fence(&mut tx, claim).await? != WriteOutcome::Written {
+            tx.rollback().await?;
+            return Ok(TrialFailure::LeaseLost);
+        }
+        let row = sqlx::query(&format!(
+            "UPDATE trials SET failures = failures + 1, error = $4, lease_owner = NULL, \
+             lease_expires_at = NULL, \
+             status = CASE WHEN failures + 1 >= $5 THEN 'failed' ELSE 'pending' END, \
+             finished_at = CASE WHEN failures + 1 >= $5 THEN {NOW} ELSE NULL END \
+             WHERE job_id = $1 AND trial = $2 AND attempt = $3 RETURNING failures, status"
+        ))
+        .bind(claim.job_id)
+        .bind(i64::from(claim.trial))
+        .bind(i64::from(claim.attempt))
+        .bind(reason)
+        .bind(i64::from(max_failures.max(1)))
+        .fetch_one(&mut *tx)
+        .await?;
+        let status: String = row.try_get("status")?;
+        let outcome = if status == "failed" {
+            sqlx::query(END_SETTLED_JOB)
+                .bind(claim.job_id)
+                .execute(&mut *tx)
+                .await?;
+            TrialFailure::Failed
+        } else {
+            TrialFailure::Retry(row.try_get::<i64, _>("failures")? as u32)
+        };
+        tx.commit().await?;
+        Ok(outcome)
     }
 
     async fn release_trial(&self, claim: &Claim) -> Result<(), StoreError> {

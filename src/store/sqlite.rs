@@ -23,9 +23,9 @@ use sqlx::sqlite::{
 use sqlx::{Row, SqlitePool};
 
 use super::{
-    CancelOutcome, Claim, GenerationRow, GenerationWrite, JobRow, JobStatus, NewJob, Store,
-    StoreError, StoreStats, TrialRow, TrialStatus, WriteOutcome, genome_from, genome_json,
-    mode_from, now_ms,
+    CancelOutcome, Claim, GenerationRow, GenerationWrite, InlineWriter, JobRow, JobStatus,
+    NewJob, Store, StoreError, StoreStats, StoredCheckpoint, TrialFailure, TrialRow,
+    TrialStatus, WriteOutcome, genome_from, genome_json, mode_from, now_ms,
 };
 use crate::ga::GenerationRecord;
 
@@ -46,7 +46,7 @@ const JOB_COLUMNS: &str = "id, name, summary, spec, seed, trials, generations, p
                            status, error, created_at, started_at, finished_at";
 const TRIAL_COLUMNS: &str = "job_id, trial, status, lease_owner, lease_expires_at, attempt, \
                              generations_done, evaluations, best_fitness, best_genome, \
-                             best_generation, started_at, finished_at";
+                             best_generation, started_at, finished_at, failures, error";
 
 fn lease_ms(lease: Duration) -> i64 {
     lease.as_millis().min(i64::MAX as u128) as i64
@@ -75,6 +75,14 @@ async fn checkpoint_wal(
 /// WAL frames (4 KiB pages) past which the checkpointer restarts the WAL.
 const WAL_RESTART_FRAMES: i64 = 16_384;
 
+/// How long the WAL restart waits for readers to finish, holding the writer connection
+/// (the in-process writer lock) meanwhile. Short on purpose: a long read must not stall
+/// every write behind it; when readers do not finish in time the restart gives up and the
+/// next tick (500 ms later) tries again. Added to it is copying what the PASSIVE
+/// checkpoint just before left in the WAL: the frames of the few milliseconds between the
+/// two.
+pub const WAL_RESTART_WAIT: Duration = Duration::from_millis(50);
+
 /// One checkpoint: PASSIVE (never blocks anyone); and when the WAL has grown past
 /// [`WAL_RESTART_FRAMES`] — under a steady stream of writes a PASSIVE checkpoint never
 /// catches up with the WAL's end, so SQLite never restarts it and the file grows without
@@ -94,11 +102,24 @@ async fn checkpoint_once(
     if frames > WAL_RESTART_FRAMES {
         on_writer(write_lock, move |writer| {
             let started = std::time::Instant::now();
-            writer.query_row("PRAGMA wal_checkpoint(RESTART)", [], |_| Ok(()))?;
+            // The busy handler is what waits for readers: bound it, then restore it for
+            // the writes (another process's write transaction may take longer).
+            writer.busy_timeout(WAL_RESTART_WAIT)?;
+            let restarted = writer.query_row("PRAGMA wal_checkpoint(RESTART)", [], |row| {
+                row.get::<_, i64>(0)
+            });
+            writer.busy_timeout(BUSY_TIMEOUT)?;
+            // Busy (a reader outlasted the wait) comes as the first column or an error.
+            let busy = match restarted {
+                Ok(busy) => busy != 0,
+                Err(error) if super::rusqlite_fault(&error) == super::Fault::Busy => true,
+                Err(error) => return Err(error.into()),
+            };
             tracing::debug!(
                 frames,
+                busy,
                 micros = started.elapsed().as_micros() as u64,
-                "WAL restarted"
+                "WAL restart"
             );
             Ok(())
         })
@@ -158,9 +179,23 @@ const INSERT_GENERATION: &str = "INSERT INTO generations (job_id, trial, generat
     best_fitness, mean_fitness, worst_fitness, diversity, mode, p_c, p_m, sigma, best_genome, \
     evaluations, created_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14)";
 
-const UPSERT_CHECKPOINT: &str = "INSERT INTO checkpoints (job_id, trial, generation, state) \
-    VALUES (?1, ?2, ?3, ?4) ON CONFLICT (job_id, trial) DO UPDATE SET \
-    generation = excluded.generation, state = excluded.state";
+const UPSERT_CHECKPOINT: &str = "INSERT INTO checkpoints (job_id, trial, generation, state, \
+    format) VALUES (?1, ?2, ?3, ?4, ?5) ON CONFLICT (job_id, trial) DO UPDATE SET \
+    generation = excluded.generation, state = excluded.state, format = excluded.format";
+
+/// End a job none of whose trials is pending or running any more: `failed` (naming the
+/// first failed trial's reason and how many failed) if any trial failed, else `done`.
+/// ?1 = job, ?2 = now.
+const END_SETTLED_JOB: &str = "UPDATE jobs SET \
+    status = CASE WHEN EXISTS (SELECT 1 FROM trials WHERE job_id = ?1 AND status = 'failed') \
+        THEN 'failed' ELSE 'done' END, \
+    error = (SELECT 'trial ' || t.trial || ' failed: ' || COALESCE(t.error, 'no reason') \
+        || ' (' || (SELECT COUNT(*) FROM trials f WHERE f.job_id = ?1 AND f.status = 'failed') \
+        || ' of ' || jobs.trials || ' trials failed)' \
+        FROM trials t WHERE t.job_id = ?1 AND t.status = 'failed' ORDER BY t.trial LIMIT 1), \
+    finished_at = ?2 \
+    WHERE id = ?1 AND status IN ('queued', 'running') \
+    AND NOT EXISTS (SELECT 1 FROM trials WHERE job_id = ?1 AND status IN ('pending', 'running'))";
 
 const INSERT_EVALUATION: &str = "INSERT INTO evaluations (job_id, trial, generation, \
     individual, genome, fitness) VALUES (?1, ?2, ?3, ?4, ?5, ?6)";
@@ -255,6 +290,7 @@ fn write_generation_on(
         claim.trial,
         record.generation + 1,
         write.checkpoint_json,
+        write.checkpoint_format,
     ])?;
     if let Some(evaluations) = &write.evaluations {
         let mut insert = tx.prepare_cached(INSERT_EVALUATION)?;
@@ -331,13 +367,52 @@ fn complete_trial_on(
          finished_at = ?4 WHERE job_id = ?1 AND trial = ?2 AND attempt = ?3",
     )?
     .execute(params![claim.job_id, claim.trial, claim.attempt, now])?;
-    tx.prepare_cached(
-        "UPDATE jobs SET status = 'done', finished_at = ?2 WHERE id = ?1 AND status = 'running' \
-         AND NOT EXISTS (SELECT 1 FROM trials WHERE job_id = ?1 AND status <> 'done')",
-    )?
-    .execute(params![claim.job_id, now])?;
+    tx.prepare_cached(END_SETTLED_JOB)?
+        .execute(params![claim.job_id, now])?;
     tx.commit()?;
     Ok(WriteOutcome::Written)
+}
+
+/// Count a fatal end of this claim (see [`Store::fail_trial`]); fenced.
+fn fail_trial_on(
+    conn: &mut rusqlite::Connection,
+    claim: &Claim,
+    reason: &str,
+    max_failures: u32,
+    now: i64,
+) -> Result<TrialFailure, StoreError> {
+    let tx = begin_immediate(conn)?;
+    if fence(&tx, claim)? != WriteOutcome::Written {
+        return Ok(TrialFailure::LeaseLost);
+    }
+    let (failures, status): (i64, String) = tx
+        .prepare_cached(
+            "UPDATE trials SET failures = failures + 1, error = ?4, lease_owner = NULL, \
+             lease_expires_at = NULL, \
+             status = CASE WHEN failures + 1 >= ?5 THEN 'failed' ELSE 'pending' END, \
+             finished_at = CASE WHEN failures + 1 >= ?5 THEN ?6 ELSE NULL END \
+             WHERE job_id = ?1 AND trial = ?2 AND attempt = ?3 RETURNING failures, status",
+        )?
+        .query_row(
+            params![
+                claim.job_id,
+                claim.trial,
+                claim.attempt,
+                reason,
+                max_failures.max(1),
+                now
+            ],
+            |row| Ok((row.get(0)?, row.get(1)?)),
+        )?;
+    let outcome = if status == "failed" {
+        tx.prepare_cached(END_SETTLED_JOB)?
+            .execute(params![claim.job_id, now])?;
+        TrialFailure::Failed
+    } else {
+        TrialFailure::Retry(failures as u32)
+    };
+    tx.commit()?;
+    Ok(outcome)
 }
 
 impl SqliteStore {
@@ -362,6 +437,29 @@ impl SqliteStore {
         let write_lock = Arc::new(tokio::sync::Mutex::new(writer));
         tokio::spawn(checkpoint_wal(pool.clone(), Arc::clone(&write_lock)));
         Ok(SqliteStore { pool, write_lock })
+    }
+
+    /// Cap the database file at `pages` pages for the workers' writes (the writer
+    /// connection), or lift the cap (`None`): past it a write fails as on a full disk
+    /// (SQLITE_FULL). For fault drills and tests: SQLite's `max_page_count`, which lasts
+    /// as long as the connection.
+    pub async fn limit_pages(&self, pages: Option<u64>) -> Result<u64, StoreError> {
+        on_writer(&self.write_lock, move |writer| {
+            // SQLite never sets the cap below the file's current size.
+            let pages = pages.unwrap_or(4_294_967_294).min(i64::MAX as u64) as i64;
+            Ok(writer.query_row(&format!("PRAGMA max_page_count = {pages}"), [], |row| {
+                row.get::<_, i64>(0)
+            })? as u64)
+        })
+        .await
+    }
+
+    /// Pages in the database file now.
+    pub async fn page_count(&self) -> Result<u64, StoreError> {
+        on_writer(&self.write_lock, |writer| {
+            Ok(writer.query_row("PRAGMA page_count", [], |row| row.get::<_, i64>(0))? as u64)
+        })
+        .await
     }
 
     /// End a queued or running job with `status` and cancel its unfinished trials, inside
@@ -551,19 +649,20 @@ impl Store for SqliteStore {
         &self,
         job_id: i64,
         trial: u32,
-    ) -> Result<Option<(u32, String)>, StoreError> {
+    ) -> Result<Option<StoredCheckpoint>, StoreError> {
         let row = sqlx::query(
-            "SELECT generation, state FROM checkpoints WHERE job_id = ?1 AND trial = ?2",
+            "SELECT generation, format, state FROM checkpoints WHERE job_id = ?1 AND trial = ?2",
         )
         .bind(job_id)
         .bind(i64::from(trial))
         .fetch_optional(&self.pool)
         .await?;
         row.map(|row| -> Result<_, StoreError> {
-            Ok((
-                row.try_get::<i64, _>("generation")? as u32,
-                row.try_get("state")?,
-            ))
+            Ok(StoredCheckpoint {
+                generation: row.try_get::<i64, _>("generation")? as u32,
+                format: row.try_get::<i64, _>("format")? as u32,
+                state: row.try_get("state")?,
+            })
         })
         .transpose()
     }
@@ -581,39 +680,10 @@ impl Store for SqliteStore {
         .await
     }
 
-    fn writes_inline(&self) -> bool {
-        true
-    }
-
-    fn write_generation_blocking(
-        &self,
-        _runtime: &tokio::runtime::Handle,
-        claim: &Claim,
-        write: &GenerationWrite,
-        lease: Duration,
-    ) -> Result<WriteOutcome, StoreError> {
-        let now = now_ms();
-        write_generation_on(
-            &mut self.write_lock.blocking_lock(),
-            claim,
-            write,
-            lease,
-            now,
-        )
-    }
-
-    fn try_write_generation_blocking(
-        &self,
-        _runtime: &tokio::runtime::Handle,
-        claim: &Claim,
-        write: &GenerationWrite,
-        lease: Duration,
-    ) -> Result<Option<WriteOutcome>, StoreError> {
-        let Ok(mut writer) = self.write_lock.try_lock() else {
-            return Ok(None);
-        };
-        let now = now_ms();
-        write_generation_on(&mut writer, claim, write, lease, now).map(Some)
+    fn inline_writer(&self) -> Option<Arc<dyn InlineWriter>> {
+        Some(Arc::new(SqliteWriter {
+            write_lock: Arc::clone(&self.write_lock),
+        }))
     }
 
     async fn complete_trial(&self, claim: &Claim) -> Result<WriteOutcome, StoreError> {
@@ -636,6 +706,34 @@ impl Store for SqliteStore {
         .execute(&self.pool)
         .await?;
         Ok(())
+    }
+
+    async fn defer_trial(&self, claim: &Claim, delay: Duration) -> Result<(), StoreError> {
+        let _writer = self.write_lock.lock().await;
+        sqlx::query(
+            "UPDATE trials SET lease_owner = NULL, lease_expires_at = ?4 \
+             WHERE job_id = ?1 AND trial = ?2 AND attempt = ?3 AND status = 'running'",
+        )
+        .bind(claim.job_id)
+        .bind(i64::from(claim.trial))
+        .bind(i64::from(claim.attempt))
+        .bind(now_ms() + lease_ms(delay))
+        .execute(&self.pool)
+        .await?;
+        Ok(())
+    }
+
+    async fn fail_trial(
+        &self,
+        claim: &Claim,
+        reason: &str,
+        max_failures: u32,
+    ) -> Result<TrialFailure, StoreError> {
+        let (claim, reason, now) = (claim.clone(), reason.to_string(), now_ms());
+        on_writer(&self.write_lock, move |writer| {
+            fail_trial_on(writer, &claim, &reason, max_failures, now)
+        })
+        .await
     }
 
     async fn stats(&self) -> Result<StoreStats, StoreError> {
@@ -670,6 +768,38 @@ impl Store for SqliteStore {
             .await?;
         stats.generations = generations as u64;
         Ok(stats)
+    }
+}
+
+/// The SQLite store's [`InlineWriter`]: generation writes on the writer connection from
+/// the calling thread itself, with no hand-off to another thread.
+#[derive(Debug)]
+struct SqliteWriter {
+    write_lock: Arc<tokio::sync::Mutex<rusqlite::Connection>>,
+}
+
+impl InlineWriter for SqliteWriter {
+    fn write_generation(
+        &self,
+        claim: &Claim,
+        write: &GenerationWrite,
+        lease: Duration,
+    ) -> Result<WriteOutcome, StoreError> {
+        let now = now_ms();
+        write_generation_on(&mut self.write_lock.blocking_lock(), claim, write, lease, now)
+    }
+
+    fn try_write_generation(
+        &self,
+        claim: &Claim,
+        write: &GenerationWrite,
+        lease: Duration,
+    ) -> Result<Option<WriteOutcome>, StoreError> {
+        let Ok(mut writer) = self.write_lock.try_lock() else {
+            return Ok(None);
+        };
+        let now = now_ms();
+        write_generation_on(&mut writer, claim, write, lease, now).map(Some)
     }
 }
 
@@ -717,14 +847,15 @@ mod tests {
                 evaluations: 2,
             },
             checkpoint_json: "{}".into(),
+            checkpoint_format: 1,
             best: Some((1.0, vec![1.0], 0)),
             evaluations: None,
         };
-        let runtime = tokio::runtime::Handle::current();
+        let writer = store.inline_writer().expect("SQLite writes inline");
         let busy = store.write_lock.lock().await;
-        let (s, c, w, r) = (store.clone(), claim.clone(), write.clone(), runtime.clone());
+        let (s, c, w) = (writer.clone(), claim.clone(), write.clone());
         let tried = tokio::task::spawn_blocking(move || {
-            s.try_write_generation_blocking(&r, &c, &w, Duration::from_secs(30))
+            s.try_write_generation(&c, &w, Duration::from_secs(30))
         })
         .await
         .expect("task")
@@ -738,9 +869,8 @@ mod tests {
                 .expect("rows")
                 .is_empty()
         );
-        let s = store.clone();
         let tried = tokio::task::spawn_blocking(move || {
-            s.try_write_generation_blocking(&runtime, &claim, &write, Duration::from_secs(30))
+            writer.try_write_generation(&claim, &write, Duration::from_secs(30))
         })
         .await
         .expect("task")

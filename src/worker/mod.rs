@@ -1,22 +1,40 @@
 //! WORKERS: storage → GA + problem → storage. A worker leases one trial at a time, resumes
-//! it from its checkpoint, runs it generation by generation on one thread (spreading the
-//! population over idle cores, [`spread`]), writes each generation fenced by its lease,
-//! heartbeats, and completes or releases the trial. Runs inside `evojump serve` or as
+//! it from its checkpoint (or recomputes it from the seed when the checkpoint cannot be
+//! used), runs it generation by generation on one thread ([`runner`], spreading the
+//! population over idle cores, [`spread`]), hands each generation to the backend's sink
+//! ([`sink`]: written fenced by its lease), heartbeats, and completes, releases or fails
+//! the trial under the failure policy ([`policy`]). Runs inside `evojump serve` or as
 //! `evojump worker` processes.
 
-use std::collections::{HashMap, VecDeque};
-use std::sync::Arc;
+use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use tokio::sync::{Notify, watch};
 use tracing::{Instrument, info, info_span, warn};
 
+pub mod policy;
+mod runner;
+mod sink;
 mod spread;
 
-use crate::ga::{Fitness, Ga, TrialState};
+pub use policy::FailurePolicy;
+use policy::{GaveUp, retry};
+use runner::{RunEnd, Start, TrialRunner};
+use sink::{GenerationSink, InlineSink, PipelinedSink, SinkContext, SinkEnd};
+
+use crate::ga::{Fitness, Ga, GenerationRecord, TrialState};
 use crate::problem::{JobRequest, JobSpec};
-use crate::store::{Claim, GenerationWrite, Store, StoreError, WriteOutcome};
+use crate::store::{
+    Claim, GenerationRow, GenerationWrite, Store, StoreError, StoredCheckpoint, TrialFailure,
+    WriteOutcome,
+};
+
+/// The checkpoint format this binary writes and reads ([`GenerationWrite::checkpoint_format`]):
+/// a [`TrialState`] as JSON. A future binary whose checkpoints this one cannot read writes a
+/// larger number, and this binary leaves such trials alone.
+pub const CHECKPOINT_FORMAT: u32 = 1;
 
 /// How a worker behaves.
 #[derive(Debug, Clone)]
@@ -29,6 +47,8 @@ pub struct WorkerConfig {
     pub heartbeat: Duration,
     /// How long to wait for new work when the queue is empty.
     pub poll: Duration,
+    /// What to do when things fail.
+    pub policy: FailurePolicy,
 }
 
 impl WorkerConfig {
@@ -39,7 +59,14 @@ impl WorkerConfig {
             lease,
             heartbeat: lease / 3,
             poll: Duration::from_millis(500),
+            policy: FailurePolicy::default(),
         }
+    }
+
+    /// The same config with `policy`.
+    pub fn with_policy(mut self, policy: FailurePolicy) -> WorkerConfig {
+        self.policy = policy;
+        self
     }
 }
 
@@ -65,6 +92,24 @@ pub struct WorkerStats {
     pub leases_lost: AtomicU64,
     /// Trials running in this process now.
     pub trials_running: AtomicUsize,
+    /// Store operations retried after a transient failure, by kind: contention …
+    pub store_retries_busy: AtomicU64,
+    /// … a full disk (or database size limit) …
+    pub store_retries_full: AtomicU64,
+    /// … an unreachable store.
+    pub store_retries_unreachable: AtomicU64,
+    /// Claims that ended in an error fatal for the trial.
+    pub trial_failures: AtomicU64,
+    /// Trials this process's workers marked `failed` (their last allowed fatal end).
+    pub trials_failed: AtomicU64,
+    /// Trials recomputed from the seed because their checkpoint was missing or unusable.
+    pub checkpoints_recomputed: AtomicU64,
+    /// Trials left alone because a newer binary wrote their checkpoint.
+    pub checkpoints_deferred: AtomicU64,
+    /// Store operations retrying now (the store is degraded while any is), and the last
+    /// failure's description.
+    retrying: AtomicUsize,
+    degraded_reason: Mutex<String>,
     /// Workers of this process, and how many of them are waiting for work (not claiming,
     /// not running a trial).
     workers: AtomicUsize,
@@ -120,12 +165,23 @@ pub enum WorkerError {
     /// The blocking GA task panicked or was cancelled.
     #[error("GA task failed: {0}")]
     Task(String),
+    /// The store stayed unreachable past the policy's deadline: the worker gave up (and its
+    /// process exits non-zero, so a supervisor restarts it).
+    #[error("store unreachable for {deadline:?} while {what}: {error}")]
+    StoreUnreachable {
+        /// What the worker was doing.
+        what: &'static str,
+        /// The deadline that passed.
+        deadline: Duration,
+        /// The last error.
+        error: StoreError,
+    },
 }
 
 /// A job ready to run: its validated spec and GA (evaluating on the trial's thread, which
 /// spreads a population itself when there are idle cores).
 #[derive(Debug)]
-struct PreparedJob {
+pub(crate) struct PreparedJob {
     spec: Arc<JobSpec>,
     ga: Arc<Ga>,
 }
@@ -144,7 +200,7 @@ fn prepare(spec_json: &str) -> Result<PreparedJob, String> {
 }
 
 /// How a trial run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub enum TrialEnd {
     /// Every generation written; the trial is done.
     Completed,
@@ -154,15 +210,32 @@ pub enum TrialEnd {
     LeaseLost,
     /// The job was cancelled or failed.
     Cancelled,
+    /// Its checkpoint was written by a newer binary: left alone (released for a lease's
+    /// length, so another worker may take it).
+    Deferred,
+    /// An error fatal for the trial (counted: see [`FailurePolicy::max_attempts`]).
+    Fatal {
+        /// Why.
+        reason: String,
+        /// Whether that was its last allowed attempt: the trial is `failed`.
+        trial_failed: bool,
+    },
 }
 
-/// One worker: a loop of claim → run → complete.
+/// One worker: a loop of claim → run → complete (or release, or fail).
 #[derive(Debug)]
 pub struct Worker {
     store: Arc<dyn Store>,
     config: WorkerConfig,
     stats: Arc<WorkerStats>,
     jobs: HashMap<i64, Arc<PreparedJob>>,
+}
+
+/// What [`Worker::job`] found.
+enum JobLookup {
+    Ready(Arc<PreparedJob>),
+    Missing,
+    Unusable(String),
 }
 
 impl Worker {
@@ -177,7 +250,9 @@ impl Worker {
     }
 
     /// Claim and run trials until `shutdown` turns true. `wake` is notified when new work
-    /// is submitted in-process (otherwise the queue is polled).
+    /// is submitted in-process (otherwise the queue is polled). Ends with
+    /// [`WorkerError::StoreUnreachable`] when the store stays unreachable past the policy's
+    /// deadline.
     pub async fn run(
         mut self,
         mut shutdown: watch::Receiver<bool>,
@@ -187,93 +262,220 @@ impl Worker {
         let stats = self.stats.clone();
         let _worker = Counted::start(&stats.workers);
         while !*shutdown.borrow() {
-            let claim = match self
-                .store
-                .claim_trial(&self.config.owner, self.config.lease)
-                .await
-            {
+            let (owner, lease) = (self.config.owner.clone(), self.config.lease);
+            let store = self.store.clone();
+            let claim = self
+                .retry("claiming a trial", Some(&shutdown), || {
+                    store.claim_trial(&owner, lease)
+                })
+                .await;
+            let claim = match claim {
                 Ok(claim) => claim,
-                Err(error) => {
-                    warn!(%error, "claiming a trial failed; retrying");
+                Err(GaveUp::Stopped) => break,
+                Err(GaveUp::Unreachable { what, error }) => {
+                    return Err(self.unreachable(what, error));
+                }
+                Err(GaveUp::Fatal(error)) => {
+                    warn!(%error, "claiming a trial failed; trying again after a poll");
                     None
                 }
             };
-            match claim {
-                Some(claim) => {
-                    let span = info_span!(
-                        "trial",
-                        job_id = claim.job_id,
-                        trial = claim.trial,
-                        attempt = claim.attempt
-                    );
-                    let end = self.run_claim(&claim, &shutdown).instrument(span).await;
-                    if let Err(error) = end {
-                        warn!(%error, job_id = claim.job_id, trial = claim.trial, "trial interrupted; releasing its lease");
-                        // Best effort: if this fails too, the lease expires on its own.
-                        let _ = self.store.release_trial(&claim).await;
-                        tokio::time::sleep(self.config.poll).await;
-                    }
+            let Some(claim) = claim else {
+                let _waiting = Counted::start(&stats.workers_waiting);
+                tokio::select! {
+                    _ = tokio::time::sleep(self.config.poll) => {}
+                    _ = wake.notified() => {}
+                    _ = shutdown.changed() => {}
                 }
-                None => {
-                    let _waiting = Counted::start(&stats.workers_waiting);
-                    tokio::select! {
-                        _ = tokio::time::sleep(self.config.poll) => {}
-                        _ = wake.notified() => {}
-                        _ = shutdown.changed() => {}
-                    }
-                }
+                continue;
+            };
+            let span = info_span!(
+                "trial",
+                job_id = claim.job_id,
+                trial = claim.trial,
+                attempt = claim.attempt
+            );
+            if let Err(error) = self.run_claim(&claim, &shutdown).instrument(span).await {
+                warn!(%error, job_id = claim.job_id, trial = claim.trial, "worker giving up; releasing its lease");
+                // Best effort: if this fails too, the lease expires on its own.
+                let _ = self.store.release_trial(&claim).await;
+                return Err(error);
             }
         }
         info!(owner = %self.config.owner, "worker stopped");
         Ok(())
     }
 
-    async fn job(&mut self, job_id: i64) -> Result<Option<Arc<PreparedJob>>, WorkerError> {
-        if let Some(job) = self.jobs.get(&job_id) {
-            return Ok(Some(job.clone()));
-        }
-        let Some(row) = self.store.job(job_id).await? else {
-            return Ok(None);
-        };
-        match prepare(&row.spec_json) {
-            Ok(job) => {
-                let job = Arc::new(job);
-                self.jobs.insert(job_id, job.clone());
-                Ok(Some(job))
-            }
-            Err(error) => {
-                warn!(job_id, %error, "job cannot run; marking it failed");
-                self.store.fail_job(job_id, &error).await?;
-                Ok(None)
-            }
+    /// [`policy::retry`] with this worker's policy and counters.
+    async fn retry<T, F, Fut>(
+        &self,
+        what: &'static str,
+        shutdown: Option<&watch::Receiver<bool>>,
+        op: F,
+    ) -> Result<T, GaveUp>
+    where
+        F: FnMut() -> Fut,
+        Fut: std::future::Future<Output = Result<T, StoreError>>,
+    {
+        retry(what, self.config.policy, &self.stats, shutdown, op).await
+    }
+
+    fn unreachable(&self, what: &'static str, error: StoreError) -> WorkerError {
+        WorkerError::StoreUnreachable {
+            what,
+            deadline: self.config.policy.store_deadline,
+            error,
         }
     }
 
-    /// Run one leased trial from its checkpoint to the end, or until shutdown, cancellation
-    /// or a lost lease.
+    async fn job(&mut self, job_id: i64) -> Result<JobLookup, GaveUp> {
+        if let Some(job) = self.jobs.get(&job_id) {
+            return Ok(JobLookup::Ready(job.clone()));
+        }
+        let store = self.store.clone();
+        let row = self
+            .retry("reading a job", None, || store.job(job_id))
+            .await?;
+        let Some(row) = row else {
+            return Ok(JobLookup::Missing);
+        };
+        Ok(match prepare(&row.spec_json) {
+            Ok(job) => {
+                let job = Arc::new(job);
+                self.jobs.insert(job_id, job.clone());
+                JobLookup::Ready(job)
+            }
+            Err(error) => JobLookup::Unusable(error),
+        })
+    }
+
+    /// Run one leased trial from its checkpoint to the end, or until shutdown, cancellation,
+    /// a lost lease or an error fatal for the trial (counted, see [`FailurePolicy`]). An
+    /// error is returned only when the worker must stop: the store stayed unreachable.
     pub async fn run_claim(
         &mut self,
         claim: &Claim,
         shutdown: &watch::Receiver<bool>,
     ) -> Result<TrialEnd, WorkerError> {
-        let Some(job) = self.job(claim.job_id).await? else {
-            return Ok(TrialEnd::Cancelled);
-        };
-        let state = match self.store.checkpoint(claim.job_id, claim.trial).await? {
-            Some((generation, json)) => match serde_json::from_str::<TrialState>(&json) {
-                Ok(state) => {
-                    info!(generation, "resuming from checkpoint");
-                    state
+        let end = self.run_claim_once(claim, shutdown).await;
+        let end = match end {
+            Ok(end) => end,
+            Err(GaveUp::Fatal(error)) => {
+                let reason = format!("store error: {error}");
+                match self.fatal(claim, reason).await {
+                    Ok(end) => end,
+                    Err(gave_up) => return self.gave_up(claim, gave_up).await,
                 }
-                Err(error) => {
-                    let message =
-                        format!("trial {} checkpoint does not parse: {error}", claim.trial);
-                    self.store.fail_job(claim.job_id, &message).await?;
-                    return Ok(TrialEnd::Cancelled);
-                }
-            },
-            None => job.ga.start(job.spec.seed, claim.trial),
+            }
+            Err(gave_up) => return self.gave_up(claim, gave_up).await,
         };
+        match &end {
+            TrialEnd::Completed => {
+                self.stats.trials_completed.fetch_add(1, Ordering::Relaxed);
+                info!("trial completed");
+            }
+            TrialEnd::Released => info!("lease released for shutdown"),
+            TrialEnd::LeaseLost => {
+                self.stats.leases_lost.fetch_add(1, Ordering::Relaxed);
+                warn!("lease lost; another worker owns the trial now");
+            }
+            TrialEnd::Cancelled => info!("job cancelled; trial stopped"),
+            TrialEnd::Deferred => {}
+            TrialEnd::Fatal { .. } => {}
+        }
+        Ok(end)
+    }
+
+    /// A retried operation gave up outside the trial's own fault: stop the worker
+    /// (unreachable store) or hand the trial back (shutdown).
+    async fn gave_up(&self, claim: &Claim, gave_up: GaveUp) -> Result<TrialEnd, WorkerError> {
+        match gave_up {
+            GaveUp::Unreachable { what, error } => Err(self.unreachable(what, error)),
+            GaveUp::Stopped | GaveUp::Fatal(_) => {
+                // Best effort: if this fails, the lease expires on its own.
+                let _ = self.store.release_trial(claim).await;
+                Ok(TrialEnd::Released)
+            }
+        }
+    }
+
+    /// Count an error fatal for the trial, under the policy's attempt limit.
+    async fn fatal(&self, claim: &Claim, reason: String) -> Result<TrialEnd, GaveUp> {
+        let max = self.config.policy.max_attempts;
+        let store = self.store.clone();
+        let recorded = self
+            .retry("recording a trial's failure", None, || {
+                store.fail_trial(claim, &reason, max)
+            })
+            .await?;
+        self.stats.trial_failures.fetch_add(1, Ordering::Relaxed);
+        let trial_failed = match recorded {
+            TrialFailure::Failed => {
+                self.stats.trials_failed.fetch_add(1, Ordering::Relaxed);
+                warn!(%reason, attempts = max, "trial failed: its last allowed attempt ended in an error fatal for it");
+                true
+            }
+            TrialFailure::Retry(failures) => {
+                warn!(%reason, failures, max_attempts = max, "trial attempt ended in an error fatal for it; released for another attempt");
+                false
+            }
+            TrialFailure::LeaseLost => {
+                warn!(%reason, "trial attempt ended in an error fatal for it, but the lease was already lost");
+                false
+            }
+        };
+        Ok(TrialEnd::Fatal {
+            reason,
+            trial_failed,
+        })
+    }
+
+    async fn run_claim_once(
+        &mut self,
+        claim: &Claim,
+        shutdown: &watch::Receiver<bool>,
+    ) -> Result<TrialEnd, GaveUp> {
+        let job = match self.job(claim.job_id).await? {
+            JobLookup::Ready(job) => job,
+            JobLookup::Missing => return Ok(TrialEnd::Cancelled),
+            JobLookup::Unusable(reason) => return self.fatal(claim, reason).await,
+        };
+        let store = self.store.clone();
+        let (job_id, trial) = (claim.job_id, claim.trial);
+        let checkpoint = self
+            .retry("reading a checkpoint", Some(shutdown), || {
+                store.checkpoint(job_id, trial)
+            })
+            .await?;
+        let rows = self
+            .retry("reading a trial's generations", Some(shutdown), || {
+                store.generations(job_id, Some(trial), None)
+            })
+            .await?;
+        let start = match resume_point(&job, trial, checkpoint, rows) {
+            Resume::From(start) => start,
+            Resume::Newer(format) => {
+                warn!(
+                    format,
+                    ours = CHECKPOINT_FORMAT,
+                    "checkpoint written by a newer binary: leaving the trial alone for a lease"
+                );
+                self.stats
+                    .checkpoints_deferred
+                    .fetch_add(1, Ordering::Relaxed);
+                let lease = self.config.lease;
+                self.retry("deferring a trial", None, || {
+                    store.defer_trial(claim, lease)
+                })
+                .await?;
+                return Ok(TrialEnd::Deferred);
+            }
+        };
+        if let Start::Resume(state) = &start
+            && state.generation > 0
+        {
+            info!(generation = state.generation, "resuming from checkpoint");
+        }
 
         let lost = Arc::new(AtomicBool::new(false));
         let heartbeat = tokio::spawn(heartbeat(
@@ -282,315 +484,150 @@ impl Worker {
             self.config.clone(),
             lost.clone(),
         ));
-        let trial = TrialRun {
-            store: self.store.clone(),
-            stats: self.stats.clone(),
-            lease: self.config.lease,
+        let context = SinkContext {
             claim: claim.clone(),
-            job: job.clone(),
+            lease: self.config.lease,
+            policy: self.config.policy,
+            stats: self.stats.clone(),
             shutdown: shutdown.clone(),
-            lost: lost.clone(),
-            runtime: tokio::runtime::Handle::current(),
+        };
+        let sink: Box<dyn GenerationSink> = match self.store.inline_writer() {
+            Some(writer) => Box::new(InlineSink::new(writer, context)),
+            None => Box::new(PipelinedSink::new(
+                self.store.clone(),
+                context,
+                tokio::runtime::Handle::current(),
+            )),
+        };
+        let runner = TrialRunner {
+            job,
+            trial,
+            stats: self.stats.clone(),
+            shutdown: shutdown.clone(),
+            lost,
         };
         // The whole trial runs on one blocking thread: the same OS thread generation after
         // generation (hopping threads per generation cost a third of the throughput).
         // The trial's span goes with it, so its log lines name the job, trial and attempt.
         let span = tracing::Span::current();
-        let end = tokio::task::spawn_blocking(move || span.in_scope(|| trial.generations(state)))
-            .await
-            .map_err(|e| WorkerError::Task(e.to_string()))
-            .and_then(|end| end);
+        let ran = tokio::task::spawn_blocking(move || span.in_scope(|| runner.run(start, sink)))
+            .await;
         heartbeat.abort();
-        let (end, generation) = end?;
-        match end {
-            TrialEnd::Completed => {
-                self.stats.trials_completed.fetch_add(1, Ordering::Relaxed);
-                info!("trial completed");
-            }
-            TrialEnd::Released => {
-                self.store.release_trial(claim).await?;
-                info!(generation, "lease released for shutdown");
-            }
-            TrialEnd::LeaseLost => {
-                self.stats.leases_lost.fetch_add(1, Ordering::Relaxed);
-                warn!("lease lost; another worker owns the trial now");
-            }
-            TrialEnd::Cancelled => info!("job cancelled; trial stopped"),
-        }
-        Ok(end)
-    }
-}
-
-/// Everything the generation loop of one claim needs, owned, for its blocking thread.
-struct TrialRun {
-    store: Arc<dyn Store>,
-    stats: Arc<WorkerStats>,
-    lease: Duration,
-    claim: Claim,
-    job: Arc<PreparedJob>,
-    shutdown: watch::Receiver<bool>,
-    lost: Arc<AtomicBool>,
-    runtime: tokio::runtime::Handle,
-}
-
-impl TrialRun {
-    /// The generation loop of one claim, on a blocking thread; returns how it ended and the
-    /// generations written.
-    ///
-    /// Each generation is written fenced by the lease, and only after the one before it was
-    /// written. How depends on the store ([`Store::writes_inline`]): from this thread,
-    /// usually before the next generation is computed (SQLite: no other thread is woken for
-    /// it; when another worker's write holds the store's writer, the generation waits while
-    /// this thread computes the next), or by a writer task while this thread computes on (a
-    /// database server: its round trips are overlapped with computing).
-    fn generations(self, mut state: TrialState) -> Result<(TrialEnd, u32), WorkerError> {
-        lower_thread_priority();
-        let _running = Counted::start(&self.stats.trials_running);
-        let mut writer = if self.store.writes_inline() {
-            Writer::inline()
-        } else {
-            Writer::queued(&self)
-        };
-        let mut evaluator = spread::Spread::new(self.job.spec.clone());
-        // Where the thread's time goes, for the trial's closing log line.
-        let (mut computing, mut writing) = (Duration::ZERO, Duration::ZERO);
-        let mut written = state.generation;
-        let mut failure = None;
-        let end = loop {
-            if state.is_finished(self.job.ga.settings()) {
-                break None;
-            } else if *self.shutdown.borrow() {
-                break Some(TrialEnd::Released);
-            } else if self.lost.load(Ordering::Relaxed) || writer.stopped() {
-                // A stopped writer's outcome says why.
-                break Some(TrialEnd::LeaseLost);
-            }
-            let before = state.evaluations;
-            let started = std::time::Instant::now();
-            evaluator.set_helpers(self.stats.helpers_per_trial());
-            let computed = match compute(&self.job.spec, &self.job.ga, &evaluator, state) {
-                Ok(computed) => computed,
-                Err(error) => {
-                    failure = Some(error);
-                    break Some(TrialEnd::LeaseLost);
-                }
-            };
-            state = computed.state;
-            let computed_at = std::time::Instant::now();
-            computing += computed_at - started;
-            let evaluations = state.evaluations - before;
-            let outcome = writer.write(&self, computed.write, evaluations);
-            writing += computed_at.elapsed();
-            match outcome {
-                Ok(None) => {}
-                Ok(Some(WriteOutcome::Cancelled)) => break Some(TrialEnd::Cancelled),
-                Ok(Some(_)) => break Some(TrialEnd::LeaseLost),
-                Err(error) => {
-                    failure = Some(error.into());
-                    break Some(TrialEnd::LeaseLost);
-                }
-            }
-        };
-        // The writer writes what waits; then it says how it ended.
-        let (refused, queued) = writer.finish(&self)?;
-        written += queued;
-        tracing::debug!(
-            compute_ms = computing.as_millis() as u64,
-            write_ms = writing.as_millis() as u64,
-            shares_helped = evaluator.helped(),
-            "trial run: time computing, and writing or waiting for the write queue"
-        );
-        if let Some(error) = failure {
-            return Err(error);
-        }
-        let end = match (refused, end) {
-            (Some(WriteOutcome::Cancelled), _) => TrialEnd::Cancelled,
-            (Some(_), _) => TrialEnd::LeaseLost,
-            (None, Some(end)) => end,
-            (None, None) => match self
-                .runtime
-                .block_on(self.store.complete_trial(&self.claim))?
-            {
-                WriteOutcome::Written => TrialEnd::Completed,
-                WriteOutcome::LeaseLost => TrialEnd::LeaseLost,
-                WriteOutcome::Cancelled => TrialEnd::Cancelled,
-            },
-        };
-        Ok((end, written))
-    }
-}
-
-/// Where a trial run's computed generations are written (see [`TrialRun::generations`]).
-enum Writer {
-    /// By the simulation thread itself, in order. A generation that finds the store's
-    /// writer busy (another worker's write holds it) waits in `backlog` while this thread
-    /// computes the next one, instead of the thread sleeping until the writer is free and
-    /// its core idling; at most [`WRITE_QUEUE`] wait, then the thread waits too.
-    Inline {
-        backlog: VecDeque<(GenerationWrite, u64)>,
-        written: u32,
-    },
-    /// By a writer task, in order; at most [`WRITE_QUEUE`] computed generations wait.
-    Queued {
-        queue: tokio::sync::mpsc::Sender<(GenerationWrite, u64)>,
-        task: tokio::task::JoinHandle<Result<(Option<WriteOutcome>, u32), StoreError>>,
-        stopped: Arc<AtomicBool>,
-    },
-}
-
-/// Computed generations that may wait for a writer. Small on purpose: a worker killed
-/// mid-trial loses the work of these, the one being written and the one being computed
-/// (nothing of the results: a resume recomputes them from the last checkpoint, bit for
-/// bit).
-const WRITE_QUEUE: usize = 2;
-
-impl Writer {
-    fn inline() -> Writer {
-        Writer::Inline {
-            backlog: VecDeque::with_capacity(WRITE_QUEUE + 1),
-            written: 0,
-        }
-    }
-
-    fn queued(trial: &TrialRun) -> Writer {
-        let (queue, pending) = tokio::sync::mpsc::channel(WRITE_QUEUE);
-        let stopped = Arc::new(AtomicBool::new(false));
-        let task = trial.runtime.spawn(write_queue(
-            trial.store.clone(),
-            trial.claim.clone(),
-            trial.lease,
-            trial.stats.clone(),
-            pending,
-            stopped.clone(),
-        ));
-        Writer::Queued {
-            queue,
-            task,
-            stopped,
-        }
-    }
-
-    /// Whether a queued writer stopped at a refusal or an error.
-    fn stopped(&self) -> bool {
-        match self {
-            Writer::Inline { .. } => false,
-            Writer::Queued { stopped, .. } => stopped.load(Ordering::Relaxed),
-        }
-    }
-
-    /// Write one generation (`evaluations` simulations), or leave it waiting for the
-    /// writer (see [`Writer::Inline`]) or the queue. `Some(refusal)` when a write was
-    /// refused: the trial run must end, and nothing after the refused generation is written.
-    fn write(
-        &mut self,
-        trial: &TrialRun,
-        write: GenerationWrite,
-        evaluations: u64,
-    ) -> Result<Option<WriteOutcome>, StoreError> {
-        match self {
-            Writer::Inline { backlog, written } => {
-                backlog.push_back((write, evaluations));
-                let wait = backlog.len() > WRITE_QUEUE;
-                write_backlog(trial, backlog, written, wait)
-            }
-            Writer::Queued { queue, .. } => match queue.blocking_send((write, evaluations)) {
-                Ok(()) => Ok(None),
-                Err(_) => Ok(Some(WriteOutcome::LeaseLost)),
-            },
-        }
-    }
-
-    /// Write what waits, and hear how the writing ended: the first refusal (or none) and the
-    /// number of generations written.
-    fn finish(self, trial: &TrialRun) -> Result<(Option<WriteOutcome>, u32), WorkerError> {
-        match self {
-            Writer::Inline {
-                mut backlog,
-                mut written,
-            } => {
-                let refused = write_backlog(trial, &mut backlog, &mut written, true)?;
-                Ok((refused, written))
-            }
-            Writer::Queued { queue, task, .. } => {
-                drop(queue);
-                Ok(trial
-                    .runtime
-                    .block_on(task)
-                    .map_err(|e| WorkerError::Task(e.to_string()))??)
-            }
-        }
-    }
-}
-
-/// Write the waiting generations in order from this thread, the oldest first; without
-/// `wait`, stop at the first that finds the store's writer busy. `Some(refusal)` or an error
-/// ends the run: what waits behind the generation that failed is dropped.
-fn write_backlog(
-    trial: &TrialRun,
-    backlog: &mut VecDeque<(GenerationWrite, u64)>,
-    written: &mut u32,
-    wait: bool,
-) -> Result<Option<WriteOutcome>, StoreError> {
-    while let Some((write, evaluations)) = backlog.front() {
-        let (claim, lease) = (&trial.claim, trial.lease);
-        let outcome = if wait {
-            trial
-                .store
-                .write_generation_blocking(&trial.runtime, claim, write, lease)
-                .map(Some)
-        } else {
-            trial
-                .store
-                .try_write_generation_blocking(&trial.runtime, claim, write, lease)
-        };
-        // A failed write ends the run like a refused one (as with the queued writer):
-        // nothing behind it is written.
-        let evaluations = *evaluations;
-        let outcome = outcome.inspect_err(|_| backlog.clear())?;
-        match outcome {
-            None => return Ok(None),
-            Some(WriteOutcome::Written) => {
-                trial.stats.generation_written(evaluations);
-                *written += 1;
-                backlog.pop_front();
-            }
-            Some(refused) => {
-                backlog.clear();
-                return Ok(Some(refused));
-            }
-        }
-    }
-    Ok(None)
-}
-
-/// The writer of one trial run: writes the queued generations in order and returns the first
-/// refusal (or none) with the number written. Sets `stopped` when it stops early.
-async fn write_queue(
-    store: Arc<dyn Store>,
-    claim: Claim,
-    lease: Duration,
-    stats: Arc<WorkerStats>,
-    mut pending: tokio::sync::mpsc::Receiver<(GenerationWrite, u64)>,
-    stopped: Arc<AtomicBool>,
-) -> Result<(Option<WriteOutcome>, u32), StoreError> {
-    let mut written = 0;
-    while let Some((write, evaluations)) = pending.recv().await {
-        match store.write_generation(&claim, &write, lease).await {
-            Ok(WriteOutcome::Written) => {
-                written += 1;
-                stats.generation_written(evaluations);
-            }
-            Ok(refused) => {
-                stopped.store(true, Ordering::Relaxed);
-                return Ok((Some(refused), written));
-            }
+        let (end, sink_end, written) = match ran {
+            Ok(ran) => ran,
             Err(error) => {
-                stopped.store(true, Ordering::Relaxed);
-                return Err(error);
+                let reason = if error.is_panic() {
+                    format!(
+                        "the trial's thread panicked: {}",
+                        runner::panic_message(&error.into_panic())
+                    )
+                } else {
+                    format!("the trial's thread failed: {error}")
+                };
+                (RunEnd::Fatal(reason), SinkEnd::Written, 0)
             }
+        };
+        tracing::debug!(written, "trial run ended");
+        // The sink's refusal or failure comes first: nothing after it was written.
+        match sink_end {
+            SinkEnd::Refused(WriteOutcome::Cancelled) => return Ok(TrialEnd::Cancelled),
+            SinkEnd::Refused(_) => return Ok(TrialEnd::LeaseLost),
+            SinkEnd::Failed(gave_up) => return Err(gave_up),
+            SinkEnd::Written => {}
+        }
+        match end {
+            RunEnd::Finished => {
+                let completed = self
+                    .retry("completing a trial", None, || store.complete_trial(claim))
+                    .await?;
+                Ok(match completed {
+                    WriteOutcome::Written => TrialEnd::Completed,
+                    WriteOutcome::LeaseLost => TrialEnd::LeaseLost,
+                    WriteOutcome::Cancelled => TrialEnd::Cancelled,
+                })
+            }
+            RunEnd::Shutdown => {
+                self.retry("releasing a trial", None, || store.release_trial(claim))
+                    .await?;
+                Ok(TrialEnd::Released)
+            }
+            RunEnd::LeaseLost => Ok(TrialEnd::LeaseLost),
+            // Not reached: a stopped sink says why above.
+            RunEnd::SinkStopped => Ok(TrialEnd::LeaseLost),
+            RunEnd::Fatal(reason) => self.fatal(claim, reason).await,
         }
     }
-    Ok((None, written))
+}
+
+/// Where a claim starts, from the trial's stored checkpoint and generation rows.
+enum Resume {
+    From(Start),
+    /// A checkpoint in this format, newer than [`CHECKPOINT_FORMAT`].
+    Newer(u32),
+}
+
+/// A checkpoint is an optimisation, never a single point of failure: one that is missing
+/// (with generations written), does not parse, or does not fit the stored rows (see
+/// [`checkpoint_misfit`]) makes the trial recompute from its seed and verify the rows.
+fn resume_point(
+    job: &PreparedJob,
+    trial: u32,
+    checkpoint: Option<StoredCheckpoint>,
+    rows: Vec<GenerationRow>,
+) -> Resume {
+    let rows: Vec<GenerationRecord> = rows.into_iter().map(|row| row.record).collect();
+    let why = match checkpoint {
+        None if rows.is_empty() => {
+            return Resume::From(Start::Resume(job.ga.start(job.spec.seed, trial)));
+        }
+        None => "is missing".to_string(),
+        Some(stored) if stored.format > CHECKPOINT_FORMAT => return Resume::Newer(stored.format),
+        Some(stored) => match serde_json::from_str::<TrialState>(&stored.state) {
+            Err(error) => format!("does not parse ({error})"),
+            Ok(state) => match checkpoint_misfit(job, &stored, &state, &rows) {
+                None => return Resume::From(Start::Resume(state)),
+                Some(misfit) => misfit,
+            },
+        },
+    };
+    Resume::From(Start::Recompute { rows, why })
+}
+
+/// Why a parsed checkpoint does not fit its trial (the job's GA, the stored rows), if it
+/// does not: so one overwritten with another trial's or another generation's state is
+/// recomputed rather than trusted.
+fn checkpoint_misfit(
+    job: &PreparedJob,
+    stored: &StoredCheckpoint,
+    state: &TrialState,
+    rows: &[GenerationRecord],
+) -> Option<String> {
+    let settings = job.ga.settings();
+    let genes = job.ga.genes().len();
+    let last_evaluations = rows.last().map_or(0, |row| row.evaluations);
+    let best_of_rows = rows
+        .iter()
+        .map(|row| row.best_fitness)
+        .reduce(f64::max)
+        .map(f64::to_bits);
+    if state.generation as usize != rows.len() || stored.generation != state.generation {
+        Some(format!(
+            "is at generation {} but {} generations are stored",
+            state.generation,
+            rows.len()
+        ))
+    } else if state.population.len() != settings.population as usize
+        || state.population.iter().any(|i| i.genome.len() != genes)
+    {
+        Some("does not hold a population of this job's size and genes".to_string())
+    } else if state.evaluations != last_evaluations {
+        Some("counts other evaluations than the stored rows".to_string())
+    } else if !rows.is_empty() && state.best.as_ref().map(|b| b.fitness.to_bits()) != best_of_rows
+    {
+        Some("holds another best than the stored rows".to_string())
+    } else {
+        None
+    }
 }
 
 /// One computed generation: the state after it, and what must be written for it.
@@ -624,6 +661,7 @@ pub fn compute(
         write: GenerationWrite {
             record: output.record,
             checkpoint_json,
+            checkpoint_format: CHECKPOINT_FORMAT,
             best,
             evaluations,
         },
@@ -691,13 +729,14 @@ pub fn spawn_pool(
     store: Arc<dyn Store>,
     count: usize,
     lease: Duration,
+    policy: FailurePolicy,
     shutdown: watch::Receiver<bool>,
     wake: Arc<Notify>,
     stats: Arc<WorkerStats>,
 ) -> Vec<tokio::task::JoinHandle<Result<(), WorkerError>>> {
     (0..count)
         .map(|index| {
-            let config = WorkerConfig::new(index, lease);
+            let config = WorkerConfig::new(index, lease).with_policy(policy);
             let worker = Worker::new(store.clone(), config, stats.clone());
             tokio::spawn(worker.run(shutdown.clone(), wake.clone()))
         })

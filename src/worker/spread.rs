@@ -276,13 +276,14 @@ mod tests {
 
         // Shares a helper computed are gathered too (the loop above may have taken them all
         // back): ask until a helper has computed one, with the same bits every time.
+        // On a loaded machine a helper may lose many races in a row: ask as long as it
+        // takes (the guard only ends a test that would otherwise hang).
         spread.set_helpers(1);
         let pair = &genomes[..2 * MIN_SHARE];
-        for _ in 0..500 {
-            if spread.helped() > 0 {
-                break;
-            }
+        let guard = std::time::Instant::now() + std::time::Duration::from_secs(120);
+        while spread.helped() == 0 && std::time::Instant::now() < guard {
             assert_eq!(bits(spread.fitness_batch(pair)), alone[..pair.len()]);
+            std::thread::yield_now();
         }
         assert!(spread.helped() > 0, "no helper ever took a share");
     }
