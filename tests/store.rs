@@ -18,6 +18,8 @@ use evojump::store::{
 struct Backend {
     store: Arc<dyn Store>,
     name: &'static str,
+    /// The database's URL (for tests that look at it from a connection of their own).
+    url: String,
     _dir: tempfile::TempDir,
 }
 
@@ -27,6 +29,7 @@ async fn backends() -> Vec<Backend> {
     let mut backends = vec![Backend {
         store: evojump::store::open(&url).await.expect("open SQLite"),
         name: "sqlite",
+        url: url.clone(),
         _dir: dir,
     }];
     match std::env::var("EVOJUMP_TEST_POSTGRES") {
@@ -43,11 +46,11 @@ async fn backends() -> Vec<Backend> {
                 .await
                 .expect("create database");
             let base = admin.rsplit_once('/').map_or(admin.as_str(), |(b, _)| b);
+            let url = format!("{base}/{name}");
             backends.push(Backend {
-                store: evojump::store::open(&format!("{base}/{name}"))
-                    .await
-                    .expect("open PostgreSQL"),
+                store: evojump::store::open(&url).await.expect("open PostgreSQL"),
                 name: "postgres",
+                url,
                 _dir: tempfile::tempdir().expect("temp dir"),
             });
         }
@@ -469,8 +472,8 @@ async fn failed_trials_are_counted_and_end_their_job_only_when_no_trial_can_succ
 async fn cancels_racing_completing_trials_never_deadlock_or_fail() {
     for backend in backends().await {
         let (store, name) = (&backend.store, backend.name);
-        for round in 0..10 {
-            let trials = 6;
+        for round in 0..20 {
+            let trials = 8;
             let created = store.create_job(&job(trials)).await.expect("create");
             let mut claims = Vec::new();
             for _ in 0..trials - 1 {
@@ -486,9 +489,11 @@ async fn cancels_racing_completing_trials_never_deadlock_or_fail() {
                 let store = store.clone();
                 tasks.spawn(async move { store.complete_trial(&claim).await.map(|_| ()) });
             }
-            let cancel = store.clone();
-            let id = created.id;
-            tasks.spawn(async move { cancel.cancel_job(id).await.map(|_| ()) });
+            for _ in 0..2 {
+                let cancel = store.clone();
+                let id = created.id;
+                tasks.spawn(async move { cancel.cancel_job(id).await.map(|_| ()) });
+            }
             let claimer = store.clone();
             tasks.spawn(async move { claimer.claim_trial("late", LONG).await.map(|_| ()) });
             while let Some(result) = tasks.join_next().await {
@@ -508,6 +513,58 @@ async fn cancels_racing_completing_trials_never_deadlock_or_fail() {
                 other => panic!("{name}, round {round}: the cancel must win or the job stay open, got {other:?}"),
             }
         }
+    }
+}
+
+/// PostgreSQL's lock order, seen from outside: while another transaction holds a job's
+/// row, a completion (or a trial's failure) of one of its trials waits for it without
+/// having locked the trial's row — so a cancel, which locks the job and then its trials,
+/// can never wait for it in turn. (Taking the trial first, as before, deadlocked.)
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn postgres_locks_a_job_row_before_its_trial_rows() {
+    use sqlx::Connection;
+    let Some(backend) = backends().await.into_iter().find(|b| b.name == "postgres") else {
+        return; // backends() said "skipped"
+    };
+    let store = &backend.store;
+    for failing in [false, true] {
+        let created = store.create_job(&job(2)).await.expect("create");
+        let claim = store.claim_trial("w", LONG).await.unwrap().expect("a trial");
+        for generation in 0..3 {
+            write(store, &claim, generation).await;
+        }
+        let mut holder = sqlx::PgConnection::connect(&backend.url).await.expect("connect");
+        sqlx::query("BEGIN").execute(&mut holder).await.expect("begin");
+        sqlx::query("SELECT id FROM jobs WHERE id = $1 FOR UPDATE")
+            .bind(created.id)
+            .execute(&mut holder)
+            .await
+            .expect("lock the job");
+        let (store2, claim2) = (store.clone(), claim.clone());
+        let finishing = tokio::spawn(async move {
+            if failing {
+                store2.fail_trial(&claim2, "boom", 3).await.map(|_| ())
+            } else {
+                store2.complete_trial(&claim2).await.map(|_| ())
+            }
+        });
+        // Give it time to get as far as it can; however little it gets, the check below
+        // cannot fail for a store that keeps the order.
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        let mut probe = sqlx::PgConnection::connect(&backend.url).await.expect("connect");
+        let trial_free = sqlx::query(
+            "SELECT trial FROM trials WHERE job_id = $1 AND trial = $2 FOR UPDATE NOWAIT",
+        )
+        .bind(created.id)
+        .bind(i64::from(claim.trial))
+        .execute(&mut probe)
+        .await;
+        assert!(
+            trial_free.is_ok(),
+            "failing {failing}: the trial row was locked before the job row: {trial_free:?}"
+        );
+        sqlx::query("ROLLBACK").execute(&mut holder).await.expect("release");
+        finishing.await.expect("task").expect("finishes once the job row is free");
     }
 }
 
