@@ -110,11 +110,11 @@ async fn write(store: &Arc<dyn Store>, claim: &Claim, generation: u32) -> WriteO
     let (store, claim) = (store.clone(), claim.clone());
     let outcome = match (generation % 3, store.inline_writer()) {
         (0, _) | (_, None) => store.write_generation(&claim, &write, lease).await,
-        (1, Some(writer)) => tokio::task::spawn_blocking(move || {
-            writer.write_generation(&claim, &write, lease)
-        })
-        .await
-        .expect("blocking write task"),
+        (1, Some(writer)) => {
+            tokio::task::spawn_blocking(move || writer.write_generation(&claim, &write, lease))
+                .await
+                .expect("blocking write task")
+        }
         (_, Some(writer)) => tokio::task::spawn_blocking(move || {
             loop {
                 match writer.try_write_generation(&claim, &write, lease) {
@@ -209,7 +209,11 @@ async fn claims_are_exclusive_and_fenced_and_generations_are_written_once_in_ord
             .unwrap()
             .unwrap();
         assert_eq!(
-            (checkpoint.generation, checkpoint.format, checkpoint.state.as_str()),
+            (
+                checkpoint.generation,
+                checkpoint.format,
+                checkpoint.state.as_str()
+            ),
             (2, 1, "{\"generation\": 2}"),
             "{}",
             backend.name
@@ -407,7 +411,11 @@ async fn failed_trials_are_counted_and_end_their_job_only_when_no_trial_can_succ
     for backend in backends().await {
         let (store, name) = (&backend.store, backend.name);
         let created = store.create_job(&job(2)).await.expect("create");
-        let first = store.claim_trial("w", LONG).await.unwrap().expect("trial 0");
+        let first = store
+            .claim_trial("w", LONG)
+            .await
+            .unwrap()
+            .expect("trial 0");
         assert_eq!(
             store.fail_trial(&first, "boom", 2).await.unwrap(),
             TrialFailure::Retry(1),
@@ -419,7 +427,11 @@ async fn failed_trials_are_counted_and_end_their_job_only_when_no_trial_can_succ
             TrialFailure::LeaseLost,
             "{name}"
         );
-        let again = store.claim_trial("w", LONG).await.unwrap().expect("trial 0 again");
+        let again = store
+            .claim_trial("w", LONG)
+            .await
+            .unwrap()
+            .expect("trial 0 again");
         assert_eq!((again.trial, again.attempt), (0, 2), "{name}");
         assert_eq!(
             store.fail_trial(&again, "boom twice", 2).await.unwrap(),
@@ -427,13 +439,27 @@ async fn failed_trials_are_counted_and_end_their_job_only_when_no_trial_can_succ
             "{name}"
         );
         let job_row = store.job(created.id).await.unwrap().unwrap();
-        assert_eq!(job_row.status, JobStatus::Running, "{name}: trial 1 can still succeed");
-        let second = store.claim_trial("w", LONG).await.unwrap().expect("trial 1");
+        assert_eq!(
+            job_row.status,
+            JobStatus::Running,
+            "{name}: trial 1 can still succeed"
+        );
+        let second = store
+            .claim_trial("w", LONG)
+            .await
+            .unwrap()
+            .expect("trial 1");
         assert_eq!(second.trial, 1, "{name}: a failed trial is not claimed");
         for generation in 0..3 {
-            assert_eq!(write(store, &second, generation).await, WriteOutcome::Written);
+            assert_eq!(
+                write(store, &second, generation).await,
+                WriteOutcome::Written
+            );
         }
-        assert_eq!(store.complete_trial(&second).await.unwrap(), WriteOutcome::Written);
+        assert_eq!(
+            store.complete_trial(&second).await.unwrap(),
+            WriteOutcome::Written
+        );
         let job_row = store.job(created.id).await.unwrap().unwrap();
         assert_eq!(job_row.status, JobStatus::Failed, "{name}");
         let error = job_row.error.unwrap_or_default();
@@ -443,24 +469,52 @@ async fn failed_trials_are_counted_and_end_their_job_only_when_no_trial_can_succ
         );
         let trials = store.trials(created.id).await.unwrap();
         assert_eq!(
-            (trials[0].status, trials[0].failures, trials[0].error.as_deref()),
+            (
+                trials[0].status,
+                trials[0].failures,
+                trials[0].error.as_deref()
+            ),
             (TrialStatus::Failed, 2, Some("boom twice")),
             "{name}"
         );
-        assert_eq!((trials[1].status, trials[1].generations_done), (TrialStatus::Done, 3));
-        assert_eq!(store.generations(created.id, Some(1), None).await.unwrap().len(), 3);
+        assert_eq!(
+            (trials[1].status, trials[1].generations_done),
+            (TrialStatus::Done, 3)
+        );
+        assert_eq!(
+            store
+                .generations(created.id, Some(1), None)
+                .await
+                .unwrap()
+                .len(),
+            3
+        );
 
         // Deferred: handed back, but not claimable until the delay is over.
         let other = store.create_job(&job(1)).await.expect("create");
-        let claim = store.claim_trial("w", LONG).await.unwrap().expect("a trial");
+        let claim = store
+            .claim_trial("w", LONG)
+            .await
+            .unwrap()
+            .expect("a trial");
         assert_eq!(claim.job_id, other.id);
         store.defer_trial(&claim, LONG).await.unwrap();
-        assert!(store.claim_trial("w", LONG).await.unwrap().is_none(), "{name}");
+        assert!(
+            store.claim_trial("w", LONG).await.unwrap().is_none(),
+            "{name}"
+        );
         let trial = &store.trials(other.id).await.unwrap()[0];
-        assert_eq!((trial.status, trial.lease_owner.as_deref()), (TrialStatus::Running, None));
+        assert_eq!(
+            (trial.status, trial.lease_owner.as_deref()),
+            (TrialStatus::Running, None)
+        );
         store.defer_trial(&claim, Duration::ZERO).await.unwrap();
         tokio::time::sleep(Duration::from_millis(5)).await;
-        let again = store.claim_trial("w", LONG).await.unwrap().expect("claimable again");
+        let again = store
+            .claim_trial("w", LONG)
+            .await
+            .unwrap()
+            .expect("claimable again");
         assert_eq!((again.trial, again.attempt), (0, 2), "{name}");
     }
 }
@@ -477,7 +531,11 @@ async fn cancels_racing_completing_trials_never_deadlock_or_fail() {
             let created = store.create_job(&job(trials)).await.expect("create");
             let mut claims = Vec::new();
             for _ in 0..trials - 1 {
-                let claim = store.claim_trial("w", LONG).await.unwrap().expect("a trial");
+                let claim = store
+                    .claim_trial("w", LONG)
+                    .await
+                    .unwrap()
+                    .expect("a trial");
                 for generation in 0..3 {
                     write(store, &claim, generation).await;
                 }
@@ -510,7 +568,9 @@ async fn cancels_racing_completing_trials_never_deadlock_or_fail() {
                         .all(|t| matches!(t.status, TrialStatus::Done | TrialStatus::Cancelled)),
                     "{name}: {trials:?}"
                 ),
-                other => panic!("{name}, round {round}: the cancel must win or the job stay open, got {other:?}"),
+                other => panic!(
+                    "{name}, round {round}: the cancel must win or the job stay open, got {other:?}"
+                ),
             }
         }
     }
@@ -529,12 +589,21 @@ async fn postgres_locks_a_job_row_before_its_trial_rows() {
     let store = &backend.store;
     for failing in [false, true] {
         let created = store.create_job(&job(2)).await.expect("create");
-        let claim = store.claim_trial("w", LONG).await.unwrap().expect("a trial");
+        let claim = store
+            .claim_trial("w", LONG)
+            .await
+            .unwrap()
+            .expect("a trial");
         for generation in 0..3 {
             write(store, &claim, generation).await;
         }
-        let mut holder = sqlx::PgConnection::connect(&backend.url).await.expect("connect");
-        sqlx::query("BEGIN").execute(&mut holder).await.expect("begin");
+        let mut holder = sqlx::PgConnection::connect(&backend.url)
+            .await
+            .expect("connect");
+        sqlx::query("BEGIN")
+            .execute(&mut holder)
+            .await
+            .expect("begin");
         sqlx::query("SELECT id FROM jobs WHERE id = $1 FOR UPDATE")
             .bind(created.id)
             .execute(&mut holder)
@@ -551,7 +620,9 @@ async fn postgres_locks_a_job_row_before_its_trial_rows() {
         // Give it time to get as far as it can; however little it gets, the check below
         // cannot fail for a store that keeps the order.
         tokio::time::sleep(Duration::from_millis(300)).await;
-        let mut probe = sqlx::PgConnection::connect(&backend.url).await.expect("connect");
+        let mut probe = sqlx::PgConnection::connect(&backend.url)
+            .await
+            .expect("connect");
         let trial_free = sqlx::query(
             "SELECT trial FROM trials WHERE job_id = $1 AND trial = $2 FOR UPDATE NOWAIT",
         )
@@ -563,8 +634,14 @@ async fn postgres_locks_a_job_row_before_its_trial_rows() {
             trial_free.is_ok(),
             "failing {failing}: the trial row was locked before the job row: {trial_free:?}"
         );
-        sqlx::query("ROLLBACK").execute(&mut holder).await.expect("release");
-        finishing.await.expect("task").expect("finishes once the job row is free");
+        sqlx::query("ROLLBACK")
+            .execute(&mut holder)
+            .await
+            .expect("release");
+        finishing
+            .await
+            .expect("task")
+            .expect("finishes once the job row is free");
     }
 }
 

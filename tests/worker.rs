@@ -121,8 +121,11 @@ fn row_bits(rows: &[GenerationRow]) -> Vec<(u32, u32, Vec<u64>, u64)> {
         .collect()
 }
 
+/// A trial's index, best fitness and genome as bits, and evaluation count.
+type TrialBits = (u32, Option<u64>, Option<Vec<u64>>, u64);
+
 /// Each trial's best and evaluation count, as bits.
-fn trial_bits(trials: &[TrialRow]) -> Vec<(u32, Option<u64>, Option<Vec<u64>>, u64)> {
+fn trial_bits(trials: &[TrialRow]) -> Vec<TrialBits> {
     trials
         .iter()
         .map(|t| {
@@ -145,12 +148,20 @@ async fn clean_run(spec_json: &str) -> Outcome {
     let job = store.create_job(&new_job(spec_json)).await.expect("job");
     let (mut worker, _, owner) = worker(&store, quick_policy());
     let ends = drain(&store, &mut worker, &owner).await;
-    assert!(ends.iter().all(|end| *end == TrialEnd::Completed), "{ends:?}");
+    assert!(
+        ends.iter().all(|end| *end == TrialEnd::Completed),
+        "{ends:?}"
+    );
     outcome(&store, job.id).await
 }
 
 fn assert_same_results(run: &Outcome, clean: &Outcome, what: &str) {
-    assert_eq!(run.job.status, JobStatus::Done, "{what}: {:?}", run.job.error);
+    assert_eq!(
+        run.job.status,
+        JobStatus::Done,
+        "{what}: {:?}",
+        run.job.error
+    );
     assert_eq!(row_bits(&run.rows), row_bits(&clean.rows), "{what}: rows");
     assert_eq!(
         trial_bits(&run.trials),
@@ -186,7 +197,10 @@ async fn transient_write_failures_are_retried_and_change_no_bit() {
             Fault::Full => stats.store_retries_full.load(Ordering::Relaxed),
             _ => stats.store_retries_busy.load(Ordering::Relaxed),
         };
-        assert_eq!(retries, 10, "{what}: every failure retried and counted once");
+        assert_eq!(
+            retries, 10,
+            "{what}: every failure retried and counted once"
+        );
         assert_eq!(stats.generations.load(Ordering::Relaxed), 30, "{what}");
         assert_eq!(stats.degraded(), None, "{what}: healthy again");
     }
@@ -255,9 +269,18 @@ async fn a_trial_that_always_panics_fails_after_max_attempts_and_the_rest_stays(
             "{error}"
         );
         let (done, failed) = (&run.trials[0], &run.trials[1]);
-        assert_eq!((done.status, done.failures, &done.error), (TrialStatus::Done, 0, &None));
+        assert_eq!(
+            (done.status, done.failures, &done.error),
+            (TrialStatus::Done, 0, &None)
+        );
         assert_eq!((failed.status, failed.failures), (TrialStatus::Failed, 3));
-        assert!(failed.error.as_deref().unwrap_or("").contains("injected panic"));
+        assert!(
+            failed
+                .error
+                .as_deref()
+                .unwrap_or("")
+                .contains("injected panic")
+        );
         // What trial 1 wrote before its panics is kept; trial 0 is the clean run's.
         assert_eq!(failed.generations_done, 4);
         assert_eq!(
@@ -326,7 +349,10 @@ async fn a_worker_whose_store_stays_unreachable_past_its_deadline_stops_with_an_
             other => panic!("pipelined {pipelined}: expected StoreUnreachable, got {other:?}"),
         }
         assert!(stats.store_retries_unreachable.load(Ordering::Relaxed) > 0);
-        assert!(stats.degraded().is_none(), "the retrying ended with the worker");
+        assert!(
+            stats.degraded().is_none(),
+            "the retrying ended with the worker"
+        );
     }
 }
 
@@ -350,7 +376,16 @@ async fn interrupted_job(store: &Arc<dyn Store>, faults: &Faults, at: u32) -> i6
     }
     for claim in &claims {
         let end = worker.run_claim(claim, &shutdown).await.expect("trial");
-        assert!(matches!(end, TrialEnd::Fatal { trial_failed: false, .. }), "{end:?}");
+        assert!(
+            matches!(
+                end,
+                TrialEnd::Fatal {
+                    trial_failed: false,
+                    ..
+                }
+            ),
+            "{end:?}"
+        );
     }
     faults.panic_at.lock().expect("lock").clear();
     job.id
@@ -404,10 +439,18 @@ async fn a_lost_or_poisoned_checkpoint_is_recomputed_and_the_job_ends_bit_identi
         }
         let (mut worker, stats, owner) = worker(&store, quick_policy());
         let ends = drain(&store, &mut worker, &owner).await;
-        assert_eq!(ends, [TrialEnd::Completed, TrialEnd::Completed], "{poisoning}");
+        assert_eq!(
+            ends,
+            [TrialEnd::Completed, TrialEnd::Completed],
+            "{poisoning}"
+        );
         assert_same_results(&outcome(&store, job_id).await, &clean, poisoning);
         // Only the poisoned trial was recomputed; trial 0 resumed from its checkpoint.
-        assert_eq!(stats.checkpoints_recomputed.load(Ordering::Relaxed), 1, "{poisoning}");
+        assert_eq!(
+            stats.checkpoints_recomputed.load(Ordering::Relaxed),
+            1,
+            "{poisoning}"
+        );
     }
 }
 
@@ -450,7 +493,13 @@ async fn a_checkpoint_from_a_newer_binary_is_left_alone() {
     let (store, faults) = faulty(&db).await;
     let job_id = interrupted_job(&store, &faults, 6).await;
     let own = stored_checkpoint(&db, job_id, 0);
-    poison(&db, job_id, 0, Some("{\"a format\": \"from the future\"}"), 2);
+    poison(
+        &db,
+        job_id,
+        0,
+        Some("{\"a format\": \"from the future\"}"),
+        2,
+    );
     let (mut worker, stats, owner) = worker(&store, quick_policy());
     let ends = drain(&store, &mut worker, &owner).await;
     // Trial 0 deferred (and not claimable again for a lease), trial 1 completed.
@@ -460,12 +509,44 @@ async fn a_checkpoint_from_a_newer_binary_is_left_alone() {
     assert_eq!(run.job.status, JobStatus::Running);
     let deferred = &run.trials[0];
     assert_eq!(
-        (deferred.status, deferred.failures, deferred.lease_owner.as_deref()),
+        (
+            deferred.status,
+            deferred.failures,
+            deferred.lease_owner.as_deref()
+        ),
         (TrialStatus::Running, 1, None),
         "one failure from the interrupted run, none for the newer checkpoint"
     );
     assert_eq!(deferred.generations_done, 6);
-    assert_ne!(stored_checkpoint(&db, job_id, 0), own, "left as the newer binary wrote it");
+    assert_ne!(
+        stored_checkpoint(&db, job_id, 0),
+        own,
+        "left as the newer binary wrote it"
+    );
+}
+
+/// A job spec with fields this binary does not know (written by a newer one, in a rolling
+/// upgrade) is left alone like a newer checkpoint: deferred, never failed.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_spec_from_a_newer_binary_is_left_alone() {
+    let db = db("newer-spec.db");
+    let (store, _faults) = faulty(&db).await;
+    let mut newer = new_job(SPEC);
+    newer.spec_json = newer
+        .spec_json
+        .replacen('{', r#"{"a_field_from_the_future": 1, "#, 1);
+    let job = store.create_job(&newer).await.expect("job");
+    let (mut worker, stats, owner) = worker(&store, quick_policy());
+    let ends = drain(&store, &mut worker, &owner).await;
+    assert_eq!(ends, [TrialEnd::Deferred, TrialEnd::Deferred]);
+    assert_eq!(stats.checkpoints_deferred.load(Ordering::Relaxed), 2);
+    let run = outcome(&store, job.id).await;
+    assert_eq!(run.job.status, JobStatus::Running);
+    assert!(
+        run.trials
+            .iter()
+            .all(|t| t.failures == 0 && t.status == TrialStatus::Running)
+    );
 }
 
 /// A full disk (SQLite at its page limit): the worker backs off (a bounded number of
@@ -482,9 +563,8 @@ async fn a_full_disk_backs_off_reports_degraded_and_completes_bit_identical() {
     let (worker, stats, _) = worker(&store, FailurePolicy::default());
     let (stop, shutdown) = tokio::sync::watch::channel(false);
     let run = tokio::spawn(worker.run(shutdown, Arc::new(tokio::sync::Notify::new())));
-    let generations_done = |trials: &[TrialRow]| -> u32 {
-        trials.iter().map(|t| t.generations_done).sum()
-    };
+    let generations_done =
+        |trials: &[TrialRow]| -> u32 { trials.iter().map(|t| t.generations_done).sum() };
     while generations_done(&store.trials(job.id).await.expect("trials")) < 5 {
         tokio::time::sleep(Duration::from_millis(10)).await;
     }
@@ -502,7 +582,11 @@ async fn a_full_disk_backs_off_reports_degraded_and_completes_bit_identical() {
     // Back-off from 50 ms doubling to 5 s: a handful of tries in 2 s (a hot loop makes
     // thousands; a loaded machine makes fewer, never more).
     assert!(retries <= 12, "{retries} tries in 2 s of full disk");
-    assert_eq!(row_bits(&during.rows), row_bits(&before.rows), "nothing written changes");
+    assert_eq!(
+        row_bits(&during.rows),
+        row_bits(&before.rows),
+        "nothing written changes"
+    );
     // /healthz, as the API serves it from this process's worker counters.
     let mut state = evojump::api::AppState::new(store.clone(), None);
     state.worker_stats = stats.clone();
@@ -514,12 +598,23 @@ async fn a_full_disk_backs_off_reports_degraded_and_completes_bit_identical() {
     );
     // Space returns.
     sqlite.limit_pages(None).await.expect("lift");
-    while !store.job(job.id).await.expect("job").expect("exists").status.is_finished() {
+    while !store
+        .job(job.id)
+        .await
+        .expect("job")
+        .expect("exists")
+        .status
+        .is_finished()
+    {
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
     let _ = stop.send(true);
     run.await.expect("worker task").expect("worker");
-    assert_same_results(&outcome(&store, job.id).await, &clean, "after the full disk");
+    assert_same_results(
+        &outcome(&store, job.id).await,
+        &clean,
+        "after the full disk",
+    );
     let health = get_json(evojump::api::app(state), "/healthz").await;
     assert_eq!(health["status"], "ok", "{health}");
 }

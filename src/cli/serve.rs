@@ -71,7 +71,9 @@ fn supervise(
             };
             let error = match ending {
                 Ok(Ok(())) => continue,
-                Ok(Err(error)) => anyhow::Error::new(error).context("a worker stopped with an error"),
+                Ok(Err(error)) => {
+                    anyhow::Error::new(error).context("a worker stopped with an error")
+                }
                 Err(error) => anyhow::Error::new(error).context("a worker task panicked"),
             };
             tracing::error!("{error:#}; stopping every worker");
@@ -83,7 +85,9 @@ fn supervise(
     })
 }
 
-async fn join_workers(supervisor: tokio::task::JoinHandle<anyhow::Result<()>>) -> anyhow::Result<()> {
+async fn join_workers(
+    supervisor: tokio::task::JoinHandle<anyhow::Result<()>>,
+) -> anyhow::Result<()> {
     supervisor.await.context("the worker supervisor panicked")?
 }
 

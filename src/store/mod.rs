@@ -120,8 +120,8 @@ fn sqlx_fault(error: &sqlx::Error) -> Fault {
 /// SQLite primary result codes (sqlite3.h).
 fn sqlite_code_fault(primary: i32) -> Fault {
     match primary {
-        5 | 6 => Fault::Busy,                     // SQLITE_BUSY, SQLITE_LOCKED
-        7 | 13 => Fault::Full,                    // SQLITE_NOMEM, SQLITE_FULL
+        5 | 6 => Fault::Busy,                        // SQLITE_BUSY, SQLITE_LOCKED
+        7 | 13 => Fault::Full,                       // SQLITE_NOMEM, SQLITE_FULL
         8 | 10 | 11 | 14 | 26 => Fault::Unreachable, // READONLY, IOERR, CORRUPT, CANTOPEN, NOTADB
         _ => Fault::Other,
     }
@@ -131,9 +131,9 @@ fn sqlite_code_fault(primary: i32) -> Fault {
 fn sqlstate_fault(code: &str) -> Fault {
     match code {
         "40001" | "40P01" | "55P03" | "53300" => Fault::Busy, // serialisation, deadlock, lock, connections
-        "53100" | "53200" => Fault::Full,                    // disk full, out of memory
+        "53100" | "53200" => Fault::Full,                     // disk full, out of memory
         "25006" | "57P01" | "57P02" | "57P03" => Fault::Unreachable, // read-only, shutting down
-        _ if code.starts_with("08") => Fault::Unreachable,  // connection exceptions
+        _ if code.starts_with("08") => Fault::Unreachable,    // connection exceptions
         _ => Fault::Other,
     }
 }

@@ -23,9 +23,9 @@ use sqlx::sqlite::{
 use sqlx::{Row, SqlitePool};
 
 use super::{
-    CancelOutcome, Claim, GenerationRow, GenerationWrite, InlineWriter, JobRow, JobStatus,
-    NewJob, Store, StoreError, StoreStats, StoredCheckpoint, TrialFailure, TrialRow,
-    TrialStatus, WriteOutcome, genome_from, genome_json, mode_from, now_ms,
+    CancelOutcome, Claim, GenerationRow, GenerationWrite, InlineWriter, JobRow, JobStatus, NewJob,
+    Store, StoreError, StoreStats, StoredCheckpoint, TrialFailure, TrialRow, TrialStatus,
+    WriteOutcome, genome_from, genome_json, mode_from, now_ms,
 };
 use crate::ga::GenerationRecord;
 
@@ -447,9 +447,11 @@ impl SqliteStore {
         on_writer(&self.write_lock, move |writer| {
             // SQLite never sets the cap below the file's current size.
             let pages = pages.unwrap_or(4_294_967_294).min(i64::MAX as u64) as i64;
-            Ok(writer.query_row(&format!("PRAGMA max_page_count = {pages}"), [], |row| {
-                row.get::<_, i64>(0)
-            })? as u64)
+            Ok(
+                writer.query_row(&format!("PRAGMA max_page_count = {pages}"), [], |row| {
+                    row.get::<_, i64>(0)
+                })? as u64,
+            )
         })
         .await
     }
@@ -786,7 +788,13 @@ impl InlineWriter for SqliteWriter {
         lease: Duration,
     ) -> Result<WriteOutcome, StoreError> {
         let now = now_ms();
-        write_generation_on(&mut self.write_lock.blocking_lock(), claim, write, lease, now)
+        write_generation_on(
+            &mut self.write_lock.blocking_lock(),
+            claim,
+            write,
+            lease,
+            now,
+        )
     }
 
     fn try_write_generation(

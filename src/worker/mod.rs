@@ -104,7 +104,7 @@ pub struct WorkerStats {
     pub trials_failed: AtomicU64,
     /// Trials recomputed from the seed because their checkpoint was missing or unusable.
     pub checkpoints_recomputed: AtomicU64,
-    /// Trials left alone because a newer binary wrote their checkpoint.
+    /// Trials left alone because a newer binary wrote their checkpoint or job spec.
     pub checkpoints_deferred: AtomicU64,
     /// Store operations retrying now (the store is degraded while any is), and the last
     /// failure's description.
@@ -186,13 +186,29 @@ pub(crate) struct PreparedJob {
     ga: Arc<Ga>,
 }
 
-fn prepare(spec_json: &str) -> Result<PreparedJob, String> {
-    let request: JobRequest =
-        serde_json::from_str(spec_json).map_err(|e| format!("stored spec does not parse: {e}"))?;
+/// Why a stored spec cannot be run by this binary.
+enum Unusable {
+    /// It names fields this binary does not know: a newer binary wrote it (a rolling
+    /// upgrade); leave its trials alone, as for a newer checkpoint.
+    Newer(String),
+    /// It does not parse or validate: fatal for each trial.
+    Broken(String),
+}
+
+fn prepare(spec_json: &str) -> Result<PreparedJob, Unusable> {
+    let request: JobRequest = serde_json::from_str(spec_json).map_err(|e| {
+        let message = format!("stored spec does not parse: {e}");
+        if e.to_string().starts_with("unknown field") {
+            Unusable::Newer(message)
+        } else {
+            Unusable::Broken(message)
+        }
+    })?;
     let spec = request
         .validate(0)
-        .map_err(|e| format!("stored spec no longer validates: {e}"))?;
-    let ga = Ga::new(spec.ga, spec.problem.bounds()).map_err(|e| format!("GA settings: {e}"))?;
+        .map_err(|e| Unusable::Broken(format!("stored spec no longer validates: {e}")))?;
+    let ga = Ga::new(spec.ga, spec.problem.bounds())
+        .map_err(|e| Unusable::Broken(format!("GA settings: {e}")))?;
     Ok(PreparedJob {
         spec: Arc::new(spec),
         ga: Arc::new(ga.sequential()),
@@ -236,6 +252,7 @@ enum JobLookup {
     Ready(Arc<PreparedJob>),
     Missing,
     Unusable(String),
+    Newer(String),
 }
 
 impl Worker {
@@ -345,7 +362,8 @@ impl Worker {
                 self.jobs.insert(job_id, job.clone());
                 JobLookup::Ready(job)
             }
-            Err(error) => JobLookup::Unusable(error),
+            Err(Unusable::Broken(error)) => JobLookup::Unusable(error),
+            Err(Unusable::Newer(error)) => JobLookup::Newer(error),
         })
     }
 
@@ -430,6 +448,23 @@ impl Worker {
         })
     }
 
+    /// Leave a trial a newer binary wrote alone: hand it back, unclaimable for a lease.
+    async fn defer(&self, claim: &Claim, reason: &str) -> Result<TrialEnd, GaveUp> {
+        warn!(
+            reason,
+            "written by a newer binary: leaving the trial alone for a lease"
+        );
+        self.stats
+            .checkpoints_deferred
+            .fetch_add(1, Ordering::Relaxed);
+        let (store, lease) = (self.store.clone(), self.config.lease);
+        self.retry("deferring a trial", None, || {
+            store.defer_trial(claim, lease)
+        })
+        .await?;
+        Ok(TrialEnd::Deferred)
+    }
+
     async fn run_claim_once(
         &mut self,
         claim: &Claim,
@@ -439,6 +474,7 @@ impl Worker {
             JobLookup::Ready(job) => job,
             JobLookup::Missing => return Ok(TrialEnd::Cancelled),
             JobLookup::Unusable(reason) => return self.fatal(claim, reason).await,
+            JobLookup::Newer(reason) => return self.defer(claim, &reason).await,
         };
         let store = self.store.clone();
         let (job_id, trial) = (claim.job_id, claim.trial);
@@ -455,20 +491,10 @@ impl Worker {
         let start = match resume_point(&job, trial, checkpoint, rows) {
             Resume::From(start) => start,
             Resume::Newer(format) => {
-                warn!(
-                    format,
-                    ours = CHECKPOINT_FORMAT,
-                    "checkpoint written by a newer binary: leaving the trial alone for a lease"
+                let reason = format!(
+                    "checkpoint format {format} is newer than this binary's {CHECKPOINT_FORMAT}"
                 );
-                self.stats
-                    .checkpoints_deferred
-                    .fetch_add(1, Ordering::Relaxed);
-                let lease = self.config.lease;
-                self.retry("deferring a trial", None, || {
-                    store.defer_trial(claim, lease)
-                })
-                .await?;
-                return Ok(TrialEnd::Deferred);
+                return self.defer(claim, &reason).await;
             }
         };
         if let Start::Resume(state) = &start
@@ -510,8 +536,8 @@ impl Worker {
         // generation (hopping threads per generation cost a third of the throughput).
         // The trial's span goes with it, so its log lines name the job, trial and attempt.
         let span = tracing::Span::current();
-        let ran = tokio::task::spawn_blocking(move || span.in_scope(|| runner.run(start, sink)))
-            .await;
+        let ran =
+            tokio::task::spawn_blocking(move || span.in_scope(|| runner.run(start, sink))).await;
         heartbeat.abort();
         let (end, sink_end, written) = match ran {
             Ok(ran) => ran,
@@ -578,14 +604,14 @@ fn resume_point(
     let rows: Vec<GenerationRecord> = rows.into_iter().map(|row| row.record).collect();
     let why = match checkpoint {
         None if rows.is_empty() => {
-            return Resume::From(Start::Resume(job.ga.start(job.spec.seed, trial)));
+            return Resume::From(Start::Resume(Box::new(job.ga.start(job.spec.seed, trial))));
         }
         None => "is missing".to_string(),
         Some(stored) if stored.format > CHECKPOINT_FORMAT => return Resume::Newer(stored.format),
         Some(stored) => match serde_json::from_str::<TrialState>(&stored.state) {
             Err(error) => format!("does not parse ({error})"),
             Ok(state) => match checkpoint_misfit(job, &stored, &state, &rows) {
-                None => return Resume::From(Start::Resume(state)),
+                None => return Resume::From(Start::Resume(Box::new(state))),
                 Some(misfit) => misfit,
             },
         },
@@ -622,8 +648,7 @@ fn checkpoint_misfit(
         Some("does not hold a population of this job's size and genes".to_string())
     } else if state.evaluations != last_evaluations {
         Some("counts other evaluations than the stored rows".to_string())
-    } else if !rows.is_empty() && state.best.as_ref().map(|b| b.fitness.to_bits()) != best_of_rows
-    {
+    } else if !rows.is_empty() && state.best.as_ref().map(|b| b.fitness.to_bits()) != best_of_rows {
         Some("holds another best than the stored rows".to_string())
     } else {
         None

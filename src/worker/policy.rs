@@ -220,7 +220,10 @@ impl WorkerStats {
         if self.retrying.load(Ordering::Relaxed) == 0 {
             return None;
         }
-        self.degraded_reason.lock().ok().map(|reason| reason.clone())
+        self.degraded_reason
+            .lock()
+            .ok()
+            .map(|reason| reason.clone())
     }
 }
 

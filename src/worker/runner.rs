@@ -17,7 +17,7 @@ use crate::ga::{GenerationRecord, TrialState};
 /// Where a trial run starts.
 pub(crate) enum Start {
     /// From a usable checkpoint (or the trial's beginning).
-    Resume(TrialState),
+    Resume(Box<TrialState>),
     /// From the seed, recomputing and verifying these stored rows first (the checkpoint
     /// could not be used, for the reason given).
     Recompute {
@@ -63,7 +63,7 @@ impl TrialRunner {
         let mut evaluator = spread::Spread::new(self.job.spec.clone());
         let (mut computing, mut writing) = (Duration::ZERO, Duration::ZERO);
         let state = match start {
-            Start::Resume(state) => Ok(state),
+            Start::Resume(state) => Ok(*state),
             Start::Recompute { rows, why } => self.recompute(&mut evaluator, &rows, &why),
         };
         let end = match state {
@@ -116,9 +116,7 @@ impl TrialRunner {
         evaluator.set_helpers(self.stats.helpers_per_trial());
         let (spec, ga) = (&self.job.spec, &self.job.ga);
         let evaluator = &*evaluator;
-        match std::panic::catch_unwind(AssertUnwindSafe(|| {
-            compute(spec, ga, evaluator, state)
-        })) {
+        match std::panic::catch_unwind(AssertUnwindSafe(|| compute(spec, ga, evaluator, state))) {
             Ok(Ok(computed)) => Ok((computed.write, computed.state)),
             Ok(Err(error)) => Err(error.to_string()),
             Err(panic) => Err(format!("the GA panicked: {}", panic_message(&panic))),

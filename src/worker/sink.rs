@@ -107,7 +107,8 @@ impl InlineSink {
             let stop = || *shutdown.borrow();
             let outcome = retry_blocking("writing a generation", *policy, stats, &stop, || {
                 if std::mem::take(&mut first_try) {
-                    self.writer.try_write_generation(claim, &front.write, *lease)
+                    self.writer
+                        .try_write_generation(claim, &front.write, *lease)
                 } else {
                     // A retry waits for the writer: the back-off already kept the core idle.
                     self.writer
@@ -147,7 +148,10 @@ impl GenerationSink for InlineSink {
 
     fn finish(mut self: Box<Self>) -> (SinkEnd, u32) {
         self.write_waiting(true);
-        (self.stopped.take().unwrap_or(SinkEnd::Written), self.written)
+        (
+            self.stopped.take().unwrap_or(SinkEnd::Written),
+            self.written,
+        )
     }
 }
 
@@ -225,9 +229,13 @@ async fn write_queue(
     } = context;
     let mut written = 0;
     while let Some(next) = pending.recv().await {
-        let outcome = retry("writing a generation", policy, &stats, Some(&shutdown), || {
-            store.write_generation(&claim, &next.write, lease)
-        })
+        let outcome = retry(
+            "writing a generation",
+            policy,
+            &stats,
+            Some(&shutdown),
+            || store.write_generation(&claim, &next.write, lease),
+        )
         .await;
         let end = match outcome {
             Ok(WriteOutcome::Written) => {

@@ -10,13 +10,12 @@ use std::io::Write;
 pub fn skipped(needs: &str, what: &str, why: &str) {
     let line = format!("SKIPPED [{needs}] {what}: {why}");
     let _ = writeln!(std::io::stderr(), "{line}");
-    if let Ok(path) = std::env::var("EVOJUMP_SKIPPED") {
-        if let Ok(mut file) = std::fs::OpenOptions::new()
+    if let Ok(path) = std::env::var("EVOJUMP_SKIPPED")
+        && let Ok(mut file) = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
             .open(path)
-        {
-            let _ = writeln!(file, "{line}");
-        }
+    {
+        let _ = writeln!(file, "{line}");
     }
 }
