@@ -44,6 +44,10 @@ pub enum StoreError {
     /// The database URL is not one we can open.
     #[error("unsupported database URL {0:?}: expected sqlite://PATH or postgres://…")]
     Url(String),
+    /// No answer in time (the caller gave up waiting; what it asked may or may not have
+    /// happened — fenced writes make asking again safe).
+    #[error("the database did not answer within {0:?}")]
+    Timeout(Duration),
 }
 
 /// What kind of failure a [`StoreError`] is, for the worker's failure policy
@@ -88,6 +92,7 @@ impl StoreError {
         match self {
             StoreError::Database(error) => sqlx_fault(error),
             StoreError::Sqlite(error) => rusqlite_fault(error),
+            StoreError::Timeout(_) => Fault::Unreachable,
             StoreError::Migration(_)
             | StoreError::Task(_)
             | StoreError::Corrupt(_)

@@ -314,8 +314,7 @@ impl Worker {
             );
             if let Err(error) = self.run_claim(&claim, &shutdown).instrument(span).await {
                 warn!(%error, job_id = claim.job_id, trial = claim.trial, "worker giving up; releasing its lease");
-                // Best effort: if this fails too, the lease expires on its own.
-                let _ = self.store.release_trial(&claim).await;
+                self.release_best_effort(&claim).await;
                 return Err(error);
             }
         }
@@ -410,10 +409,18 @@ impl Worker {
         match gave_up {
             GaveUp::Unreachable { what, error } => Err(self.unreachable(what, error)),
             GaveUp::Stopped | GaveUp::Fatal(_) => {
-                // Best effort: if this fails, the lease expires on its own.
-                let _ = self.store.release_trial(claim).await;
+                self.release_best_effort(claim).await;
                 Ok(TrialEnd::Released)
             }
+        }
+    }
+
+    /// Give a lease back if the store answers within a few seconds; if not, the lease
+    /// expires on its own (and a worker that is giving up does not wait for it).
+    async fn release_best_effort(&self, claim: &Claim) {
+        let release = self.store.release_trial(claim);
+        if let Ok(Err(error)) = tokio::time::timeout(Duration::from_secs(2), release).await {
+            warn!(%error, "releasing the lease failed; it will expire on its own");
         }
     }
 

@@ -2,7 +2,8 @@
 //! store fails. A [`Fault::Busy`], [`Fault::Full`] or [`Fault::Unreachable`] error is
 //! transient: the same operation is retried after a capped exponential back-off with
 //! jitter, and counted; an unreachable store is retried only until the store deadline,
-//! then the worker gives up (and its process exits non-zero). Any other error is fatal for
+//! counted from the start of the first try that failed (a try that hangs is cut off at
+//! the deadline), then the worker gives up (and its process exits non-zero). Any other error is fatal for
 //! the trial the worker holds (see [`super::Worker`]).
 
 use std::sync::atomic::Ordering;
@@ -103,6 +104,31 @@ impl<'a> Retrying<'a> {
         }
     }
 
+    /// How long the next try may take: the rest of the deadline while the store is
+    /// unreachable, the whole deadline otherwise (a try that hangs — a connection pool
+    /// waiting for a server that is gone — counts against it like one that fails).
+    pub(crate) fn time_for_next_try(&self) -> Duration {
+        let deadline = self.policy.store_deadline;
+        self.unreachable_since.map_or(deadline, |since| {
+            deadline
+                .saturating_sub(since.elapsed())
+                .max(Duration::from_millis(1))
+        })
+    }
+
+    /// The try that started at `started` failed with `error`: how long to wait before
+    /// trying again, or why not to.
+    pub(crate) fn failed_since(
+        &mut self,
+        started: Instant,
+        error: StoreError,
+    ) -> Result<Duration, GaveUp> {
+        if error.fault() == Fault::Unreachable && self.unreachable_since.is_none() {
+            self.unreachable_since = Some(started);
+        }
+        self.failed(error)
+    }
+
     /// The operation failed with `error`: how long to wait before trying it again, or why
     /// not to.
     pub(crate) fn failed(&mut self, error: StoreError) -> Result<Duration, GaveUp> {
@@ -149,11 +175,14 @@ where
 {
     let mut retrying = Retrying::new(what, policy, stats);
     loop {
-        let error = match op().await {
-            Ok(value) => return Ok(value),
-            Err(error) => error,
+        let started = Instant::now();
+        let limit = retrying.time_for_next_try();
+        let error = match tokio::time::timeout(limit, op()).await {
+            Ok(Ok(value)) => return Ok(value),
+            Ok(Err(error)) => error,
+            Err(_) => StoreError::Timeout(limit),
         };
-        let delay = retrying.failed(error)?;
+        let delay = retrying.failed_since(started, error)?;
         match shutdown {
             Some(shutdown) => {
                 let mut shutdown = shutdown.clone();
@@ -181,11 +210,12 @@ pub(crate) fn retry_blocking<T>(
 ) -> Result<T, GaveUp> {
     let mut retrying = Retrying::new(what, policy, stats);
     loop {
+        let started = Instant::now();
         let error = match op() {
             Ok(value) => return Ok(value),
             Err(error) => error,
         };
-        let delay = retrying.failed(error)?;
+        let delay = retrying.failed_since(started, error)?;
         let until = Instant::now() + delay;
         loop {
             if stop() {
