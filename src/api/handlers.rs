@@ -70,6 +70,7 @@ fn progress(job: &JobRow, totals: &TrialTotals) -> Progress {
         trials_running: totals.running,
         trials_pending: totals.pending,
         trials_cancelled: totals.cancelled,
+        trials_failed: totals.failed,
         generations_done,
         generations_total,
         fraction: generations_done as f64 / generations_total.max(1) as f64,
@@ -909,8 +910,11 @@ pub async fn simulate(
 #[utoipa::path(get, path = "/healthz", responses((status = 200, body = Health), (status = 500, body = super::error::ErrorBody)))]
 pub async fn healthz(State(state): State<AppState>) -> Result<Json<Health>, ApiError> {
     state.store.ping().await?;
+    // Degraded while this process's workers retry a store failure (a full disk, say).
+    let reason = state.degraded();
     Ok(Json(Health {
-        status: "ok".into(),
+        status: if reason.is_some() { "degraded" } else { "ok" }.into(),
+        reason,
         version: env!("CARGO_PKG_VERSION").into(),
     }))
 }
@@ -936,12 +940,7 @@ pub async fn metrics(State(state): State<AppState>) -> Result<Response, ApiError
         out,
         "# HELP evojump_trials Trials by status.\n# TYPE evojump_trials gauge"
     );
-    for status in [
-        TrialStatus::Pending,
-        TrialStatus::Running,
-        TrialStatus::Done,
-        TrialStatus::Cancelled,
-    ] {
+    for status in TrialStatus::ALL {
         let n = stats
             .trials
             .iter()

@@ -48,6 +48,9 @@ pub struct AppState {
     pub submitted: Arc<Notify>,
     /// More Prometheus text for `/metrics`, from the rest of the process.
     metrics: MetricsHook,
+    /// Why the process is degraded, if it is (its workers retrying a store failure), for
+    /// `/healthz`.
+    health: HealthHook,
     /// Process start, for uptime.
     pub started: Instant,
     /// What one request may ask for.
@@ -106,6 +109,23 @@ impl std::fmt::Debug for MetricsHook {
     }
 }
 
+/// Says why the process is degraded, or `None`.
+type HealthProbe = dyn Fn() -> Option<String> + Send + Sync;
+
+/// A probe of the rest of the process's health.
+#[derive(Clone, Default)]
+struct HealthHook(Option<Arc<HealthProbe>>);
+
+impl std::fmt::Debug for HealthHook {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(if self.0.is_some() {
+            "HealthHook(set)"
+        } else {
+            "HealthHook(none)"
+        })
+    }
+}
+
 /// Response bodies by key, up to a total size; full, it starts over (entries are cheap to
 /// recompute, and starting over bounds memory without bookkeeping).
 #[derive(Debug)]
@@ -155,6 +175,7 @@ impl AppState {
             token: token.filter(|t| !t.is_empty()).map(Arc::from),
             submitted: Arc::new(Notify::new()),
             metrics: MetricsHook::default(),
+            health: HealthHook::default(),
             started: Instant::now(),
             simulations: Slots::new(
                 limits.max_concurrent_simulations,
@@ -187,6 +208,20 @@ impl AppState {
     pub fn with_metrics(mut self, write: impl Fn(&mut String) + Send + Sync + 'static) -> AppState {
         self.metrics = MetricsHook(Some(Arc::new(write)));
         self
+    }
+
+    /// The same state with `probe` saying why the process is degraded (`/healthz`).
+    pub fn with_health(
+        mut self,
+        probe: impl Fn() -> Option<String> + Send + Sync + 'static,
+    ) -> AppState {
+        self.health = HealthHook(Some(Arc::new(probe)));
+        self
+    }
+
+    /// Why the process is degraded, if it is.
+    pub(crate) fn degraded(&self) -> Option<String> {
+        self.health.0.as_ref().and_then(|probe| probe())
     }
 
     /// The limits in force.
