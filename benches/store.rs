@@ -8,7 +8,7 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use evojump::ga::Ga;
+use evojump::ga::Optimiser;
 use evojump::problem::JobRequest;
 use evojump::store::NewJob;
 
@@ -19,7 +19,7 @@ fn generation_write(c: &mut Criterion) {
     }
     .validate(1)
     .expect("profile1 validates");
-    let ga = Ga::new(spec.ga, spec.problem.bounds())
+    let ga = Optimiser::new(spec.optimiser, spec.problem.bounds())
         .expect("GA")
         .sequential();
     // The write of generation 100: a population halfway through a trial, as compressible as

@@ -604,17 +604,18 @@
     });
     if (xs.length) {
       views.push(new EJ.Chart(section, {
-        key: "compare-convergence", title: "Best fitness per generation: median over trials with IQR bands",
-        note: "One colour per job; the band spans the first to the third quartile of the trials' best fitness at each generation.",
+        key: "compare-convergence", title: "Best fitness so far per generation: median over trials with IQR bands",
+        note: "One colour per job; the band spans the first to the third quartile of the trials' best fitness so far at each generation.",
         xLabel: "generation k", yLabel: "best fitness F", series, data, bands, height: 320,
       }));
+      views.push(evaluationsChart(section, jobs, colorOf));
     } else {
       section.appendChild(h("p", { class: "muted" }, "No generation has been written yet."));
     }
 
     section.appendChild(h("h2", {}, "Trial bests"));
     section.appendChild(h("div", { class: "table-wrap" }, h("table", { class: "data", "data-table": "compare" },
-      h("thead", {}, h("tr", {}, ["", "job", "status", "trials", "best", "median", "IQR (q1–q3)", "mean ± sd"].map((label) => h("th", { scope: "col" }, label)))),
+      h("thead", {}, h("tr", {}, ["", "job", "optimiser", "status", "trials", "best", "median", "IQR (q1–q3)", "mean ± sd", reachLabel(view)].map((label) => h("th", { scope: "col" }, label)))),
       h("tbody", {}, jobs.map((job, j) => {
         const s = job.stats;
         const swatch = h("span", { class: "swatch" });
@@ -622,12 +623,14 @@
         return h("tr", { "data-job": String(job.id) },
           h("td", {}, swatch),
           h("td", {}, h("a", { href: `#/jobs/${job.id}` }, `#${job.id} `, job.name), h("div", { class: "muted small" }, job.summary)),
+          h("td", { "data-optimiser": job.optimiser }, OPTIMISER_NAMES[job.optimiser] || job.optimiser),
           h("td", {}, EJ.badge(job.status)),
           h("td", { class: "num mono" }, s ? String(s.count) : "0"),
           h("td", { class: "num mono" }, EJ.num(job.best, 4)),
           h("td", { class: "num mono" }, s ? EJ.num(s.median, 4) : "—"),
           h("td", { class: "num mono" }, s ? `${EJ.num(s.iqr, 4)} (${EJ.num(s.q1, 4)}–${EJ.num(s.q3, 4)})` : "—"),
-          h("td", { class: "num mono" }, s ? `${EJ.num(s.mean, 4)} ± ${EJ.num(s.sd, 4)}` : "—"));
+          h("td", { class: "num mono" }, s ? `${EJ.num(s.mean, 4)} ± ${EJ.num(s.sd, 4)}` : "—"),
+          h("td", { class: "num mono", "data-reached": String(job.reach.trials_reached) }, reachText(job.reach)));
       })))));
     section.appendChild(stripChart(jobs, colorOf));
 
@@ -648,6 +651,44 @@
           h("td", { class: "num mono", "data-p-value": test ? String(test.p_value) : "" }, test ? EJ.pValue(test.p_value) : "—"),
           h("td", {}, test ? (test.p_value < 0.05 ? "the distributions differ" : "no evidence of a difference") : "a job has no trial results"));
       })))));
+  }
+
+  const OPTIMISER_NAMES = { ga: "GA", de: "DE", cmaes: "CMA-ES" };
+
+  function reachLabel(view) {
+    const percent = `${EJ.num(view.fraction * 100, 1)} %`;
+    return view.target === null ? `evaluations to ${percent} of the best` : `evaluations to ${percent} of the best (${EJ.num(view.target, 4)}): trials, median [q1–q3]`;
+  }
+
+  function reachText(reach) {
+    const e = reach.evaluations;
+    const counts = `${reach.trials_reached}/${reach.trials}`;
+    return e ? `${counts}, ${EJ.num(e.median, 0)} [${EJ.num(e.q1, 0)}–${EJ.num(e.q3, 0)}]` : `${counts}, not reached`;
+  }
+
+  /**
+   * The same medians and IQR bands against evaluations (the median evaluations of the trials
+   * at each generation): the fair axis between optimisers of different population sizes.
+   */
+  function evaluationsChart(section, jobs, colorOf) {
+    const xs = [...new Set(jobs.flatMap((job) => job.convergence.map((point) => point.evaluations)))].sort((a, b) => a - b);
+    const series = [], data = [xs], bands = [];
+    const gaps = { spanGaps: true };
+    jobs.forEach((job, j) => {
+      const color = colorOf(j);
+      const at = new Map(job.convergence.map((point) => [point.evaluations, point]));
+      const column = (field) => xs.map((x) => (at.has(x) ? at.get(x)[field] : null));
+      const base = series.length + 1;
+      series.push(Object.assign(EJ.edgeSeries(`#${job.id} q3`, color), gaps), Object.assign(EJ.edgeSeries(`#${job.id} q1`, color), gaps),
+        EJ.boldSeries(`#${job.id} ${job.name}`, color, gaps));
+      data.push(column("q3"), column("q1"), column("median"));
+      bands.push({ series: [base, base + 1], fill: EJ.alpha(color, 0.16) });
+    });
+    return new EJ.Chart(section, {
+      key: "compare-evaluations", title: "Best fitness so far against evaluations: median over trials with IQR bands",
+      note: "The same curves on the number of simulations run (median over the trials at each generation), so that optimisers and population sizes compare on equal cost.",
+      xLabel: "evaluations", yLabel: "best fitness F", series, data, bands, height: 320,
+    });
   }
 
   /** Every trial's best fitness as a dot, one row per job (SVG). */

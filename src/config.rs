@@ -130,6 +130,11 @@ pub struct RunArgs {
     /// Population size (default 150).
     #[arg(long)]
     pub population: Option<u32>,
+    /// Optimiser: ga (the paper's adaptive GA, default), de (differential evolution) or
+    /// cmaes (CMA-ES with IPOP restarts), each with its default settings unless the spec
+    /// gives them.
+    #[arg(long, value_parser = ["ga", "de", "cmaes"])]
+    pub optimiser: Option<String>,
     /// Job seed (default 1 when the spec has none).
     #[arg(long)]
     pub seed: Option<u64>,

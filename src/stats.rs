@@ -16,6 +16,31 @@ pub fn quantile(values: &[f64], q: f64) -> Option<f64> {
     Some(sorted[below] + (sorted[above] - sorted[below]) * fraction)
 }
 
+/// A trial's curve of (generation, evaluations so far, best fitness of the generation)
+/// turned into (generation, evaluations so far, best fitness so far): the running maximum,
+/// which is what a trial has found by then whatever its optimiser records per generation.
+pub fn best_so_far(curve: &[(u32, u64, f64)]) -> Vec<(u32, u64, f64)> {
+    let mut best = f64::NEG_INFINITY;
+    curve
+        .iter()
+        .map(|&(generation, evaluations, fitness)| {
+            if fitness > best {
+                best = fitness;
+            }
+            (generation, evaluations, best)
+        })
+        .collect()
+}
+
+/// The evaluations at the end of the first generation of `curve` (generation, evaluations,
+/// fitness) whose fitness reaches `target`; None if none does.
+pub fn evaluations_to_reach(curve: &[(u32, u64, f64)], target: f64) -> Option<u64> {
+    curve
+        .iter()
+        .find(|&&(_, _, fitness)| fitness >= target)
+        .map(|&(_, evaluations, _)| evaluations)
+}
+
 /// Distribution summary of a sample.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct Summary {

@@ -2,7 +2,7 @@
 //! and short searches that must reach the presets' known optima.
 
 use evojump::cli::run::run_trials;
-use evojump::ga::Ga;
+use evojump::ga::Optimiser;
 use evojump::model::{self, Variant};
 use evojump::problem::{JobRequest, JobSpec, Param, Preset, Setting, published};
 
@@ -37,7 +37,7 @@ fn check_preset(name: &str, free: &[&str], enforce_slip: bool, full_current: boo
     );
     assert_eq!(problem.model, Variant::Default, "{name}");
     assert_eq!(
-        (spec.trials, spec.ga.generations, spec.ga.population),
+        (spec.trials, spec.optimiser.generations(), spec.optimiser.population()),
         (30, 200, 150),
         "{name}: the paper's sizes"
     );
@@ -720,7 +720,7 @@ fn the_ga_on_a_problem_is_the_same_with_and_without_the_cli_runner() {
     let spec =
         spec(r#"{"preset":"crouch","trials":3,"seed":9,"ga":{"population":12,"generations":6}}"#);
     let problem = &spec.problem;
-    let ga = Ga::new(spec.ga, problem.bounds()).unwrap();
+    let ga = Optimiser::new(spec.optimiser, problem.bounds()).unwrap();
     let state = ga.run_trial(
         spec.seed,
         2,
@@ -744,7 +744,7 @@ fn batch_evaluation_gives_the_same_trial_as_one_genome_at_a_time() {
             r#"{{"preset":"{preset}","trials":1,"seed":4,"ga":{{"population":40,"generations":8}}}}"#
         ));
         let problem = &spec.problem;
-        let ga = Ga::new(spec.ga, problem.bounds()).unwrap();
+        let ga = Optimiser::new(spec.optimiser, problem.bounds()).unwrap();
         let batch = ga.run_trial(spec.seed, 0, problem, |_, _| {});
         let single = ga.run_trial(
             spec.seed,

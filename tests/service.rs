@@ -381,3 +381,45 @@ fn sigterm(db: &str) {
     let (csv, _) = results(&url, id);
     assert_every_row_once(&csv, 3, 120);
 }
+
+/// DE and CMA-ES through the real service: a worker killed mid-trial (kill -9) and resumed
+/// by another gives the rows and bests of an uninterrupted run with two in-process workers,
+/// every row once. CMA-ES runs with IPOP and a small population, so its iterations span
+/// several generations and some checkpoints fall inside one.
+#[test]
+fn de_and_cmaes_jobs_resume_after_kill_9_with_the_same_bits() {
+    for optimiser in [
+        json!({"kind": "de", "population": 60, "generations": 120, "strategy": "currenttobest1bin"}),
+        json!({"kind": "cmaes", "population": 8, "generations": 120, "restarts": "ipop"}),
+    ] {
+        let spec = json!({"preset": "crouch", "name": "e2e", "trials": 3, "seed": 7,
+                          "optimiser": optimiser});
+        let expected = {
+            let db = sqlite();
+            let (_server, url) = serve(&db.url, 2, "30s");
+            let id = submit(&url, &spec);
+            wait_done(&url, id, Duration::from_secs(120));
+            results(&url, id)
+        };
+        let db = sqlite();
+        let (_server, url) = serve(&db.url, 0, "1s");
+        let mut doomed = worker(&db.url, "1s");
+        let id = submit(&url, &spec);
+        wait_generations(&url, id, 20);
+        doomed.kill();
+        let _survivor = worker(&db.url, "1s");
+        wait_done(&url, id, Duration::from_secs(120));
+        let got = results(&url, id);
+        assert_every_row_once(&got.0, 3, 120);
+        let trials = get(&format!("{url}/jobs/{id}/trials"));
+        assert!(
+            trials["trials"]
+                .as_array()
+                .expect("trials")
+                .iter()
+                .any(|t| t["attempts"].as_u64() > Some(1)),
+            "{optimiser}: no trial was resumed: the kill came too late to test anything"
+        );
+        assert_eq!(got, expected, "{optimiser}: resuming after kill -9 changed the results");
+    }
+}

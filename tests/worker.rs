@@ -131,8 +131,8 @@ async fn run_job(store: Arc<dyn Store>) -> (Vec<GenerationRow>, Vec<TrialRow>, u
             spec_json: serde_json::to_string(&spec.to_request()).expect("spec"),
             seed: spec.seed,
             trials: spec.trials,
-            generations: spec.ga.generations,
-            population: spec.ga.population,
+            generations: spec.optimiser.generations(),
+            population: spec.optimiser.population(),
         })
         .await
         .expect("job");

@@ -215,8 +215,8 @@ pub async fn create_job(
             spec_json,
             seed: spec.seed,
             trials: spec.trials,
-            generations: spec.ga.generations,
-            population: spec.ga.population,
+            generations: spec.optimiser.generations(),
+            population: spec.optimiser.population(),
         })
         .await?;
     state.wake.notify_waiters();
@@ -401,7 +401,7 @@ pub async fn list_trials(
     Ok(Json(TrialList {
         job_id: job.id,
         genes: spec.problem.free_names(),
-        gamma_min: spec.ga.gamma_min,
+        gamma_min: gamma_min(&spec),
         trials: trials.iter().map(TrialView::from).collect(),
     }))
 }
@@ -427,7 +427,7 @@ pub async fn get_trial(
     Ok(Json(TrialDetail {
         job_id: job.id,
         genes: spec.problem.free_names(),
-        gamma_min: spec.ga.gamma_min,
+        gamma_min: gamma_min(&spec),
         best: best_genome(&state, &spec, &row)?,
         trial: TrialView::from(&row),
         generations: generations
@@ -525,8 +525,11 @@ pub async fn cancel_job(
     Ok(Json(job_view(&state, &job, &trials)?))
 }
 
-/// Compare jobs: statistics of their trial bests, median convergence, pairwise tests.
-#[utoipa::path(get, path = "/compare", params(("jobs" = String, Query, description = "comma-separated job ids, 1–20")),
+/// Compare jobs (of any optimisers): statistics of their trial bests, median convergence
+/// of the best so far against generations and evaluations, evaluations to reach a fraction
+/// of the best, pairwise tests.
+#[utoipa::path(get, path = "/compare", params(("jobs" = String, Query, description = "comma-separated job ids, 1–20"),
+    ("fraction" = Option<f64>, Query, description = "reach counts evaluations to this fraction of the best trial best over the jobs (0 < fraction ≤ 1; default 0.99)")),
     responses((status = 200, body = CompareView), (status = 404, body = super::error::ErrorBody), (status = 422, body = super::error::ErrorBody)))]
 pub async fn compare(
     State(state): State<AppState>,
@@ -556,7 +559,16 @@ pub async fn compare(
             format!("jobs must name 1 to 20 job ids, got {}", ids.len()),
         ));
     }
+    let rule = "a number in (0, 1]";
+    let fraction = query_number::<f64>(&params, "fraction", rule)?.unwrap_or(0.99);
+    if !(fraction > 0.0 && fraction <= 1.0) {
+        return Err(ApiError::invalid(
+            "fraction",
+            format!("fraction must be {rule}, got {fraction}"),
+        ));
+    }
     let mut jobs = Vec::with_capacity(ids.len());
+    let mut curves = Vec::with_capacity(ids.len());
     for &id in &ids {
         let job = state
             .store
@@ -565,20 +577,39 @@ pub async fn compare(
             .ok_or_else(|| ApiError::NotFound(format!("no job with id {id}")))?;
         let trials = state.store.trials(id).await?;
         let trial_bests: Vec<f64> = trials.iter().filter_map(|t| t.best_fitness).collect();
+        let optimiser = state.spec(&job)?.optimiser.kind().to_string();
         let generations = state.store.generations(id, None, None).await?;
-        let mut by_generation: std::collections::BTreeMap<u32, Vec<f64>> = Default::default();
+        // Each trial's curve of (evaluations, best so far), generation by generation.
+        let mut by_trial: std::collections::BTreeMap<u32, Vec<(u32, u64, f64)>> =
+            Default::default();
         for row in &generations {
-            by_generation
-                .entry(row.record.generation)
-                .or_default()
-                .push(row.record.best_fitness);
+            by_trial.entry(row.trial).or_default().push((
+                row.record.generation,
+                row.record.evaluations,
+                row.record.best_fitness,
+            ));
+        }
+        let trial_curves: Vec<Vec<(u32, u64, f64)>> = by_trial
+            .into_values()
+            .map(|mut rows| {
+                rows.sort_by_key(|&(generation, _, _)| generation);
+                crate::stats::best_so_far(&rows)
+            })
+            .collect();
+        let mut by_generation: std::collections::BTreeMap<u32, (Vec<f64>, Vec<f64>)> =
+            Default::default();
+        for &(generation, evaluations, best) in trial_curves.iter().flatten() {
+            let (bests, counts) = by_generation.entry(generation).or_default();
+            bests.push(best);
+            counts.push(evaluations as f64);
         }
         let convergence = by_generation
             .into_iter()
-            .filter_map(|(generation, values)| {
+            .filter_map(|(generation, (values, evaluations))| {
                 let s = crate::stats::summary(&values)?;
                 Some(ConvergencePoint {
                     generation,
+                    evaluations: crate::stats::quantile(&evaluations, 0.5)?,
                     median: s.median,
                     q1: s.q1,
                     q3: s.q3,
@@ -586,6 +617,7 @@ pub async fn compare(
                 })
             })
             .collect();
+        curves.push(trial_curves);
         jobs.push(CompareJob {
             id,
             name: job.name,
@@ -594,8 +626,31 @@ pub async fn compare(
             best: trial_bests.iter().copied().reduce(f64::max),
             stats: crate::stats::summary(&trial_bests),
             trial_bests,
+            optimiser,
             convergence,
+            reach: Reach {
+                trials_reached: 0,
+                trials: 0,
+                evaluations: None,
+            },
         });
+    }
+    let target = jobs
+        .iter()
+        .filter_map(|job| job.best)
+        .reduce(f64::max)
+        .map(|best| fraction * best);
+    for (job, trial_curves) in jobs.iter_mut().zip(&curves) {
+        let reached: Vec<f64> = trial_curves
+            .iter()
+            .filter_map(|curve| crate::stats::evaluations_to_reach(curve, target?))
+            .map(|evaluations| evaluations as f64)
+            .collect();
+        job.reach = Reach {
+            trials_reached: reached.len(),
+            trials: trial_curves.len(),
+            evaluations: crate::stats::summary(&reached),
+        };
     }
     let mut pairs = Vec::new();
     for i in 0..jobs.len() {
@@ -610,7 +665,12 @@ pub async fn compare(
             });
         }
     }
-    Ok(Json(CompareView { jobs, pairs }))
+    Ok(Json(CompareView {
+        jobs,
+        fraction,
+        target,
+        pairs,
+    }))
 }
 
 /// Simulate one genome.
@@ -755,4 +815,13 @@ pub async fn method_not_allowed(method: axum::http::Method, uri: axum::http::Uri
 /// Fallback: one error shape for unknown paths too.
 pub async fn not_found(uri: axum::http::Uri) -> ApiError {
     ApiError::NotFound(format!("no route for {}", uri.path()))
+}
+
+/// The diversity threshold shown with a job's trials: the GA's γ_min, or for the other
+/// optimisers the GA's default (0.05·√d), a reference line for their diversity.
+fn gamma_min(spec: &JobSpec) -> f64 {
+    match spec.optimiser.ga() {
+        Some(ga) => ga.gamma_min,
+        None => crate::ga::GaSettings::default_gamma_min(spec.problem.bounds().len()),
+    }
 }

@@ -232,7 +232,8 @@ pub struct TrialList {
     pub job_id: i64,
     /// Names of the free genes (the order of every `best_genome` array).
     pub genes: Vec<String>,
-    /// Diversity threshold γ_min of the job.
+    /// Diversity threshold γ_min of the job (the GA's; DE and CMA-ES jobs: the GA's
+    /// default 0.05·√d, for reference).
     pub gamma_min: f64,
     /// The trials.
     pub trials: Vec<TrialView>,
@@ -245,7 +246,8 @@ pub struct TrialDetail {
     pub job_id: i64,
     /// Names of the free genes.
     pub genes: Vec<String>,
-    /// Diversity threshold γ_min of the job.
+    /// Diversity threshold γ_min of the job (the GA's; DE and CMA-ES jobs: the GA's
+    /// default 0.05·√d, for reference).
     pub gamma_min: f64,
     /// The trial.
     pub trial: TrialView,
@@ -321,7 +323,10 @@ pub struct SimulateResponse {
 pub struct ConvergencePoint {
     /// Generation k.
     pub generation: u32,
-    /// Median over trials of the best fitness at k.
+    /// Median over trials of the evaluations run by the end of generation k (the x axis
+    /// on which optimisers of different population sizes compare).
+    pub evaluations: f64,
+    /// Median over trials of the best fitness so far at k.
     pub median: f64,
     /// First quartile.
     pub q1: f64,
@@ -348,8 +353,24 @@ pub struct CompareJob {
     pub trial_bests: Vec<f64>,
     /// Statistics of the trial bests.
     pub stats: Option<Summary>,
+    /// The job's optimiser: `ga`, `de` or `cmaes`.
+    pub optimiser: String,
     /// Median convergence per generation, with the IQR.
     pub convergence: Vec<ConvergencePoint>,
+    /// Evaluations its trials took to reach the comparison's target.
+    pub reach: Reach,
+}
+
+/// How many evaluations a job's trials took to reach a target fitness.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct Reach {
+    /// Trials whose best so far reached the target.
+    pub trials_reached: usize,
+    /// Trials with at least one generation.
+    pub trials: usize,
+    /// Statistics of the evaluations at the end of the generation that first reached it,
+    /// over the trials that did (null if none did).
+    pub evaluations: Option<Summary>,
 }
 
 /// A pairwise test.
@@ -368,6 +389,11 @@ pub struct ComparePair {
 pub struct CompareView {
     /// The jobs, in the order asked.
     pub jobs: Vec<CompareJob>,
+    /// The fraction of the best that `reach` counts (`?fraction=`, default 0.99).
+    pub fraction: f64,
+    /// The target of `reach`: `fraction` × the best trial best over the compared jobs
+    /// (null while no job has one).
+    pub target: Option<f64>,
     /// Every pair.
     pub pairs: Vec<ComparePair>,
 }

@@ -11,8 +11,11 @@ use serde::Serialize;
 
 use super::UsageError;
 use crate::config::RunArgs;
-use crate::ga::{Ga, GenerationRecord};
-use crate::problem::{Evaluation, GaRequest, GeneValue, JobRequest, JobSpec, ProblemRequest};
+use crate::ga::{GenerationRecord, Optimiser};
+use crate::problem::{
+    Evaluation, GaRequest, GeneValue, JobRequest, JobSpec, OptimiserKind, OptimiserRequest,
+    ProblemRequest,
+};
 use crate::stats;
 
 /// One trial's outcome.
@@ -62,9 +65,37 @@ pub fn request(args: &RunArgs) -> Result<JobRequest, UsageError> {
     if let Some(preset) = &args.preset {
         request.preset = Some(preset.clone());
     }
-    let ga = request.ga.get_or_insert_with(GaRequest::default);
-    ga.population = args.population.or(ga.population);
-    ga.generations = args.generations.or(ga.generations);
+    if let Some(name) = &args.optimiser {
+        let kind = match name.as_str() {
+            "ga" => OptimiserKind::Ga,
+            "de" => OptimiserKind::De,
+            "cmaes" => OptimiserKind::Cmaes,
+            other => {
+                return Err(UsageError::field(
+                    Some("optimiser".into()),
+                    format!("unknown optimiser {other:?}: expected ga, de or cmaes"),
+                ));
+            }
+        };
+        // The flag wins over the spec: settings of another optimiser are dropped.
+        if request.optimiser.as_ref().is_some_and(|o| o.kind != kind) {
+            request.optimiser = None;
+        }
+        if kind != OptimiserKind::Ga {
+            request.ga = None;
+            request
+                .optimiser
+                .get_or_insert_with(|| OptimiserRequest::of(kind));
+        }
+    }
+    if let Some(optimiser) = request.optimiser.as_mut() {
+        optimiser.population = args.population.or(optimiser.population);
+        optimiser.generations = args.generations.or(optimiser.generations);
+    } else {
+        let ga = request.ga.get_or_insert_with(GaRequest::default);
+        ga.population = args.population.or(ga.population);
+        ga.generations = args.generations.or(ga.generations);
+    }
     request.trials = args.trials.or(request.trials);
     request.seed = args.seed.or(request.seed);
     if args.model.is_some() || args.enforce_slip {
@@ -84,11 +115,11 @@ pub fn run_trials(
     progress: &(dyn Fn(u64, f64) + Sync),
 ) -> anyhow::Result<Vec<TrialResult>> {
     let problem = &spec.problem;
-    let ga = Ga::new(spec.ga, problem.bounds()).context("building the GA")?;
+    let ga = Optimiser::new(spec.optimiser, problem.bounds()).context("building the optimiser")?;
     let results = (0..spec.trials)
         .into_par_iter()
         .map(|trial| {
-            let mut records = Vec::with_capacity(spec.ga.generations as usize);
+            let mut records = Vec::with_capacity(spec.optimiser.generations() as usize);
             let mut evaluations_before = 0;
             let state = ga.run_trial(spec.seed, trial, problem, |output, _| {
                 progress(
@@ -129,7 +160,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<Result<(), UsageError>> {
     let pool = pool.build().context("starting the thread pool")?;
 
     eprintln!("evojump run: {} (seed {})", spec.summary(), spec.seed);
-    let total = u64::from(spec.trials) * u64::from(spec.ga.generations);
+    let total = u64::from(spec.trials) * u64::from(spec.optimiser.generations());
     let bar = if args.quiet {
         ProgressBar::hidden()
     } else {
@@ -242,8 +273,8 @@ fn print_table(spec: &JobSpec, results: &[TrialResult], wall: f64, evaluations: 
     println!(
         "{} trials × {} generations × {}: {evaluations} evaluations in {wall:.2} s ({:.0} evaluations/s)",
         spec.trials,
-        spec.ga.generations,
-        spec.ga.population,
+        spec.optimiser.generations(),
+        spec.optimiser.population(),
         evaluations as f64 / wall
     );
 }

@@ -1,5 +1,7 @@
-//! OPTIMISER: the adaptive genetic algorithm of the paper (Section III), MATLAB GA toolbox
-//! conventions where the paper is silent. Knows nothing of legs, SQL or HTTP.
+//! OPTIMISERS: the adaptive genetic algorithm of the paper (Section III), MATLAB GA toolbox
+//! conventions where the paper is silent, and beside it differential evolution (`de.rs`)
+//! and CMA-ES (`cmaes.rs`), all behind one ask/tell interface, [`Optimiser`]
+//! (`optimiser.rs`). Knows nothing of legs, SQL or HTTP.
 //!
 //! The roles follow argmin: a [`Fitness`] (maximised; any `Fn(&[f64]) -> f64`, or a
 //! batch evaluator such as the leg problem's vector kernel), the solver
@@ -11,7 +13,10 @@
 //! so a trial is bit-identical with one thread or many, and a [`TrialState`] that was
 //! serialised after a generation resumes bit-identically.
 
+mod cmaes;
+mod de;
 mod operators;
+mod optimiser;
 mod packed;
 mod settings;
 
@@ -19,9 +24,11 @@ use std::collections::HashMap;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+pub use cmaes::{Cmaes, CmaesSettings, CmaesState, Restarts};
+pub use de::{De, DeSettings, DeState, DeStrategy};
+pub use optimiser::{Optimiser, OptimiserSettings, SearchState, decode, mirror};
 pub use settings::{GaSettings, SettingsError};
 
 /// What the GA maximises, asked a batch at a time so that an evaluator can share work across
@@ -110,7 +117,18 @@ impl Mode {
     }
 }
 
-/// One record per generation of a trial.
+/// One record per generation of a trial, the same for every optimiser (and stored in the
+/// same columns). The last four numbers are each optimiser's own quantities:
+///
+/// | field | GA | DE | CMA-ES |
+/// | --- | --- | --- | --- |
+/// | `mode` | explore / exploit | exploit | explore in a generation that (re)started a run, else exploit |
+/// | `p_c` | crossover fraction | CR | axis ratio √(λ_max/λ_min) of C |
+/// | `p_m` | per-gene mutation rate | F | λ, offspring per iteration of the current run |
+/// | `sigma` | Gaussian σ_k (fraction of range) | mean normalised length of the steps from targets to trial vectors | σ (fraction of range) |
+///
+/// Best, mean and worst describe the GA's evaluated population, DE's target population after
+/// selection, CMA-ES's evaluated offspring.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GenerationRecord {
     /// Generation index k, from 0.
@@ -173,8 +191,13 @@ pub struct TrialState {
     pub best: Option<Best>,
     /// The mode chosen at the last generation (informational).
     pub mode: Option<Mode>,
-    /// The Gaussian σ_k of the last generation (informational).
+    /// The Gaussian σ_k of the last generation (informational; DE and CMA-ES: their step
+    /// size).
     pub sigma: f64,
+    /// What DE or CMA-ES keeps beyond the fields above; absent for the GA, so its
+    /// checkpoints read and write as before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub search: Option<SearchState>,
 }
 
 impl TrialState {
@@ -215,20 +238,7 @@ impl Ga {
     /// A GA with validated `settings` over `genes` (at least one gene, lo ≤ hi, finite).
     pub fn new(settings: GaSettings, genes: Vec<GeneBounds>) -> Result<Ga, SettingsError> {
         settings.validate()?;
-        if genes.is_empty() {
-            return Err(SettingsError::new(
-                "genes",
-                "at least one free gene is needed",
-            ));
-        }
-        for (index, gene) in genes.iter().enumerate() {
-            if !(gene.lo.is_finite() && gene.hi.is_finite() && gene.lo <= gene.hi) {
-                return Err(SettingsError::new(
-                    format!("genes[{index}]"),
-                    format!("needs finite lo <= hi, got [{}, {}]", gene.lo, gene.hi),
-                ));
-            }
-        }
+        optimiser::check_genes(&genes)?;
         Ok(Ga {
             settings,
             genes,
@@ -273,6 +283,7 @@ impl Ga {
             best: None,
             mode: None,
             sigma: self.settings.sigma_scale,
+            search: None,
         }
     }
 
@@ -286,32 +297,7 @@ impl Ga {
         let settings = &self.settings;
 
         // Evaluate. Results are collected in index order: thread count cannot change them.
-        let pending: Vec<usize> = (0..state.population.len())
-            .filter(|&i| state.population[i].fitness.is_none())
-            .collect();
-        let genomes: Vec<&[f64]> = pending
-            .iter()
-            .map(|&i| state.population[i].genome.as_slice())
-            .collect();
-        let scores: Vec<f64> = if self.parallel {
-            let batch = MIN_BATCH.max(genomes.len().div_ceil(rayon::current_num_threads()));
-            genomes
-                .par_chunks(batch)
-                .flat_map_iter(|chunk| fitness.fitness_batch(chunk))
-                .collect()
-        } else {
-            fitness.fitness_batch(&genomes)
-        };
-        assert_eq!(
-            scores.len(),
-            genomes.len(),
-            "a fitness batch returned the wrong count"
-        );
-        let scores = scores.into_iter().map(sanitise);
-        for (&i, score) in pending.iter().zip(scores) {
-            state.population[i].fitness = Some(score);
-        }
-        state.evaluations += pending.len() as u64;
+        state.evaluations += optimiser::evaluate(&mut state.population, fitness, self.parallel);
 
         let population = std::mem::take(&mut state.population);
         let fitnesses: Vec<f64> = population
@@ -486,15 +472,6 @@ impl Ga {
             observe(&output, &state);
         }
         state
-    }
-}
-
-/// NaN counts as the worst possible fitness.
-fn sanitise(fitness: f64) -> f64 {
-    if fitness.is_nan() {
-        f64::NEG_INFINITY
-    } else {
-        fitness
     }
 }
 

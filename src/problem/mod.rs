@@ -6,4 +6,7 @@ mod space;
 pub mod spec;
 
 pub use space::{Evaluation, Gene, GeneValue, Param, PenaltyReport, Problem, Setting};
-pub use spec::{GaRequest, GeneRequest, JobRequest, JobSpec, Preset, ProblemRequest, SpecError};
+pub use spec::{
+    GaRequest, GeneRequest, JobRequest, JobSpec, OptimiserKind, OptimiserRequest, Preset,
+    ProblemRequest, SpecError,
+};

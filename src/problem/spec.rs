@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use super::space::{Gene, Param, Problem, Setting};
-use crate::ga::GaSettings;
+use crate::ga::{CmaesSettings, DeSettings, DeStrategy, GaSettings, OptimiserSettings, Restarts};
 use crate::model::{Variant, params};
 
 /// Largest seed: 2⁵³ − 1, so that seeds survive JSON numbers in every client.
@@ -197,6 +197,146 @@ pub struct GaRequest {
     pub sigma_shrink: Option<f64>,
 }
 
+/// Which optimiser a job runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum OptimiserKind {
+    /// The paper's adaptive GA (the default).
+    Ga,
+    /// Differential evolution.
+    De,
+    /// CMA-ES.
+    Cmaes,
+}
+
+impl OptimiserKind {
+    /// The name used in JSON and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            OptimiserKind::Ga => "ga",
+            OptimiserKind::De => "de",
+            OptimiserKind::Cmaes => "cmaes",
+        }
+    }
+}
+
+/// The optimiser of a request: `{"kind": "ga" | "de" | "cmaes", …}` with that kind's
+/// settings; omitted ones take their defaults. `kind = "ga"` takes the fields of
+/// [`GaRequest`] (the same as the request's `ga` object).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct OptimiserRequest {
+    /// `ga` (the paper's adaptive GA), `de` (differential evolution) or `cmaes`.
+    pub kind: OptimiserKind,
+    /// Individuals evaluated per generation (GA 2–10 000, DE and CMA-ES 4–10 000; default
+    /// 150). CMA-ES: also λ of its first run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub population: Option<u32>,
+    /// Generations per trial (1–10 000; default 200).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub generations: Option<u32>,
+    /// GA: elite count χ (default 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elite: Option<u32>,
+    /// GA: crossover fraction in exploration (default 0.5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_c1: Option<f64>,
+    /// GA: crossover fraction in exploitation (default 0.8).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_c2: Option<f64>,
+    /// GA: per-gene rate of uniform mutation in exploration (default 0.6).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_m1: Option<f64>,
+    /// GA: per-gene rate of Gaussian mutation in exploitation (default 0.5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_m2: Option<f64>,
+    /// GA: diversity threshold γ_min (default 0.05·√d).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gamma_min: Option<f64>,
+    /// GA: initial Gaussian σ as a fraction of the range (default 0.08).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_scale: Option<f64>,
+    /// GA: shrink of σ by the last generation (default 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_shrink: Option<f64>,
+    /// DE: differential weight F in (0, 2] (default 0.5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f: Option<f64>,
+    /// DE: crossover probability CR in [0, 1] (default 0.9).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cr: Option<f64>,
+    /// DE: `rand1bin` (default), `best1bin` or `currenttobest1bin`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<String>)]
+    pub strategy: Option<DeStrategy>,
+    /// CMA-ES: initial step size σ₀ as a fraction of each gene's range, in (0, 1] (default
+    /// 0.3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma0: Option<f64>,
+    /// CMA-ES: `ipop` (default: restart with twice the population when a run stalls) or
+    /// `none`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schema(value_type = Option<String>)]
+    pub restarts: Option<Restarts>,
+}
+
+impl OptimiserRequest {
+    /// A request of `kind` with every setting left to its default.
+    pub fn of(kind: OptimiserKind) -> OptimiserRequest {
+        OptimiserRequest {
+            kind,
+            population: None,
+            generations: None,
+            elite: None,
+            p_c1: None,
+            p_c2: None,
+            p_m1: None,
+            p_m2: None,
+            gamma_min: None,
+            sigma_scale: None,
+            sigma_shrink: None,
+            f: None,
+            cr: None,
+            strategy: None,
+            sigma0: None,
+            restarts: None,
+        }
+    }
+
+    /// The names of the settings given that `kind` does not have.
+    fn foreign_fields(&self) -> Vec<&'static str> {
+        let ga = [
+            ("elite", self.elite.is_some()),
+            ("p_c1", self.p_c1.is_some()),
+            ("p_c2", self.p_c2.is_some()),
+            ("p_m1", self.p_m1.is_some()),
+            ("p_m2", self.p_m2.is_some()),
+            ("gamma_min", self.gamma_min.is_some()),
+            ("sigma_scale", self.sigma_scale.is_some()),
+            ("sigma_shrink", self.sigma_shrink.is_some()),
+        ];
+        let de = [
+            ("f", self.f.is_some()),
+            ("cr", self.cr.is_some()),
+            ("strategy", self.strategy.is_some()),
+        ];
+        let cmaes = [
+            ("sigma0", self.sigma0.is_some()),
+            ("restarts", self.restarts.is_some()),
+        ];
+        let (a, b): (&[_], &[_]) = match self.kind {
+            OptimiserKind::Ga => (&de, &cmaes),
+            OptimiserKind::De => (&ga, &cmaes),
+            OptimiserKind::Cmaes => (&ga, &de),
+        };
+        a.iter()
+            .chain(b)
+            .filter(|(_, given)| *given)
+            .map(|(name, _)| *name)
+            .collect()
+    }
+}
+
 /// A search as submitted: a preset and/or an explicit problem, GA settings, trials, seed.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -222,6 +362,14 @@ pub struct JobRequest {
         deserialize_with = "crate::json::optional_object"
     )]
     pub ga: Option<GaRequest>,
+    /// The optimiser and its settings (default: the GA, whose settings may also be given
+    /// as `ga`).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::json::optional_object"
+    )]
+    pub optimiser: Option<OptimiserRequest>,
     /// Independent GA runs (1–1000; default 30).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub trials: Option<u32>,
@@ -242,8 +390,8 @@ pub struct JobSpec {
     pub preset: Option<Preset>,
     /// The search problem.
     pub problem: Problem,
-    /// The GA settings.
-    pub ga: GaSettings,
+    /// The optimiser and its settings.
+    pub optimiser: OptimiserSettings,
     /// Independent trials.
     pub trials: u32,
     /// Job seed.
@@ -308,7 +456,7 @@ impl JobRequest {
         };
         let base = preset.map(Preset::problem).unwrap_or_default();
         let problem = resolve_problem(&base, self.problem.as_ref().unwrap_or(&Default::default()))?;
-        let ga = resolve_ga(self.ga.as_ref().unwrap_or(&Default::default()), &problem)?;
+        let optimiser = resolve_optimiser(self.ga.as_ref(), self.optimiser.as_ref(), &problem)?;
         let trials = self.trials.unwrap_or(30);
         if !(1..=1000).contains(&trials) {
             return Err(SpecError::new(
@@ -327,7 +475,7 @@ impl JobRequest {
             name,
             preset,
             problem,
-            ga,
+            optimiser,
             trials,
             seed,
             record_evaluations: self.record_evaluations.unwrap_or(false),
@@ -335,7 +483,85 @@ impl JobRequest {
     }
 }
 
-fn resolve_ga(request: &GaRequest, problem: &Problem) -> Result<GaSettings, SpecError> {
+/// The optimiser of `ga` and `optimiser` (at most one of them may set the GA's settings).
+fn resolve_optimiser(
+    ga: Option<&GaRequest>,
+    optimiser: Option<&OptimiserRequest>,
+    problem: &Problem,
+) -> Result<OptimiserSettings, SpecError> {
+    let Some(request) = optimiser else {
+        return resolve_ga(ga.unwrap_or(&GaRequest::default()), problem, "ga")
+            .map(OptimiserSettings::Ga);
+    };
+    if ga.is_some() {
+        let message = match request.kind {
+            OptimiserKind::Ga => {
+                "give the GA's settings once: in ga or in optimiser, not both".to_string()
+            }
+            other => format!(
+                "GA settings do not apply to optimiser.kind = {}: drop ga",
+                other.as_str()
+            ),
+        };
+        return Err(SpecError::new("ga", message));
+    }
+    if let Some(field) = request.foreign_fields().first() {
+        return Err(SpecError::new(
+            format!("optimiser.{field}"),
+            format!(
+                "is not a setting of optimiser.kind = {}",
+                request.kind.as_str()
+            ),
+        ));
+    }
+    let prefixed = |e: crate::ga::SettingsError| {
+        SpecError::new(format!("optimiser.{}", e.field), e.message)
+    };
+    let settings = match request.kind {
+        OptimiserKind::Ga => {
+            let ga = GaRequest {
+                population: request.population,
+                generations: request.generations,
+                elite: request.elite,
+                p_c1: request.p_c1,
+                p_c2: request.p_c2,
+                p_m1: request.p_m1,
+                p_m2: request.p_m2,
+                gamma_min: request.gamma_min,
+                sigma_scale: request.sigma_scale,
+                sigma_shrink: request.sigma_shrink,
+            };
+            return resolve_ga(&ga, problem, "optimiser").map(OptimiserSettings::Ga);
+        }
+        OptimiserKind::De => {
+            let defaults = DeSettings::default();
+            OptimiserSettings::De(DeSettings {
+                population: request.population.unwrap_or(defaults.population),
+                generations: request.generations.unwrap_or(defaults.generations),
+                f: request.f.unwrap_or(defaults.f),
+                cr: request.cr.unwrap_or(defaults.cr),
+                strategy: request.strategy.unwrap_or(defaults.strategy),
+            })
+        }
+        OptimiserKind::Cmaes => {
+            let defaults = CmaesSettings::default();
+            OptimiserSettings::Cmaes(CmaesSettings {
+                population: request.population.unwrap_or(defaults.population),
+                generations: request.generations.unwrap_or(defaults.generations),
+                sigma0: request.sigma0.unwrap_or(defaults.sigma0),
+                restarts: request.restarts.unwrap_or(defaults.restarts),
+            })
+        }
+    };
+    settings.validate().map_err(prefixed)?;
+    Ok(settings)
+}
+
+fn resolve_ga(
+    request: &GaRequest,
+    problem: &Problem,
+    prefix: &str,
+) -> Result<GaSettings, SpecError> {
     let defaults = GaSettings::paper(problem.bounds().len());
     let settings = GaSettings {
         population: request.population.unwrap_or(defaults.population),
@@ -351,7 +577,7 @@ fn resolve_ga(request: &GaRequest, problem: &Problem) -> Result<GaSettings, Spec
     };
     settings
         .validate()
-        .map_err(|e| SpecError::new(format!("ga.{}", e.field), e.message))?;
+        .map_err(|e| SpecError::new(format!("{prefix}.{}", e.field), e.message))?;
     Ok(settings)
 }
 
@@ -619,7 +845,45 @@ impl JobSpec {
                 (gene.param.name(), request)
             })
             .collect();
-        let ga = &self.ga;
+        // The GA is stored as `ga` (the form of every older job); the others as `optimiser`.
+        let (ga, optimiser) = match &self.optimiser {
+            OptimiserSettings::Ga(ga) => (
+                Some(GaRequest {
+                    population: Some(ga.population),
+                    generations: Some(ga.generations),
+                    elite: Some(ga.elite),
+                    p_c1: Some(ga.p_c1),
+                    p_c2: Some(ga.p_c2),
+                    p_m1: Some(ga.p_m1),
+                    p_m2: Some(ga.p_m2),
+                    gamma_min: Some(ga.gamma_min),
+                    sigma_scale: Some(ga.sigma_scale),
+                    sigma_shrink: Some(ga.sigma_shrink),
+                }),
+                None,
+            ),
+            OptimiserSettings::De(de) => (
+                None,
+                Some(OptimiserRequest {
+                    population: Some(de.population),
+                    generations: Some(de.generations),
+                    f: Some(de.f),
+                    cr: Some(de.cr),
+                    strategy: Some(de.strategy),
+                    ..OptimiserRequest::of(OptimiserKind::De)
+                }),
+            ),
+            OptimiserSettings::Cmaes(cmaes) => (
+                None,
+                Some(OptimiserRequest {
+                    population: Some(cmaes.population),
+                    generations: Some(cmaes.generations),
+                    sigma0: Some(cmaes.sigma0),
+                    restarts: Some(cmaes.restarts),
+                    ..OptimiserRequest::of(OptimiserKind::Cmaes)
+                }),
+            ),
+        };
         JobRequest {
             name: Some(self.name.clone()),
             preset: self.preset.map(|p| p.name().to_string()),
@@ -631,25 +895,16 @@ impl JobSpec {
                 model: Some(self.problem.model),
                 genes,
             }),
-            ga: Some(GaRequest {
-                population: Some(ga.population),
-                generations: Some(ga.generations),
-                elite: Some(ga.elite),
-                p_c1: Some(ga.p_c1),
-                p_c2: Some(ga.p_c2),
-                p_m1: Some(ga.p_m1),
-                p_m2: Some(ga.p_m2),
-                gamma_min: Some(ga.gamma_min),
-                sigma_scale: Some(ga.sigma_scale),
-                sigma_shrink: Some(ga.sigma_shrink),
-            }),
+            ga,
+            optimiser,
             trials: Some(self.trials),
             seed: Some(self.seed),
             record_evaluations: Some(self.record_evaluations),
         }
     }
 
-    /// A one-line summary: preset or problem shape, slip rule, model, GA size.
+    /// A one-line summary: preset or problem shape, slip rule, model, optimiser (when not the
+    /// GA) and size.
     pub fn summary(&self) -> String {
         let shape = match self.preset {
             Some(p) => p.name().to_string(),
@@ -659,8 +914,13 @@ impl JobSpec {
                 self.problem.free_names().join(", ")
             ),
         };
+        let optimiser = match &self.optimiser {
+            OptimiserSettings::Ga(_) => String::new(),
+            OptimiserSettings::De(de) => format!("; DE {}", de.strategy.as_str()),
+            OptimiserSettings::Cmaes(cmaes) => format!("; CMA-ES, restarts {}", cmaes.restarts.as_str()),
+        };
         format!(
-            "{shape}; slip {}; model {}; {} trials × {} generations × {}",
+            "{shape}; slip {}; model {}{optimiser}; {} trials × {} generations × {}",
             if self.problem.enforce_slip {
                 "enforced"
             } else {
@@ -668,8 +928,8 @@ impl JobSpec {
             },
             self.problem.model.as_str(),
             self.trials,
-            self.ga.generations,
-            self.ga.population
+            self.optimiser.generations(),
+            self.optimiser.population()
         )
     }
 }

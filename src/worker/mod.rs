@@ -14,7 +14,7 @@ use tracing::{Instrument, info, info_span, warn};
 
 mod spread;
 
-use crate::ga::{Fitness, Ga, TrialState};
+use crate::ga::{Fitness, Optimiser, TrialState};
 use crate::problem::{JobRequest, JobSpec};
 use crate::store::{Claim, GenerationWrite, Store, StoreError, WriteOutcome};
 
@@ -122,12 +122,12 @@ pub enum WorkerError {
     Task(String),
 }
 
-/// A job ready to run: its validated spec and GA (evaluating on the trial's thread, which
+/// A job ready to run: its validated spec and optimiser (evaluating on the trial's thread, which
 /// spreads a population itself when there are idle cores).
 #[derive(Debug)]
 struct PreparedJob {
     spec: Arc<JobSpec>,
-    ga: Arc<Ga>,
+    ga: Arc<Optimiser>,
 }
 
 fn prepare(spec_json: &str) -> Result<PreparedJob, String> {
@@ -136,7 +136,8 @@ fn prepare(spec_json: &str) -> Result<PreparedJob, String> {
     let spec = request
         .validate(0)
         .map_err(|e| format!("stored spec no longer validates: {e}"))?;
-    let ga = Ga::new(spec.ga, spec.problem.bounds()).map_err(|e| format!("GA settings: {e}"))?;
+    let ga = Optimiser::new(spec.optimiser, spec.problem.bounds())
+        .map_err(|e| format!("optimiser settings: {e}"))?;
     Ok(PreparedJob {
         spec: Arc::new(spec),
         ga: Arc::new(ga.sequential()),
@@ -357,7 +358,7 @@ impl TrialRun {
         let mut written = state.generation;
         let mut failure = None;
         let end = loop {
-            if state.is_finished(self.job.ga.settings()) {
+            if self.job.ga.is_finished(&state) {
                 break None;
             } else if *self.shutdown.borrow() {
                 break Some(TrialEnd::Released);
@@ -607,7 +608,7 @@ pub struct ComputedGeneration {
 /// GA is parallel), and serialise the checkpoint.
 pub fn compute(
     spec: &JobSpec,
-    ga: &Ga,
+    ga: &Optimiser,
     fitness: &(impl Fitness + ?Sized),
     mut state: TrialState,
 ) -> Result<ComputedGeneration, WorkerError> {
@@ -638,7 +639,7 @@ pub async fn run_one_generation(
     store: &Arc<dyn Store>,
     claim: &Claim,
     spec: &Arc<JobSpec>,
-    ga: &Arc<Ga>,
+    ga: &Arc<Optimiser>,
     state: TrialState,
     lease: Duration,
 ) -> Result<(TrialState, WriteOutcome), WorkerError> {

@@ -239,7 +239,7 @@ fn relax(spins: &mut u32) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ga::Ga;
+    use crate::ga::Optimiser;
     use crate::problem::JobRequest;
 
     /// Whether shared among helpers or not, and however many, the scores are those of one
@@ -252,7 +252,7 @@ mod tests {
         }
         .validate(1)
         .expect("profile1");
-        let ga = Ga::new(spec.ga, spec.problem.bounds()).expect("GA");
+        let ga = Optimiser::new(spec.optimiser, spec.problem.bounds()).expect("GA");
         let state = ga.start(7, 3);
         let genomes: Vec<&[f64]> = state
             .population

@@ -1,0 +1,455 @@
+//! Differential evolution and CMA-ES behind the optimiser interface, tested as the GA is
+//! (`tests/ga.rs`): known optima, bit identity with 1, 2 and 4 threads, resume from a
+//! serialised state at any generation (also in the middle of an IPOP iteration that spans
+//! several generations), bounds and integer genes, settings validation — and the job spec's
+//! `optimiser` field. No leg model here except where a spec needs a preset.
+
+use evojump::ga::{
+    CmaesSettings, DeSettings, DeStrategy, GaSettings, GeneBounds, GenerationRecord, Mode,
+    Optimiser, OptimiserSettings, Restarts, StepOutput, TrialState,
+};
+use evojump::problem::{JobRequest, OptimiserKind, OptimiserRequest};
+
+fn de(population: u32, generations: u32, strategy: DeStrategy) -> OptimiserSettings {
+    OptimiserSettings::De(DeSettings {
+        population,
+        generations,
+        strategy,
+        ..DeSettings::default()
+    })
+}
+
+fn cmaes(population: u32, generations: u32, restarts: Restarts) -> OptimiserSettings {
+    OptimiserSettings::Cmaes(CmaesSettings {
+        population,
+        generations,
+        restarts,
+        ..CmaesSettings::default()
+    })
+}
+
+fn run<F>(optimiser: &Optimiser, seed: u64, trial: u32, fitness: &F) -> (Vec<StepOutput>, TrialState)
+where
+    F: Fn(&[f64]) -> f64 + Sync,
+{
+    let mut outputs = Vec::new();
+    let state = optimiser.run_trial(seed, trial, fitness, |output, _| {
+        outputs.push(output.clone())
+    });
+    (outputs, state)
+}
+
+/// Exact text: equal strings mean equal bits (serde_json round-trips every finite f64).
+fn exact<T: serde::Serialize>(value: &T) -> String {
+    serde_json::to_string(value).expect("records and states serialise")
+}
+
+fn records(outputs: &[StepOutput]) -> Vec<GenerationRecord> {
+    outputs.iter().map(|output| output.record.clone()).collect()
+}
+
+fn sphere(x: &[f64]) -> f64 {
+    -x.iter().map(|v| (v - 1.0) * (v - 1.0)).sum::<f64>()
+}
+
+/// Rosenbrock, negated: a curved valley, maximum 0 at (1, …, 1) — needs a learned
+/// covariance (or many evaluations).
+fn rosenbrock(x: &[f64]) -> f64 {
+    -x.windows(2)
+        .map(|w| 100.0 * (w[1] - w[0] * w[0]).powi(2) + (1.0 - w[0]).powi(2))
+        .sum::<f64>()
+}
+
+/// Rastrigin, negated: global maximum 0 at the origin among local maxima at the integers.
+fn rastrigin(x: &[f64]) -> f64 {
+    -(10.0 * x.len() as f64
+        + x.iter()
+            .map(|v| v * v - 10.0 * (2.0 * std::f64::consts::PI * v).cos())
+            .sum::<f64>())
+}
+
+/// Every optimiser configuration these tests run.
+fn every_kind() -> Vec<(&'static str, OptimiserSettings)> {
+    vec![
+        ("de rand1bin", de(24, 30, DeStrategy::Rand1Bin)),
+        ("de best1bin", de(24, 30, DeStrategy::Best1Bin)),
+        ("de currenttobest1bin", de(24, 30, DeStrategy::CurrentToBest1Bin)),
+        ("cmaes", cmaes(12, 30, Restarts::None)),
+        ("cmaes ipop", cmaes(8, 60, Restarts::Ipop)),
+    ]
+}
+
+// ---------------------------------------------------------------------------------------
+// Known optima
+// ---------------------------------------------------------------------------------------
+
+fn check_optimum<F>(name: &str, settings: OptimiserSettings, genes: Vec<GeneBounds>, fitness: F, tolerance: f64)
+where
+    F: Fn(&[f64]) -> f64 + Sync,
+{
+    let optimiser = Optimiser::new(settings, genes).expect("valid optimiser");
+    let state = optimiser.run_trial(7, 0, &fitness, |_, _| {});
+    let best = state.best.expect("a finished trial has a best genome");
+    assert!(
+        best.fitness >= -tolerance,
+        "{name}: best {} at {:?}, expected 0 within {tolerance}",
+        best.fitness,
+        best.genome
+    );
+}
+
+#[test]
+fn each_de_strategy_solves_the_shifted_sphere_in_five_dimensions() {
+    for strategy in [DeStrategy::Rand1Bin, DeStrategy::Best1Bin, DeStrategy::CurrentToBest1Bin] {
+        check_optimum(
+            strategy.as_str(),
+            de(40, 200, strategy),
+            vec![GeneBounds::real(-5.0, 5.0); 5],
+            sphere,
+            1e-6,
+        );
+    }
+}
+
+#[test]
+fn cmaes_solves_the_sphere_and_the_rosenbrock_valley() {
+    for restarts in [Restarts::None, Restarts::Ipop] {
+        check_optimum(
+            "cmaes sphere",
+            cmaes(12, 150, restarts),
+            vec![GeneBounds::real(-5.0, 5.0); 5],
+            sphere,
+            1e-10,
+        );
+        check_optimum(
+            "cmaes rosenbrock",
+            cmaes(12, 600, restarts),
+            vec![GeneBounds::real(-2.0, 2.0); 4],
+            rosenbrock,
+            1e-8,
+        );
+    }
+}
+
+#[test]
+fn ipop_restarts_double_the_population_and_find_the_global_rastrigin_optimum() {
+    let optimiser = Optimiser::new(
+        cmaes(10, 800, Restarts::Ipop),
+        vec![GeneBounds::real(-5.12, 5.12); 3],
+    )
+    .unwrap();
+    let (outputs, state) = run(&optimiser, 3, 0, &rastrigin);
+    // p_m records λ of the running restart: it doubles at each restart.
+    let lambdas: Vec<f64> = outputs.iter().map(|o| o.record.p_m).collect();
+    assert_eq!(lambdas[0], 10.0);
+    assert!(lambdas.contains(&20.0) && lambdas.contains(&40.0), "{lambdas:?}");
+    let restarts = outputs.iter().filter(|o| o.record.mode == Mode::Explore).count();
+    assert!(restarts >= 2, "{restarts} restarts");
+    let best = state.best.unwrap();
+    assert!(best.fitness > -1e-6, "best {} at {:?}", best.fitness, best.genome);
+}
+
+#[test]
+fn without_restarts_cmaes_keeps_its_population() {
+    let optimiser = Optimiser::new(
+        cmaes(10, 300, Restarts::None),
+        vec![GeneBounds::real(-5.12, 5.12); 3],
+    )
+    .unwrap();
+    let (outputs, _) = run(&optimiser, 3, 0, &rastrigin);
+    assert!(outputs.iter().all(|o| o.record.p_m == 10.0));
+    assert!(outputs.iter().all(|o| o.record.mode == Mode::Exploit));
+}
+
+#[test]
+fn an_optimum_at_a_corner_of_the_box_is_reached_through_mirroring() {
+    let sum = |x: &[f64]| x.iter().sum::<f64>();
+    for (name, settings) in [("de", de(20, 150, DeStrategy::Rand1Bin)), ("cmaes", cmaes(10, 300, Restarts::None))] {
+        let optimiser = Optimiser::new(settings, vec![GeneBounds::real(0.0, 1.0); 3]).unwrap();
+        let best = optimiser.run_trial(7, 0, &sum, |_, _| {}).best.unwrap();
+        assert!(best.fitness > 3.0 - 1e-6, "{name}: {}", best.fitness);
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Determinism and resume
+// ---------------------------------------------------------------------------------------
+
+fn run_in_pool(threads: usize, optimiser: &Optimiser, seed: u64, trial: u32) -> (String, String, String) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("thread pool");
+    pool.install(|| {
+        let (outputs, state) = run(optimiser, seed, trial, &rastrigin);
+        let evaluated: Vec<_> = outputs.iter().map(|o| o.evaluated.clone()).collect();
+        (exact(&records(&outputs)), exact(&evaluated), exact(&state))
+    })
+}
+
+#[test]
+fn every_optimiser_is_bit_identical_with_one_two_and_four_threads() {
+    for (name, settings) in every_kind() {
+        // 40 individuals: more than one parallel chunk of 32.
+        let settings = match settings {
+            OptimiserSettings::De(s) => OptimiserSettings::De(DeSettings { population: 70, ..s }),
+            OptimiserSettings::Cmaes(s) => OptimiserSettings::Cmaes(CmaesSettings { population: 70, ..s }),
+            other => other,
+        };
+        let optimiser = Optimiser::new(settings, vec![GeneBounds::real(-5.12, 5.12); 3]).unwrap();
+        let one = run_in_pool(1, &optimiser, 42, 3);
+        for threads in [2, 4] {
+            let many = run_in_pool(threads, &optimiser, 42, 3);
+            assert_eq!(one.0, many.0, "{name}: records differ with {threads} threads");
+            assert_eq!(one.1, many.1, "{name}: evaluations differ with {threads} threads");
+            assert_eq!(one.2, many.2, "{name}: final states differ with {threads} threads");
+        }
+        let sequential = Optimiser::new(settings, vec![GeneBounds::real(-5.12, 5.12); 3])
+            .unwrap()
+            .sequential();
+        assert_eq!(one, run_in_pool(2, &sequential, 42, 3), "{name}: sequential differs");
+    }
+}
+
+#[test]
+fn different_trials_and_seeds_get_different_runs() {
+    for (name, settings) in every_kind() {
+        let optimiser = Optimiser::new(settings, vec![GeneBounds::real(-5.12, 5.12); 3]).unwrap();
+        let base = run_in_pool(1, &optimiser, 42, 3);
+        assert_eq!(base, run_in_pool(1, &optimiser, 42, 3), "{name}: not repeatable");
+        for (seed, trial) in [(42, 4), (43, 3)] {
+            assert_ne!(base.1, run_in_pool(1, &optimiser, seed, trial).1, "{name}: {seed}/{trial}");
+        }
+    }
+}
+
+#[test]
+fn a_trial_resumed_from_serialised_state_at_any_generation_equals_the_uninterrupted_run() {
+    let genes = vec![GeneBounds::real(-5.12, 5.12); 3];
+    for (name, settings) in every_kind() {
+        let optimiser = Optimiser::new(settings, genes.clone()).unwrap();
+        let (outputs, finished) = run(&optimiser, 42, 3, &rastrigin);
+        let total = settings.generations() as usize;
+        for stop_after in 0..total {
+            let mut state = optimiser.start(42, 3);
+            for _ in 0..stop_after {
+                optimiser.step(&mut state, &rastrigin);
+            }
+            let saved = serde_json::to_string(&state).unwrap();
+            let mut resumed: TrialState = serde_json::from_str(&saved).unwrap();
+            assert_eq!(exact(&resumed), saved, "{name}: state does not round-trip");
+            let mut continued = Vec::new();
+            while !optimiser.is_finished(&resumed) {
+                continued.push(optimiser.step(&mut resumed, &rastrigin));
+            }
+            assert_eq!(
+                exact(&records(&continued)),
+                exact(&records(&outputs[stop_after..])),
+                "{name}: records after generation {stop_after} differ"
+            );
+            assert_eq!(exact(&resumed), exact(&finished), "{name}: stopped after {stop_after}");
+        }
+    }
+}
+
+#[test]
+fn an_ipop_iteration_spanning_several_generations_resumes_bit_for_bit() {
+    // A flat objective stops every run at once: λ doubles quickly, so later iterations
+    // span 2, 4, 8 generations, and some checkpoints fall inside one.
+    let flat = |x: &[f64]| (x[0] * 2.0).floor();
+    let optimiser = Optimiser::new(cmaes(6, 80, Restarts::Ipop), vec![GeneBounds::real(0.0, 1.0); 2]).unwrap();
+    let (outputs, finished) = run(&optimiser, 5, 1, &flat);
+    let lambdas: Vec<f64> = outputs.iter().map(|o| o.record.p_m).collect();
+    assert!(lambdas.iter().any(|&l| l >= 24.0), "λ never grew past 4 generations: {lambdas:?}");
+    for stop_after in [1, 13, 29, 47, 63, 79] {
+        let mut state = optimiser.start(5, 1);
+        for _ in 0..stop_after {
+            optimiser.step(&mut state, &flat);
+        }
+        let mut resumed: TrialState =
+            serde_json::from_str(&serde_json::to_string(&state).unwrap()).unwrap();
+        while !optimiser.is_finished(&resumed) {
+            optimiser.step(&mut resumed, &flat);
+        }
+        assert_eq!(exact(&resumed), exact(&finished), "stopped after {stop_after}");
+    }
+}
+
+#[test]
+fn a_ga_checkpoint_reads_and_writes_as_before() {
+    // The GA's state has no `search` part: its checkpoint JSON is what older versions wrote.
+    let ga = Optimiser::new(
+        OptimiserSettings::Ga(GaSettings { population: 10, generations: 3, ..GaSettings::paper(2) }),
+        vec![GeneBounds::real(0.0, 1.0); 2],
+    )
+    .unwrap();
+    let mut state = ga.start(1, 0);
+    ga.step(&mut state, &|x: &[f64]| x[0]);
+    let json = serde_json::to_string(&state).unwrap();
+    assert!(!json.contains("search"), "{json}");
+    let de = Optimiser::new(de(10, 3, DeStrategy::Rand1Bin), vec![GeneBounds::real(0.0, 1.0); 2]).unwrap();
+    assert!(serde_json::to_string(&de.start(1, 0)).unwrap().contains("\"search\":{\"de\":"));
+}
+
+// ---------------------------------------------------------------------------------------
+// Bounds and integer genes
+// ---------------------------------------------------------------------------------------
+
+#[test]
+fn genes_stay_inside_their_bounds_and_integer_genes_stay_integers() {
+    let genes = vec![
+        GeneBounds::integer(0.0, 1.0),
+        GeneBounds::real(-1.0, 3.0),
+        GeneBounds::real(10.0, 10.5),
+    ];
+    // The optimum lies outside the box in every gene: the search pushes on the faces.
+    let outward = |x: &[f64]| x[0] * 5.0 - (x[1] - 7.0).powi(2) + x[2];
+    for (name, settings) in every_kind() {
+        let optimiser = Optimiser::new(settings, genes.clone()).unwrap();
+        let (outputs, state) = run(&optimiser, 9, 0, &outward);
+        for output in &outputs {
+            for (genome, _) in &output.evaluated {
+                for (value, gene) in genome.iter().zip(&genes) {
+                    assert!(value >= &gene.lo && value <= &gene.hi, "{name}: {genome:?}");
+                }
+                assert!(genome[0] == 0.0 || genome[0] == 1.0, "{name}: ρ = {}", genome[0]);
+            }
+        }
+        let best = state.best.unwrap();
+        assert_eq!(best.genome[0], 1.0, "{name}: {best:?}");
+        assert!(best.genome[1] > 2.9, "{name}: {best:?}");
+    }
+}
+
+#[test]
+fn nan_fitness_counts_as_the_worst_and_breaks_nothing() {
+    let sometimes_nan = |x: &[f64]| if x[0] > 0.5 { f64::NAN } else { x[0] };
+    for (name, settings) in every_kind() {
+        let optimiser = Optimiser::new(settings, vec![GeneBounds::real(0.0, 1.0); 2]).unwrap();
+        let best = optimiser.run_trial(2, 0, &sometimes_nan, |_, _| {}).best.unwrap();
+        assert!(best.fitness > 0.45 && best.fitness <= 0.5, "{name}: {}", best.fitness);
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Settings and the job spec
+// ---------------------------------------------------------------------------------------
+
+/// Validates `json` (a job request) and returns the error's field and message, if any.
+fn check(json: &str) -> Result<OptimiserSettings, (String, String)> {
+    let request: JobRequest = evojump::json::parse(json.as_bytes())
+        .map_err(|e| (e.field.unwrap_or_default(), e.message))?;
+    request
+        .validate(1)
+        .map(|spec| spec.optimiser)
+        .map_err(|e| (e.field, e.message))
+}
+
+fn rejects(json: &str, field: &str, words: &str) {
+    match check(json) {
+        Ok(settings) => panic!("{json} was accepted: {settings:?}"),
+        Err((f, message)) => {
+            assert_eq!(f, field, "{json}: {message}");
+            assert!(message.contains(words), "{json}: {message:?} lacks {words:?}");
+        }
+    }
+}
+
+#[test]
+fn bad_optimiser_settings_are_rejected_with_the_field_name() {
+    let p = r#""preset": "crouch""#;
+    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "de", "f": 0}}}}"#), "optimiser.f", "must be in (0, 2]");
+    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "de", "f": 2.5}}}}"#), "optimiser.f", "(0, 2]");
+    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "de", "cr": -0.1}}}}"#), "optimiser.cr", "[0, 1]");
+    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "de", "population": 3}}}}"#), "optimiser.population", "between 4");
+    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "cmaes", "sigma0": 0}}}}"#), "optimiser.sigma0", "(0, 1]");
+    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "cmaes", "generations": 0}}}}"#), "optimiser.generations", "between 1");
+    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "ga", "population": 1}}}}"#), "optimiser.population", "between 2");
+    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "cmaes", "f": 0.5}}}}"#), "optimiser.f", "not a setting of optimiser.kind = cmaes");
+    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "de", "elite": 2}}}}"#), "optimiser.elite", "kind = de");
+    rejects(&format!(r#"{{{p}, "ga": {{"population": 20}}, "optimiser": {{"kind": "de"}}}}"#), "ga", "do not apply");
+    rejects(&format!(r#"{{{p}, "ga": {{}}, "optimiser": {{"kind": "ga"}}}}"#), "ga", "not both");
+    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "pso"}}}}"#), "optimiser.kind", "unknown variant");
+    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "de", "strategy": "rand2bin"}}}}"#), "optimiser.strategy", "unknown variant");
+    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "cmaes", "restarts": "bipop"}}}}"#), "optimiser.restarts", "unknown variant");
+    rejects(&format!(r#"{{{p}, "optimiser": {{"population": 20}}}}"#), "optimiser.kind", "missing field");
+    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "de", "F": 0.5}}}}"#), "optimiser.F", "unknown field");
+}
+
+#[test]
+fn each_optimiser_has_documented_defaults() {
+    let p = r#""preset": "profile1""#;
+    assert_eq!(
+        check(&format!(r#"{{{p}, "optimiser": {{"kind": "de"}}}}"#)),
+        Ok(OptimiserSettings::De(DeSettings {
+            population: 150,
+            generations: 200,
+            f: 0.5,
+            cr: 0.9,
+            strategy: DeStrategy::Rand1Bin
+        }))
+    );
+    assert_eq!(
+        check(&format!(r#"{{{p}, "optimiser": {{"kind": "cmaes"}}}}"#)),
+        Ok(OptimiserSettings::Cmaes(CmaesSettings {
+            population: 150,
+            generations: 200,
+            sigma0: 0.3,
+            restarts: Restarts::Ipop
+        }))
+    );
+    let ga = OptimiserSettings::Ga(GaSettings::paper(7));
+    assert_eq!(check(&format!("{{{p}}}")), Ok(ga));
+    assert_eq!(check(&format!(r#"{{{p}, "optimiser": {{"kind": "ga"}}}}"#)), Ok(ga));
+    assert_eq!(check(&format!(r#"{{{p}, "ga": {{}}}}"#)), Ok(ga));
+}
+
+#[test]
+fn ga_settings_mean_the_same_in_ga_and_in_optimiser() {
+    let old = check(r#"{"preset": "crouch", "ga": {"population": 20, "p_m2": 0.3}}"#);
+    let new = check(r#"{"preset": "crouch", "optimiser": {"kind": "ga", "population": 20, "p_m2": 0.3}}"#);
+    assert_eq!(old, new);
+    assert!(matches!(old, Ok(OptimiserSettings::Ga(GaSettings { population: 20, .. }))));
+}
+
+#[test]
+fn stored_specs_re_validate_to_the_same_job_and_a_ga_job_is_stored_as_before() {
+    for body in [
+        r#"{"preset": "actuator", "seed": 4}"#,
+        r#"{"preset": "actuator", "seed": 4, "optimiser": {"kind": "de", "f": 0.7, "strategy": "best1bin"}}"#,
+        r#"{"preset": "actuator", "seed": 4, "optimiser": {"kind": "cmaes", "population": 30, "restarts": "none"}}"#,
+    ] {
+        let request: JobRequest = evojump::json::parse(body.as_bytes()).unwrap();
+        let spec = request.validate(1).unwrap();
+        let stored = serde_json::to_string(&spec.to_request()).unwrap();
+        let again: JobRequest = serde_json::from_str(&stored).unwrap();
+        assert_eq!(again.validate(99).unwrap(), spec, "{body}");
+        match spec.optimiser {
+            OptimiserSettings::Ga(_) => {
+                assert!(stored.contains("\"ga\":{") && !stored.contains("optimiser"), "{stored}")
+            }
+            _ => assert!(stored.contains("\"optimiser\":{") && !stored.contains("\"ga\""), "{stored}"),
+        }
+    }
+    // An older stored spec (no optimiser field) reads back as the GA, unchanged.
+    let old = r#"{"name":"crouch","preset":"crouch","problem":{"hip_steps":0,"knee_steps":0,"full_current":false,"enforce_slip":false,"model":"default","genes":{"K_s":{"fixed":16.54},"K_t":{"fixed":0.0},"i_h0":{"range":[-7.5,2.0]},"i_k0":{"range":[-2.0,12.0]},"n_h":{"fixed":33.0},"n_k":{"fixed":66.0},"rho":{"fixed":0.0},"x_f0":{"fixed":0.0},"y_b0":{"range":[0.01,0.2793]}}},"ga":{"population":150,"generations":200,"elite":2,"p_c1":0.5,"p_c2":0.8,"p_m1":0.6,"p_m2":0.5,"gamma_min":0.08660254037844388,"sigma_scale":0.08,"sigma_shrink":1.0},"trials":30,"seed":5,"record_evaluations":false}"#;
+    let request: JobRequest = serde_json::from_str(old).unwrap();
+    let spec = request.validate(1).unwrap();
+    assert!(matches!(spec.optimiser, OptimiserSettings::Ga(_)));
+    let value = |json: &str| serde_json::from_str::<serde_json::Value>(json).unwrap();
+    assert_eq!(value(&serde_json::to_string(&spec.to_request()).unwrap()), value(old));
+}
+
+#[test]
+fn the_summary_names_a_non_ga_optimiser() {
+    let request = JobRequest {
+        preset: Some("crouch".into()),
+        optimiser: Some(OptimiserRequest {
+            population: Some(40),
+            ..OptimiserRequest::of(OptimiserKind::Cmaes)
+        }),
+        ..JobRequest::default()
+    };
+    let summary = request.validate(1).unwrap().summary();
+    assert!(summary.contains("CMA-ES") && summary.contains("× 40"), "{summary}");
+}
