@@ -1400,3 +1400,83 @@ async fn futures_join(api: &Api, uri: &str, count: usize) -> Vec<Value> {
     }
     out
 }
+
+#[tokio::test]
+async fn compare_puts_jobs_of_different_optimisers_side_by_side_against_evaluations() {
+    let api = Api::new(None).await;
+    let optimiser_job = |optimiser: Value| json!({"preset": "crouch", "trials": 3, "seed": 31, "optimiser": optimiser});
+    let ga = api.submit(&small_job(31)).await;
+    let de = api
+        .submit(&optimiser_job(
+            json!({"kind": "de", "population": 10, "generations": 5}),
+        ))
+        .await;
+    let cmaes = api
+        .submit(&optimiser_job(
+            json!({"kind": "cmaes", "population": 8, "generations": 5}),
+        ))
+        .await;
+    api.run_all().await;
+    let job = api.get_json(&format!("/jobs/{cmaes}")).await;
+    assert_eq!(
+        (&job["generations"], &job["population"]),
+        (&json!(5), &json!(8))
+    );
+
+    let view = api
+        .get_json(&format!("/compare?jobs={ga},{de},{cmaes}&fraction=0.9"))
+        .await;
+    assert_eq!(view["fraction"], 0.9);
+    let jobs = view["jobs"].as_array().expect("jobs");
+    let best = jobs
+        .iter()
+        .map(|job| number(&job["best"], "best"))
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert_eq!(number(&view["target"], "target"), 0.9 * best);
+    for (job, (kind, population)) in jobs
+        .iter()
+        .zip([("ga", 10.0), ("de", 10.0), ("cmaes", 8.0)])
+    {
+        assert_eq!(job["optimiser"], kind, "{job}");
+        let convergence = job["convergence"].as_array().expect("convergence");
+        assert_eq!(convergence.len(), 5, "{kind}");
+        let mut previous = (0.0, f64::NEG_INFINITY);
+        for (k, point) in convergence.iter().enumerate() {
+            let evaluations = number(&point["evaluations"], "evaluations");
+            let median = number(&point["median"], "median");
+            if kind != "ga" {
+                // DE and CMA-ES simulate every individual of every generation.
+                assert_eq!(evaluations, (k as f64 + 1.0) * population, "{kind} {point}");
+            }
+            // The best so far never falls.
+            assert!(
+                evaluations >= previous.0 && median >= previous.1,
+                "{kind} {point}"
+            );
+            previous = (evaluations, median);
+        }
+        let reach = &job["reach"];
+        assert_eq!(reach["trials"], 3, "{reach}");
+        let reached = reach["trials_reached"].as_u64().expect("trials_reached");
+        assert!(reached <= 3, "{reach}");
+        if reached > 0 {
+            let median = number(&reach["evaluations"]["median"], "reach median");
+            assert!(median > 0.0 && median <= previous.0, "{kind} {reach}");
+        } else {
+            assert!(reach["evaluations"].is_null(), "{reach}");
+        }
+    }
+    // The job with the best trial reaches 90 % of it at least once.
+    assert!(
+        jobs.iter()
+            .any(|job| job["reach"]["trials_reached"].as_u64() >= Some(1))
+    );
+    assert_eq!(view["pairs"].as_array().expect("pairs").len(), 3);
+    for bad in ["0", "1.5", "x", "-0.2"] {
+        let reply = api
+            .get(&format!("/compare?jobs={ga},{de}&fraction={bad}"))
+            .await;
+        assert_eq!(reply.status, StatusCode::UNPROCESSABLE_ENTITY, "{bad}");
+        assert_eq!(reply.json()["error"]["field"], "fraction", "{bad}");
+    }
+}

@@ -28,7 +28,12 @@ fn cmaes(population: u32, generations: u32, restarts: Restarts) -> OptimiserSett
     })
 }
 
-fn run<F>(optimiser: &Optimiser, seed: u64, trial: u32, fitness: &F) -> (Vec<StepOutput>, TrialState)
+fn run<F>(
+    optimiser: &Optimiser,
+    seed: u64,
+    trial: u32,
+    fitness: &F,
+) -> (Vec<StepOutput>, TrialState)
 where
     F: Fn(&[f64]) -> f64 + Sync,
 {
@@ -73,7 +78,10 @@ fn every_kind() -> Vec<(&'static str, OptimiserSettings)> {
     vec![
         ("de rand1bin", de(24, 30, DeStrategy::Rand1Bin)),
         ("de best1bin", de(24, 30, DeStrategy::Best1Bin)),
-        ("de currenttobest1bin", de(24, 30, DeStrategy::CurrentToBest1Bin)),
+        (
+            "de currenttobest1bin",
+            de(24, 30, DeStrategy::CurrentToBest1Bin),
+        ),
         ("cmaes", cmaes(12, 30, Restarts::None)),
         ("cmaes ipop", cmaes(8, 60, Restarts::Ipop)),
     ]
@@ -83,8 +91,13 @@ fn every_kind() -> Vec<(&'static str, OptimiserSettings)> {
 // Known optima
 // ---------------------------------------------------------------------------------------
 
-fn check_optimum<F>(name: &str, settings: OptimiserSettings, genes: Vec<GeneBounds>, fitness: F, tolerance: f64)
-where
+fn check_optimum<F>(
+    name: &str,
+    settings: OptimiserSettings,
+    genes: Vec<GeneBounds>,
+    fitness: F,
+    tolerance: f64,
+) where
     F: Fn(&[f64]) -> f64 + Sync,
 {
     let optimiser = Optimiser::new(settings, genes).expect("valid optimiser");
@@ -100,7 +113,11 @@ where
 
 #[test]
 fn each_de_strategy_solves_the_shifted_sphere_in_five_dimensions() {
-    for strategy in [DeStrategy::Rand1Bin, DeStrategy::Best1Bin, DeStrategy::CurrentToBest1Bin] {
+    for strategy in [
+        DeStrategy::Rand1Bin,
+        DeStrategy::Best1Bin,
+        DeStrategy::CurrentToBest1Bin,
+    ] {
         check_optimum(
             strategy.as_str(),
             de(40, 200, strategy),
@@ -142,11 +159,22 @@ fn ipop_restarts_double_the_population_and_find_the_global_rastrigin_optimum() {
     // p_m records λ of the running restart: it doubles at each restart.
     let lambdas: Vec<f64> = outputs.iter().map(|o| o.record.p_m).collect();
     assert_eq!(lambdas[0], 10.0);
-    assert!(lambdas.contains(&20.0) && lambdas.contains(&40.0), "{lambdas:?}");
-    let restarts = outputs.iter().filter(|o| o.record.mode == Mode::Explore).count();
+    assert!(
+        lambdas.contains(&20.0) && lambdas.contains(&40.0),
+        "{lambdas:?}"
+    );
+    let restarts = outputs
+        .iter()
+        .filter(|o| o.record.mode == Mode::Explore)
+        .count();
     assert!(restarts >= 2, "{restarts} restarts");
     let best = state.best.unwrap();
-    assert!(best.fitness > -1e-6, "best {} at {:?}", best.fitness, best.genome);
+    assert!(
+        best.fitness > -1e-6,
+        "best {} at {:?}",
+        best.fitness,
+        best.genome
+    );
 }
 
 #[test]
@@ -164,7 +192,10 @@ fn without_restarts_cmaes_keeps_its_population() {
 #[test]
 fn an_optimum_at_a_corner_of_the_box_is_reached_through_mirroring() {
     let sum = |x: &[f64]| x.iter().sum::<f64>();
-    for (name, settings) in [("de", de(20, 150, DeStrategy::Rand1Bin)), ("cmaes", cmaes(10, 300, Restarts::None))] {
+    for (name, settings) in [
+        ("de", de(20, 150, DeStrategy::Rand1Bin)),
+        ("cmaes", cmaes(10, 300, Restarts::None)),
+    ] {
         let optimiser = Optimiser::new(settings, vec![GeneBounds::real(0.0, 1.0); 3]).unwrap();
         let best = optimiser.run_trial(7, 0, &sum, |_, _| {}).best.unwrap();
         assert!(best.fitness > 3.0 - 1e-6, "{name}: {}", best.fitness);
@@ -175,7 +206,12 @@ fn an_optimum_at_a_corner_of_the_box_is_reached_through_mirroring() {
 // Determinism and resume
 // ---------------------------------------------------------------------------------------
 
-fn run_in_pool(threads: usize, optimiser: &Optimiser, seed: u64, trial: u32) -> (String, String, String) {
+fn run_in_pool(
+    threads: usize,
+    optimiser: &Optimiser,
+    seed: u64,
+    trial: u32,
+) -> (String, String, String) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -192,22 +228,41 @@ fn every_optimiser_is_bit_identical_with_one_two_and_four_threads() {
     for (name, settings) in every_kind() {
         // 40 individuals: more than one parallel chunk of 32.
         let settings = match settings {
-            OptimiserSettings::De(s) => OptimiserSettings::De(DeSettings { population: 70, ..s }),
-            OptimiserSettings::Cmaes(s) => OptimiserSettings::Cmaes(CmaesSettings { population: 70, ..s }),
+            OptimiserSettings::De(s) => OptimiserSettings::De(DeSettings {
+                population: 70,
+                ..s
+            }),
+            OptimiserSettings::Cmaes(s) => OptimiserSettings::Cmaes(CmaesSettings {
+                population: 70,
+                ..s
+            }),
             other => other,
         };
         let optimiser = Optimiser::new(settings, vec![GeneBounds::real(-5.12, 5.12); 3]).unwrap();
         let one = run_in_pool(1, &optimiser, 42, 3);
         for threads in [2, 4] {
             let many = run_in_pool(threads, &optimiser, 42, 3);
-            assert_eq!(one.0, many.0, "{name}: records differ with {threads} threads");
-            assert_eq!(one.1, many.1, "{name}: evaluations differ with {threads} threads");
-            assert_eq!(one.2, many.2, "{name}: final states differ with {threads} threads");
+            assert_eq!(
+                one.0, many.0,
+                "{name}: records differ with {threads} threads"
+            );
+            assert_eq!(
+                one.1, many.1,
+                "{name}: evaluations differ with {threads} threads"
+            );
+            assert_eq!(
+                one.2, many.2,
+                "{name}: final states differ with {threads} threads"
+            );
         }
         let sequential = Optimiser::new(settings, vec![GeneBounds::real(-5.12, 5.12); 3])
             .unwrap()
             .sequential();
-        assert_eq!(one, run_in_pool(2, &sequential, 42, 3), "{name}: sequential differs");
+        assert_eq!(
+            one,
+            run_in_pool(2, &sequential, 42, 3),
+            "{name}: sequential differs"
+        );
     }
 }
 
@@ -216,9 +271,17 @@ fn different_trials_and_seeds_get_different_runs() {
     for (name, settings) in every_kind() {
         let optimiser = Optimiser::new(settings, vec![GeneBounds::real(-5.12, 5.12); 3]).unwrap();
         let base = run_in_pool(1, &optimiser, 42, 3);
-        assert_eq!(base, run_in_pool(1, &optimiser, 42, 3), "{name}: not repeatable");
+        assert_eq!(
+            base,
+            run_in_pool(1, &optimiser, 42, 3),
+            "{name}: not repeatable"
+        );
         for (seed, trial) in [(42, 4), (43, 3)] {
-            assert_ne!(base.1, run_in_pool(1, &optimiser, seed, trial).1, "{name}: {seed}/{trial}");
+            assert_ne!(
+                base.1,
+                run_in_pool(1, &optimiser, seed, trial).1,
+                "{name}: {seed}/{trial}"
+            );
         }
     }
 }
@@ -247,7 +310,11 @@ fn a_trial_resumed_from_serialised_state_at_any_generation_equals_the_uninterrup
                 exact(&records(&outputs[stop_after..])),
                 "{name}: records after generation {stop_after} differ"
             );
-            assert_eq!(exact(&resumed), exact(&finished), "{name}: stopped after {stop_after}");
+            assert_eq!(
+                exact(&resumed),
+                exact(&finished),
+                "{name}: stopped after {stop_after}"
+            );
         }
     }
 }
@@ -257,10 +324,17 @@ fn an_ipop_iteration_spanning_several_generations_resumes_bit_for_bit() {
     // A flat objective stops every run at once: λ doubles quickly, so later iterations
     // span 2, 4, 8 generations, and some checkpoints fall inside one.
     let flat = |x: &[f64]| (x[0] * 2.0).floor();
-    let optimiser = Optimiser::new(cmaes(6, 80, Restarts::Ipop), vec![GeneBounds::real(0.0, 1.0); 2]).unwrap();
+    let optimiser = Optimiser::new(
+        cmaes(6, 80, Restarts::Ipop),
+        vec![GeneBounds::real(0.0, 1.0); 2],
+    )
+    .unwrap();
     let (outputs, finished) = run(&optimiser, 5, 1, &flat);
     let lambdas: Vec<f64> = outputs.iter().map(|o| o.record.p_m).collect();
-    assert!(lambdas.iter().any(|&l| l >= 24.0), "λ never grew past 4 generations: {lambdas:?}");
+    assert!(
+        lambdas.iter().any(|&l| l >= 24.0),
+        "λ never grew past 4 generations: {lambdas:?}"
+    );
     for stop_after in [1, 13, 29, 47, 63, 79] {
         let mut state = optimiser.start(5, 1);
         for _ in 0..stop_after {
@@ -271,7 +345,11 @@ fn an_ipop_iteration_spanning_several_generations_resumes_bit_for_bit() {
         while !optimiser.is_finished(&resumed) {
             optimiser.step(&mut resumed, &flat);
         }
-        assert_eq!(exact(&resumed), exact(&finished), "stopped after {stop_after}");
+        assert_eq!(
+            exact(&resumed),
+            exact(&finished),
+            "stopped after {stop_after}"
+        );
     }
 }
 
@@ -279,7 +357,11 @@ fn an_ipop_iteration_spanning_several_generations_resumes_bit_for_bit() {
 fn a_ga_checkpoint_reads_and_writes_as_before() {
     // The GA's state has no `search` part: its checkpoint JSON is what older versions wrote.
     let ga = Optimiser::new(
-        OptimiserSettings::Ga(GaSettings { population: 10, generations: 3, ..GaSettings::paper(2) }),
+        OptimiserSettings::Ga(GaSettings {
+            population: 10,
+            generations: 3,
+            ..GaSettings::paper(2)
+        }),
         vec![GeneBounds::real(0.0, 1.0); 2],
     )
     .unwrap();
@@ -287,8 +369,16 @@ fn a_ga_checkpoint_reads_and_writes_as_before() {
     ga.step(&mut state, &|x: &[f64]| x[0]);
     let json = serde_json::to_string(&state).unwrap();
     assert!(!json.contains("search"), "{json}");
-    let de = Optimiser::new(de(10, 3, DeStrategy::Rand1Bin), vec![GeneBounds::real(0.0, 1.0); 2]).unwrap();
-    assert!(serde_json::to_string(&de.start(1, 0)).unwrap().contains("\"search\":{\"de\":"));
+    let de = Optimiser::new(
+        de(10, 3, DeStrategy::Rand1Bin),
+        vec![GeneBounds::real(0.0, 1.0); 2],
+    )
+    .unwrap();
+    assert!(
+        serde_json::to_string(&de.start(1, 0))
+            .unwrap()
+            .contains("\"search\":{\"de\":")
+    );
 }
 
 // ---------------------------------------------------------------------------------------
@@ -312,7 +402,11 @@ fn genes_stay_inside_their_bounds_and_integer_genes_stay_integers() {
                 for (value, gene) in genome.iter().zip(&genes) {
                     assert!(value >= &gene.lo && value <= &gene.hi, "{name}: {genome:?}");
                 }
-                assert!(genome[0] == 0.0 || genome[0] == 1.0, "{name}: ρ = {}", genome[0]);
+                assert!(
+                    genome[0] == 0.0 || genome[0] == 1.0,
+                    "{name}: ρ = {}",
+                    genome[0]
+                );
             }
         }
         let best = state.best.unwrap();
@@ -326,8 +420,15 @@ fn nan_fitness_counts_as_the_worst_and_breaks_nothing() {
     let sometimes_nan = |x: &[f64]| if x[0] > 0.5 { f64::NAN } else { x[0] };
     for (name, settings) in every_kind() {
         let optimiser = Optimiser::new(settings, vec![GeneBounds::real(0.0, 1.0); 2]).unwrap();
-        let best = optimiser.run_trial(2, 0, &sometimes_nan, |_, _| {}).best.unwrap();
-        assert!(best.fitness > 0.45 && best.fitness <= 0.5, "{name}: {}", best.fitness);
+        let best = optimiser
+            .run_trial(2, 0, &sometimes_nan, |_, _| {})
+            .best
+            .unwrap();
+        assert!(
+            best.fitness > 0.45 && best.fitness <= 0.5,
+            "{name}: {}",
+            best.fitness
+        );
     }
 }
 
@@ -350,7 +451,10 @@ fn rejects(json: &str, field: &str, words: &str) {
         Ok(settings) => panic!("{json} was accepted: {settings:?}"),
         Err((f, message)) => {
             assert_eq!(f, field, "{json}: {message}");
-            assert!(message.contains(words), "{json}: {message:?} lacks {words:?}");
+            assert!(
+                message.contains(words),
+                "{json}: {message:?} lacks {words:?}"
+            );
         }
     }
 }
@@ -358,22 +462,86 @@ fn rejects(json: &str, field: &str, words: &str) {
 #[test]
 fn bad_optimiser_settings_are_rejected_with_the_field_name() {
     let p = r#""preset": "crouch""#;
-    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "de", "f": 0}}}}"#), "optimiser.f", "must be in (0, 2]");
-    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "de", "f": 2.5}}}}"#), "optimiser.f", "(0, 2]");
-    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "de", "cr": -0.1}}}}"#), "optimiser.cr", "[0, 1]");
-    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "de", "population": 3}}}}"#), "optimiser.population", "between 4");
-    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "cmaes", "sigma0": 0}}}}"#), "optimiser.sigma0", "(0, 1]");
-    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "cmaes", "generations": 0}}}}"#), "optimiser.generations", "between 1");
-    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "ga", "population": 1}}}}"#), "optimiser.population", "between 2");
-    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "cmaes", "f": 0.5}}}}"#), "optimiser.f", "not a setting of optimiser.kind = cmaes");
-    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "de", "elite": 2}}}}"#), "optimiser.elite", "kind = de");
-    rejects(&format!(r#"{{{p}, "ga": {{"population": 20}}, "optimiser": {{"kind": "de"}}}}"#), "ga", "do not apply");
-    rejects(&format!(r#"{{{p}, "ga": {{}}, "optimiser": {{"kind": "ga"}}}}"#), "ga", "not both");
-    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "pso"}}}}"#), "optimiser.kind", "unknown variant");
-    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "de", "strategy": "rand2bin"}}}}"#), "optimiser.strategy", "unknown variant");
-    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "cmaes", "restarts": "bipop"}}}}"#), "optimiser.restarts", "unknown variant");
-    rejects(&format!(r#"{{{p}, "optimiser": {{"population": 20}}}}"#), "optimiser.kind", "missing field");
-    rejects(&format!(r#"{{{p}, "optimiser": {{"kind": "de", "F": 0.5}}}}"#), "optimiser.F", "unknown field");
+    rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "de", "f": 0}}}}"#),
+        "optimiser.f",
+        "must be in (0, 2]",
+    );
+    rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "de", "f": 2.5}}}}"#),
+        "optimiser.f",
+        "(0, 2]",
+    );
+    rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "de", "cr": -0.1}}}}"#),
+        "optimiser.cr",
+        "[0, 1]",
+    );
+    rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "de", "population": 3}}}}"#),
+        "optimiser.population",
+        "between 4",
+    );
+    rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "cmaes", "sigma0": 0}}}}"#),
+        "optimiser.sigma0",
+        "(0, 1]",
+    );
+    rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "cmaes", "generations": 0}}}}"#),
+        "optimiser.generations",
+        "between 1",
+    );
+    rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "ga", "population": 1}}}}"#),
+        "optimiser.population",
+        "between 2",
+    );
+    rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "cmaes", "f": 0.5}}}}"#),
+        "optimiser.f",
+        "not a setting of optimiser.kind = cmaes",
+    );
+    rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "de", "elite": 2}}}}"#),
+        "optimiser.elite",
+        "kind = de",
+    );
+    rejects(
+        &format!(r#"{{{p}, "ga": {{"population": 20}}, "optimiser": {{"kind": "de"}}}}"#),
+        "ga",
+        "do not apply",
+    );
+    rejects(
+        &format!(r#"{{{p}, "ga": {{}}, "optimiser": {{"kind": "ga"}}}}"#),
+        "ga",
+        "not both",
+    );
+    rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "pso"}}}}"#),
+        "optimiser.kind",
+        "unknown variant",
+    );
+    rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "de", "strategy": "rand2bin"}}}}"#),
+        "optimiser.strategy",
+        "unknown variant",
+    );
+    rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "cmaes", "restarts": "bipop"}}}}"#),
+        "optimiser.restarts",
+        "unknown variant",
+    );
+    rejects(
+        &format!(r#"{{{p}, "optimiser": {{"population": 20}}}}"#),
+        "optimiser.kind",
+        "missing field",
+    );
+    rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "de", "F": 0.5}}}}"#),
+        "optimiser.F",
+        "unknown field",
+    );
 }
 
 #[test]
@@ -400,16 +568,24 @@ fn each_optimiser_has_documented_defaults() {
     );
     let ga = OptimiserSettings::Ga(GaSettings::paper(7));
     assert_eq!(check(&format!("{{{p}}}")), Ok(ga));
-    assert_eq!(check(&format!(r#"{{{p}, "optimiser": {{"kind": "ga"}}}}"#)), Ok(ga));
+    assert_eq!(
+        check(&format!(r#"{{{p}, "optimiser": {{"kind": "ga"}}}}"#)),
+        Ok(ga)
+    );
     assert_eq!(check(&format!(r#"{{{p}, "ga": {{}}}}"#)), Ok(ga));
 }
 
 #[test]
 fn ga_settings_mean_the_same_in_ga_and_in_optimiser() {
     let old = check(r#"{"preset": "crouch", "ga": {"population": 20, "p_m2": 0.3}}"#);
-    let new = check(r#"{"preset": "crouch", "optimiser": {"kind": "ga", "population": 20, "p_m2": 0.3}}"#);
+    let new = check(
+        r#"{"preset": "crouch", "optimiser": {"kind": "ga", "population": 20, "p_m2": 0.3}}"#,
+    );
     assert_eq!(old, new);
-    assert!(matches!(old, Ok(OptimiserSettings::Ga(GaSettings { population: 20, .. }))));
+    assert!(matches!(
+        old,
+        Ok(OptimiserSettings::Ga(GaSettings { population: 20, .. }))
+    ));
 }
 
 #[test]
@@ -426,9 +602,15 @@ fn stored_specs_re_validate_to_the_same_job_and_a_ga_job_is_stored_as_before() {
         assert_eq!(again.validate(99).unwrap(), spec, "{body}");
         match spec.optimiser {
             OptimiserSettings::Ga(_) => {
-                assert!(stored.contains("\"ga\":{") && !stored.contains("optimiser"), "{stored}")
+                assert!(
+                    stored.contains("\"ga\":{") && !stored.contains("optimiser"),
+                    "{stored}"
+                )
             }
-            _ => assert!(stored.contains("\"optimiser\":{") && !stored.contains("\"ga\""), "{stored}"),
+            _ => assert!(
+                stored.contains("\"optimiser\":{") && !stored.contains("\"ga\""),
+                "{stored}"
+            ),
         }
     }
     // An older stored spec (no optimiser field) reads back as the GA, unchanged.
@@ -437,7 +619,10 @@ fn stored_specs_re_validate_to_the_same_job_and_a_ga_job_is_stored_as_before() {
     let spec = request.validate(1).unwrap();
     assert!(matches!(spec.optimiser, OptimiserSettings::Ga(_)));
     let value = |json: &str| serde_json::from_str::<serde_json::Value>(json).unwrap();
-    assert_eq!(value(&serde_json::to_string(&spec.to_request()).unwrap()), value(old));
+    assert_eq!(
+        value(&serde_json::to_string(&spec.to_request()).unwrap()),
+        value(old)
+    );
 }
 
 #[test]
@@ -451,5 +636,8 @@ fn the_summary_names_a_non_ga_optimiser() {
         ..JobRequest::default()
     };
     let summary = request.validate(1).unwrap().summary();
-    assert!(summary.contains("CMA-ES") && summary.contains("× 40"), "{summary}");
+    assert!(
+        summary.contains("CMA-ES") && summary.contains("× 40"),
+        "{summary}"
+    );
 }

@@ -37,7 +37,11 @@ fn check_preset(name: &str, free: &[&str], enforce_slip: bool, full_current: boo
     );
     assert_eq!(problem.model, Variant::Default, "{name}");
     assert_eq!(
-        (spec.trials, spec.optimiser.generations(), spec.optimiser.population()),
+        (
+            spec.trials,
+            spec.optimiser.generations(),
+            spec.optimiser.population()
+        ),
         (30, 200, 150),
         "{name}: the paper's sizes"
     );

@@ -420,6 +420,9 @@ fn de_and_cmaes_jobs_resume_after_kill_9_with_the_same_bits() {
                 .any(|t| t["attempts"].as_u64() > Some(1)),
             "{optimiser}: no trial was resumed: the kill came too late to test anything"
         );
-        assert_eq!(got, expected, "{optimiser}: resuming after kill -9 changed the results");
+        assert_eq!(
+            got, expected,
+            "{optimiser}: resuming after kill -9 changed the results"
+        );
     }
 }

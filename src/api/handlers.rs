@@ -525,9 +525,11 @@ pub async fn cancel_job(
     Ok(Json(job_view(&state, &job, &trials)?))
 }
 
-/// Compare jobs (of any optimisers): statistics of their trial bests, median convergence
-/// of the best so far against generations and evaluations, evaluations to reach a fraction
-/// of the best, pairwise tests.
+/// Compare jobs of any optimisers: trial-best statistics, convergence, evaluations to a target, pairwise tests.
+///
+/// Convergence is the median (with IQR) of the trials' best fitness so far per generation,
+/// with the median evaluations run by then; `reach` counts the evaluations to `fraction` of
+/// the best trial best over the compared jobs.
 #[utoipa::path(get, path = "/compare", params(("jobs" = String, Query, description = "comma-separated job ids, 1–20"),
     ("fraction" = Option<f64>, Query, description = "reach counts evaluations to this fraction of the best trial best over the jobs (0 < fraction ≤ 1; default 0.99)")),
     responses((status = 200, body = CompareView), (status = 404, body = super::error::ErrorBody), (status = 422, body = super::error::ErrorBody)))]

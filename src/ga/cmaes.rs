@@ -167,7 +167,8 @@ impl Eigen {
             .iter()
             .map(|&v| v.max(1e-300).sqrt())
             .collect::<Vec<_>>();
-        if !scales.iter().all(|s| s.is_finite()) || !eigen.eigenvectors.iter().all(|b| b.is_finite())
+        if !scales.iter().all(|s| s.is_finite())
+            || !eigen.eigenvectors.iter().all(|b| b.is_finite())
         {
             return None;
         }
@@ -246,8 +247,7 @@ impl Parameters {
         let weights: Vec<f64> = raw.iter().map(|w| w / total).collect();
         let mu_eff = 1.0 / weights.iter().map(|w| w * w).sum::<f64>();
         let c_sigma = (mu_eff + 2.0) / (nf + mu_eff + 5.0);
-        let d_sigma =
-            1.0 + 2.0 * (((mu_eff - 1.0) / (nf + 1.0)).sqrt() - 1.0).max(0.0) + c_sigma;
+        let d_sigma = 1.0 + 2.0 * (((mu_eff - 1.0) / (nf + 1.0)).sqrt() - 1.0).max(0.0) + c_sigma;
         let c_c = (4.0 + mu_eff / nf) / (nf + 4.0 + 2.0 * mu_eff / nf);
         let c_1 = 2.0 / ((nf + 1.3) * (nf + 1.3) + mu_eff);
         let c_mu = (1.0 - c_1)
@@ -449,8 +449,7 @@ impl Cmaes {
             .get(best_index)
             .map(|i| i.genome.clone())
             .unwrap_or_default();
-        if !best_genome.is_empty() && state.best.as_ref().is_none_or(|b| best_fitness > b.fitness)
-        {
+        if !best_genome.is_empty() && state.best.as_ref().is_none_or(|b| best_fitness > b.fitness) {
             state.best = Some(Best {
                 genome: best_genome.clone(),
                 fitness: best_fitness,
@@ -476,7 +475,11 @@ impl Cmaes {
             mean_fitness,
             worst_fitness,
             diversity,
-            mode: if restarted { Mode::Explore } else { Mode::Exploit },
+            mode: if restarted {
+                Mode::Explore
+            } else {
+                Mode::Exploit
+            },
             p_c: axis_ratio,
             p_m: f64::from(run.lambda),
             sigma: run.sigma,
@@ -609,7 +612,11 @@ impl Cmaes {
         if run.history.len() > window {
             run.history.remove(0);
         }
-        let history_max = run.history.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let history_max = run
+            .history
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max);
         let history_min = run.history.iter().copied().fold(f64::INFINITY, f64::min);
         let history_spread = if history_max == history_min {
             0.0
@@ -649,7 +656,10 @@ mod tests {
 
     #[test]
     fn the_normal_quantile_matches_known_values() {
-        for (tail, z) in [(0.025, 1.959_963_984_540_054), (0.001, 3.090_232_306_167_813_5)] {
+        for (tail, z) in [
+            (0.025, 1.959_963_984_540_054),
+            (0.001, 3.090_232_306_167_813_5),
+        ] {
             assert!((upper_normal_quantile(tail) - z).abs() < 1e-9, "{tail}");
         }
     }

@@ -271,13 +271,20 @@ pub(super) fn summarise(fitnesses: &[f64]) -> (usize, f64, f64, f64) {
         }
         worst = worst.min(f);
     }
-    let finite: Vec<f64> = fitnesses.iter().copied().filter(|f| f.is_finite()).collect();
+    let finite: Vec<f64> = fitnesses
+        .iter()
+        .copied()
+        .filter(|f| f.is_finite())
+        .collect();
     let mean = if finite.is_empty() {
         f64::NEG_INFINITY
     } else {
         finite.iter().sum::<f64>() / finite.len() as f64
     };
-    let best = fitnesses.get(best_index).copied().unwrap_or(f64::NEG_INFINITY);
+    let best = fitnesses
+        .get(best_index)
+        .copied()
+        .unwrap_or(f64::NEG_INFINITY);
     (best_index, best, mean, worst)
 }
 

@@ -514,9 +514,8 @@ fn resolve_optimiser(
             ),
         ));
     }
-    let prefixed = |e: crate::ga::SettingsError| {
-        SpecError::new(format!("optimiser.{}", e.field), e.message)
-    };
+    let prefixed =
+        |e: crate::ga::SettingsError| SpecError::new(format!("optimiser.{}", e.field), e.message);
     let settings = match request.kind {
         OptimiserKind::Ga => {
             let ga = GaRequest {
@@ -917,7 +916,9 @@ impl JobSpec {
         let optimiser = match &self.optimiser {
             OptimiserSettings::Ga(_) => String::new(),
             OptimiserSettings::De(de) => format!("; DE {}", de.strategy.as_str()),
-            OptimiserSettings::Cmaes(cmaes) => format!("; CMA-ES, restarts {}", cmaes.restarts.as_str()),
+            OptimiserSettings::Cmaes(cmaes) => {
+                format!("; CMA-ES, restarts {}", cmaes.restarts.as_str())
+            }
         };
         format!(
             "{shape}; slip {}; model {}{optimiser}; {} trials × {} generations × {}",
