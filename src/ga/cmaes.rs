@@ -154,6 +154,8 @@ struct Eigen {
     scales: Vec<f64>,
 }
 
+// Matrix arithmetic indexes by (i, j) as the equations do.
+#[allow(clippy::needless_range_loop)]
 impl Eigen {
     fn of(cov: &[f64], n: usize) -> Option<Eigen> {
         if cov.len() != n * n || !cov.iter().all(|c| c.is_finite()) {
@@ -342,7 +344,7 @@ impl Cmaes {
         };
         let eigen = Eigen::of(&run.cov, self.genes.len());
         state.population = self.chunk(&run, eigen.as_ref(), &mut state.rng);
-        state.search = Some(SearchState::Cmaes(run));
+        state.search = Some(SearchState::Cmaes(Box::new(run)));
         state
     }
 
@@ -406,7 +408,7 @@ impl Cmaes {
         let mut restarted = false;
         let mut run = match state.search.take() {
             Some(SearchState::Cmaes(run)) if run.mean.len() == n && run.cov.len() == n * n => {
-                let mut run = run;
+                let mut run = *run;
                 run.fitness.extend_from_slice(&scores);
                 run
             }
@@ -486,7 +488,7 @@ impl Cmaes {
             best_genome,
             evaluations: state.evaluations,
         };
-        state.search = Some(SearchState::Cmaes(run));
+        state.search = Some(SearchState::Cmaes(Box::new(run)));
         StepOutput { record, evaluated }
     }
 
@@ -533,7 +535,8 @@ impl Cmaes {
     }
 
     /// The update of one completed iteration (Hansen 2016, Eq. 39–47); true if the run
-    /// should stop.
+    /// should stop. (Vectors are indexed by coordinate j, as in the equations.)
+    #[allow(clippy::needless_range_loop)]
     fn tell(&self, run: &mut CmaesState) -> bool {
         let n = self.genes.len();
         let lambda = run.lambda as usize;

@@ -298,7 +298,7 @@ pub enum SearchState {
     /// Differential evolution's target population.
     De(super::de::DeState),
     /// CMA-ES's distribution and the iteration in progress.
-    Cmaes(super::cmaes::CmaesState),
+    Cmaes(Box<super::cmaes::CmaesState>),
 }
 
 #[cfg(test)]
