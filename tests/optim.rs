@@ -9,6 +9,7 @@ use evojump::ga::{
     Optimiser, OptimiserSettings, Restarts, StepOutput, TrialState,
 };
 use evojump::problem::{JobRequest, OptimiserKind, OptimiserRequest};
+use serde_json::json;
 
 fn de(population: u32, generations: u32, strategy: DeStrategy) -> OptimiserSettings {
     OptimiserSettings::De(DeSettings {
@@ -640,4 +641,60 @@ fn the_summary_names_a_non_ga_optimiser() {
         summary.contains("CMA-ES") && summary.contains("× 40"),
         "{summary}"
     );
+}
+
+// ---------------------------------------------------------------------------------------
+// evojump run --optimiser
+// ---------------------------------------------------------------------------------------
+
+/// `evojump run` with `args`; returns the `--out` report.
+fn run_cli(args: &[&str]) -> serde_json::Value {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("report.json");
+    let output = std::process::Command::new(env!("CARGO_BIN_EXE_evojump"))
+        .args([
+            "run",
+            "--preset",
+            "crouch",
+            "--trials",
+            "2",
+            "--generations",
+            "3",
+        ])
+        .args(["--population", "8", "--quiet", "--out"])
+        .arg(&out)
+        .args(args)
+        .output()
+        .expect("the binary runs");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    serde_json::from_slice(&std::fs::read(&out).expect("report")).expect("JSON report")
+}
+
+#[test]
+fn run_takes_the_optimiser_from_the_command_line_with_the_size_flags() {
+    let de = run_cli(&["--optimiser", "de"]);
+    assert_eq!(de["spec"]["optimiser"]["kind"], "de", "{}", de["spec"]);
+    assert_eq!(de["spec"]["optimiser"]["population"], 8);
+    assert!(de["spec"]["ga"].is_null());
+    let record = &de["trials"][0]["generations"][2];
+    assert_eq!(
+        (&record["p_m"], &record["evaluations"]),
+        (&json!(0.5), &json!(24))
+    );
+    let cmaes = run_cli(&["--optimiser", "cmaes"]);
+    assert_eq!(cmaes["spec"]["optimiser"]["restarts"], "ipop");
+    let ga = run_cli(&["--optimiser", "ga"]);
+    assert_eq!(ga["spec"]["ga"]["population"], 8);
+    assert!(ga["spec"]["optimiser"].is_null());
+
+    let refused = std::process::Command::new(env!("CARGO_BIN_EXE_evojump"))
+        .args(["run", "--preset", "crouch", "--optimiser", "pso"])
+        .output()
+        .expect("the binary runs");
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("pso"));
 }
