@@ -36,8 +36,8 @@ fn new_job(spec_json: &str) -> NewJob {
         spec_json: serde_json::to_string(&spec.to_request()).expect("spec"),
         seed: spec.seed,
         trials: spec.trials,
-        generations: spec.ga.generations,
-        population: spec.ga.population,
+        generations: spec.optimiser.generations(),
+        population: spec.optimiser.population(),
     }
 }
 

@@ -255,8 +255,9 @@ fn to_json_bytes<T: serde::Serialize>(value: &T) -> Result<Bytes, ApiError> {
 /// The job-size limits of a valid spec: evaluations, recorded rows, genes and steps.
 fn check_job_limits(state: &AppState, spec: &JobSpec) -> Result<(), ApiError> {
     let limits = &state.limits;
-    let evaluations =
-        u64::from(spec.trials) * u64::from(spec.ga.generations) * u64::from(spec.ga.population);
+    let evaluations = u64::from(spec.trials)
+        * u64::from(spec.optimiser.generations())
+        * u64::from(spec.optimiser.population());
     if evaluations > limits.max_evaluations_per_job {
         return Err(too_large(
             "trials",
@@ -346,8 +347,8 @@ pub async fn create_job(
             spec_json,
             seed: spec.seed,
             trials: spec.trials,
-            generations: spec.ga.generations,
-            population: spec.ga.population,
+            generations: spec.optimiser.generations(),
+            population: spec.optimiser.population(),
         })
         .await?;
     drop(_one_at_a_time);
@@ -567,7 +568,7 @@ pub async fn list_trials(
     Ok(Json(TrialList {
         job_id: job.id,
         genes: spec.problem.free_names(),
-        gamma_min: spec.ga.gamma_min,
+        gamma_min: gamma_min(&spec),
         trials: trials.iter().map(TrialView::from).collect(),
     }))
 }
@@ -593,7 +594,7 @@ pub async fn get_trial(
     Ok(Json(TrialDetail {
         job_id: job.id,
         genes: spec.problem.free_names(),
-        gamma_min: spec.ga.gamma_min,
+        gamma_min: gamma_min(&spec),
         best: best_genome(&state, &spec, &row).await?,
         trial: TrialView::from(&row),
         generations: generations
@@ -764,8 +765,14 @@ pub async fn cancel_job(
 /// Most points of a comparison's convergence curve per job.
 const CONVERGENCE_POINTS: u32 = 100;
 
-/// Compare jobs: statistics of their trial bests, median convergence, pairwise tests.
-#[utoipa::path(get, path = "/compare", params(("jobs" = String, Query, description = "comma-separated job ids, at most max_compare_jobs (20 by default) distinct ones", pattern = "^[0-9]{1,18}(,[0-9]{1,18}){0,19}$")),
+/// Compare jobs of any optimisers: trial-best statistics, convergence, evaluations to a target, pairwise tests.
+///
+/// Convergence is the median (with IQR) of the trials' best fitness so far per generation,
+/// with the median evaluations run by then; `reach` counts the evaluations to `fraction` of
+/// the best trial best over the compared jobs. Both come from at most CONVERGENCE_POINTS + 1
+/// sampled generations of each trial (best so far over the samples), never every row.
+#[utoipa::path(get, path = "/compare", params(("jobs" = String, Query, description = "comma-separated job ids, at most max_compare_jobs (20 by default) distinct ones", pattern = "^[0-9]{1,18}(,[0-9]{1,18}){0,19}$"),
+    ("fraction" = Option<f64>, Query, description = "reach counts evaluations to this fraction of the best trial best over the jobs (0 < fraction ≤ 1; default 0.99)")),
     responses((status = 200, body = CompareView), (status = 404, body = super::error::ErrorBody), (status = 422, body = super::error::ErrorBody)))]
 pub async fn compare(
     State(state): State<AppState>,
@@ -795,6 +802,14 @@ pub async fn compare(
             "jobs must name at least 1 job id, got 0",
         ));
     }
+    let rule = "a number in (0, 1]";
+    let fraction = query_number::<f64>(&params, "fraction", rule)?.unwrap_or(0.99);
+    if !(fraction > 0.0 && fraction <= 1.0) {
+        return Err(ApiError::invalid(
+            "fraction",
+            format!("fraction must be {rule}, got {fraction}"),
+        ));
+    }
     let limit = state.limits.max_compare_jobs;
     if ids.len() > limit as usize {
         return Err(too_large(
@@ -807,6 +822,7 @@ pub async fn compare(
     }
     let _permit = state.downloads.take()?;
     let mut jobs = Vec::with_capacity(ids.len());
+    let mut curves = Vec::with_capacity(ids.len());
     for &id in &ids {
         let job = state
             .store
@@ -817,22 +833,48 @@ pub async fn compare(
         // CONVERGENCE_POINTS generations of each trial, never from every generation row.
         let trials = state.store.trials(id).await?;
         let trial_bests: Vec<f64> = trials.iter().filter_map(|t| t.best_fitness).collect();
+        let optimiser = state.spec(&job)?.optimiser.kind().to_string();
         let every = job.generations.div_ceil(CONVERGENCE_POINTS).max(1);
         let last = job.generations.saturating_sub(1);
         let series = state.store.best_fitness_series(id, every, last).await?;
-        let mut convergence = Vec::new();
-        for points in series.chunk_by(|a, b| a.1 == b.1) {
-            let values: Vec<f64> = points.iter().map(|p| p.2).collect();
-            if let Some(s) = crate::stats::summary(&values) {
-                convergence.push(ConvergencePoint {
-                    generation: points[0].1,
+        // Each trial's curve of (generation, evaluations, best so far) over the samples.
+        let mut by_trial: std::collections::BTreeMap<u32, Vec<(u32, u64, f64)>> =
+            Default::default();
+        for &(trial, generation, evaluations, best) in &series {
+            by_trial
+                .entry(trial)
+                .or_default()
+                .push((generation, evaluations, best));
+        }
+        let trial_curves: Vec<Vec<(u32, u64, f64)>> = by_trial
+            .into_values()
+            .map(|mut rows| {
+                rows.sort_by_key(|&(generation, _, _)| generation);
+                crate::stats::best_so_far(&rows)
+            })
+            .collect();
+        let mut by_generation: std::collections::BTreeMap<u32, (Vec<f64>, Vec<f64>)> =
+            Default::default();
+        for &(generation, evaluations, best) in trial_curves.iter().flatten() {
+            let (bests, counts) = by_generation.entry(generation).or_default();
+            bests.push(best);
+            counts.push(evaluations as f64);
+        }
+        let convergence = by_generation
+            .into_iter()
+            .filter_map(|(generation, (values, evaluations))| {
+                let s = crate::stats::summary(&values)?;
+                Some(ConvergencePoint {
+                    generation,
+                    evaluations: crate::stats::quantile(&evaluations, 0.5)?,
                     median: s.median,
                     q1: s.q1,
                     q3: s.q3,
                     trials: s.count,
-                });
-            }
-        }
+                })
+            })
+            .collect();
+        curves.push(trial_curves);
         jobs.push(CompareJob {
             id,
             name: job.name,
@@ -841,8 +883,31 @@ pub async fn compare(
             best: trial_bests.iter().copied().reduce(f64::max),
             stats: crate::stats::summary(&trial_bests),
             trial_bests,
+            optimiser,
             convergence,
+            reach: Reach {
+                trials_reached: 0,
+                trials: 0,
+                evaluations: None,
+            },
         });
+    }
+    let target = jobs
+        .iter()
+        .filter_map(|job| job.best)
+        .reduce(f64::max)
+        .map(|best| fraction * best);
+    for (job, trial_curves) in jobs.iter_mut().zip(&curves) {
+        let reached: Vec<f64> = trial_curves
+            .iter()
+            .filter_map(|curve| crate::stats::evaluations_to_reach(curve, target?))
+            .map(|evaluations| evaluations as f64)
+            .collect();
+        job.reach = Reach {
+            trials_reached: reached.len(),
+            trials: trial_curves.len(),
+            evaluations: crate::stats::summary(&reached),
+        };
     }
     let mut pairs = Vec::new();
     for i in 0..jobs.len() {
@@ -857,7 +922,12 @@ pub async fn compare(
             });
         }
     }
-    Ok(Json(CompareView { jobs, pairs }))
+    Ok(Json(CompareView {
+        jobs,
+        fraction,
+        target,
+        pairs,
+    }))
 }
 
 /// Simulate one genome.
@@ -993,4 +1063,13 @@ pub async fn method_not_allowed(method: axum::http::Method, uri: axum::http::Uri
 /// Fallback: one error shape for unknown paths too.
 pub async fn not_found(uri: axum::http::Uri) -> ApiError {
     ApiError::NotFound(format!("no route for {}", uri.path()))
+}
+
+/// The diversity threshold shown with a job's trials: the GA's γ_min, or for the other
+/// optimisers the GA's default (0.05·√d), a reference line for their diversity.
+fn gamma_min(spec: &JobSpec) -> f64 {
+    match spec.optimiser.ga() {
+        Some(ga) => ga.gamma_min,
+        None => crate::ga::GaSettings::default_gamma_min(spec.problem.bounds().len()),
+    }
 }

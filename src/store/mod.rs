@@ -611,7 +611,7 @@ pub trait Store: Send + Sync + std::fmt::Debug {
         }
         Ok(totals)
     }
-    /// (trial, generation, best fitness) of a job's generations that are multiples of
+    /// (trial, generation, evaluations so far, best fitness) of a job's generations that are multiples of
     /// `every` or equal to `last`, by generation then trial: a convergence curve without
     /// reading every generation row (the default does read them: backends override it).
     async fn best_fitness_series(
@@ -619,15 +619,18 @@ pub trait Store: Send + Sync + std::fmt::Debug {
         job_id: i64,
         every: u32,
         last: u32,
-    ) -> Result<Vec<(u32, u32, f64)>, StoreError> {
-        let mut series: Vec<(u32, u32, f64)> = self
+    ) -> Result<Vec<(u32, u32, u64, f64)>, StoreError> {
+        let mut series: Vec<(u32, u32, u64, f64)> = self
             .generations(job_id, None, None)
             .await?
             .iter()
-            .map(|row| (row.trial, row.record.generation, row.record.best_fitness))
-            .filter(|(_, k, _)| k.is_multiple_of(every.max(1)) || *k == last)
+            .map(|row| {
+                let r = &row.record;
+                (row.trial, r.generation, r.evaluations, r.best_fitness)
+            })
+            .filter(|(_, k, _, _)| k.is_multiple_of(every.max(1)) || *k == last)
             .collect();
-        series.sort_by_key(|(trial, k, _)| (*k, *trial));
+        series.sort_by_key(|(trial, k, _, _)| (*k, *trial));
         Ok(series)
     }
 }

@@ -751,9 +751,9 @@ impl Store for SqliteStore {
         job_id: i64,
         every: u32,
         last: u32,
-    ) -> Result<Vec<(u32, u32, f64)>, StoreError> {
+    ) -> Result<Vec<(u32, u32, u64, f64)>, StoreError> {
         let rows = sqlx::query(
-            "SELECT trial, generation, best_fitness FROM generations \
+            "SELECT trial, generation, evaluations, best_fitness FROM generations \
              WHERE job_id = ?1 AND (generation % ?2 = 0 OR generation = ?3) \
              ORDER BY generation, trial",
         )
@@ -767,6 +767,7 @@ impl Store for SqliteStore {
                 Ok((
                     row.try_get::<i64, _>("trial")? as u32,
                     row.try_get::<i64, _>("generation")? as u32,
+                    row.try_get::<i64, _>("evaluations")?.max(0) as u64,
                     row.try_get::<f64, _>("best_fitness")?,
                 ))
             })

@@ -24,7 +24,7 @@ use policy::{GaveUp, retry};
 use runner::{RunEnd, Start, TrialRunner};
 use sink::{GenerationSink, InlineSink, PipelinedSink, SinkContext, SinkEnd};
 
-use crate::ga::{Fitness, Ga, GenerationRecord, TrialState};
+use crate::ga::{Fitness, GenerationRecord, Optimiser, TrialState};
 use crate::problem::{JobRequest, JobSpec};
 use crate::store::{
     Claim, GenerationRow, GenerationWrite, Store, StoreError, StoredCheckpoint, TrialFailure,
@@ -178,12 +178,12 @@ pub enum WorkerError {
     },
 }
 
-/// A job ready to run: its validated spec and GA (evaluating on the trial's thread, which
+/// A job ready to run: its validated spec and optimiser (evaluating on the trial's thread, which
 /// spreads a population itself when there are idle cores).
 #[derive(Debug)]
 pub(crate) struct PreparedJob {
     spec: Arc<JobSpec>,
-    ga: Arc<Ga>,
+    ga: Arc<Optimiser>,
 }
 
 /// Why a stored spec cannot be run by this binary.
@@ -207,8 +207,8 @@ fn prepare(spec_json: &str) -> Result<PreparedJob, Unusable> {
     let spec = request
         .validate(0)
         .map_err(|e| Unusable::Broken(format!("stored spec no longer validates: {e}")))?;
-    let ga = Ga::new(spec.ga, spec.problem.bounds())
-        .map_err(|e| Unusable::Broken(format!("GA settings: {e}")))?;
+    let ga = Optimiser::new(spec.optimiser, spec.problem.bounds())
+        .map_err(|e| Unusable::Broken(format!("optimiser settings: {e}")))?;
     Ok(PreparedJob {
         spec: Arc::new(spec),
         ga: Arc::new(ga.sequential()),
@@ -649,7 +649,7 @@ fn checkpoint_misfit(
             state.generation,
             rows.len()
         ))
-    } else if state.population.len() != settings.population as usize
+    } else if state.population.len() != settings.population() as usize
         || state.population.iter().any(|i| i.genome.len() != genes)
     {
         Some("does not hold a population of this job's size and genes".to_string())
@@ -676,7 +676,7 @@ pub struct ComputedGeneration {
 /// GA is parallel), and serialise the checkpoint.
 pub fn compute(
     spec: &JobSpec,
-    ga: &Ga,
+    ga: &Optimiser,
     fitness: &(impl Fitness + ?Sized),
     mut state: TrialState,
 ) -> Result<ComputedGeneration, WorkerError> {
@@ -708,7 +708,7 @@ pub async fn run_one_generation(
     store: &Arc<dyn Store>,
     claim: &Claim,
     spec: &Arc<JobSpec>,
-    ga: &Arc<Ga>,
+    ga: &Arc<Optimiser>,
     state: TrialState,
     lease: Duration,
 ) -> Result<(TrialState, WriteOutcome), WorkerError> {

@@ -69,7 +69,7 @@ impl TrialRunner {
         let end = match state {
             Err(reason) => RunEnd::Fatal(reason),
             Ok(mut state) => loop {
-                if state.is_finished(self.job.ga.settings()) {
+                if self.job.ga.is_finished(&state) {
                     break RunEnd::Finished;
                 } else if *self.shutdown.borrow() {
                     break RunEnd::Shutdown;
