@@ -28,9 +28,65 @@ pub enum Command {
     Worker(WorkerArgs),
     /// Print the OpenAPI document (what openapi/openapi.json holds).
     Openapi,
-    /// Print the prototype robot (Table I) as JSON: a starting point to edit for `--robot`,
-    /// a genome's or a job spec's `"robot"`.
-    Robot,
+    /// Print a named robot (default the prototype of Table I) as JSON: a starting point to
+    /// edit for `--robot`, a genome's or a job spec's `"robot"`.
+    Robot(RobotArgs),
+    /// Simulate the paper's published genomes and run its searches; print paper vs evojump
+    /// (`docs/model.md`, "How faithful").
+    Reproduce(ReproduceArgs),
+}
+
+/// `evojump robot`.
+#[derive(Debug, Args)]
+pub struct RobotArgs {
+    /// `prototype` or `paper-fit` (`docs/model.md`, "The robot").
+    #[arg(default_value = "prototype")]
+    pub name: String,
+}
+
+/// How much search `evojump reproduce` spends per problem.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Budget {
+    /// 4 trials × 40 generations × 60: well under a minute for all five searches.
+    Quick,
+    /// The paper's 30 trials × 200 generations × 150.
+    Paper,
+}
+
+/// Output format of `evojump reproduce`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// A Markdown table (what `docs/model.md` holds).
+    Markdown,
+    /// One JSON document.
+    Json,
+}
+
+/// `evojump reproduce`.
+#[derive(Debug, Args)]
+pub struct ReproduceArgs {
+    /// Search budget per problem.
+    #[arg(long, value_enum, default_value = "quick")]
+    pub budget: Budget,
+    /// Model variant: default or as_printed.
+    #[arg(long, default_value = "default")]
+    pub model: Variant,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "markdown")]
+    pub format: Format,
+    /// The robot: `prototype`, `paper-fit`, or JSON inline / `@file.json` (any subset of the
+    /// fields of `evojump robot`).
+    #[arg(long, default_value = "prototype")]
+    pub robot: String,
+    /// Job seed of every search.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long, env = "EVOJUMP_THREADS")]
+    pub threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// Where the data lives and how leases behave — shared by `serve` and `worker`.
@@ -90,7 +146,7 @@ pub struct WorkerArgs {
 #[derive(Debug, Args)]
 #[command(group(clap::ArgGroup::new("input").required(true).args(["genome", "genomes", "preset"])))]
 pub struct SimulateArgs {
-    /// Genome JSON (model-spec §2): inline, `@file.json`, or `-` for stdin.
+    /// Genome JSON (`docs/model.md`, "The genome"): inline, `@file.json`, or `-` for stdin.
     #[arg(long)]
     pub genome: Option<String>,
     /// A JSONL file with one genome per line (`-` for stdin); prints one result per line.
@@ -99,7 +155,8 @@ pub struct SimulateArgs {
     /// A published genome: crouch, cmj, catapult or sea.
     #[arg(long)]
     pub preset: Option<String>,
-    /// The robot of genomes without their own `"robot"`: JSON inline, `@file.json` or `-`
+    /// The robot of genomes without their own `"robot"`: a name (`prototype`, `paper-fit`;
+    /// its n_h then goes to ρ = 0 genomes that set none) or JSON inline, `@file.json` or `-`
     /// (any subset of the fields of `evojump robot`; default the prototype).
     #[arg(long)]
     pub robot: Option<String>,
@@ -143,8 +200,9 @@ pub struct RunArgs {
     /// Model variant: default or as_printed.
     #[arg(long)]
     pub model: Option<Variant>,
-    /// The robot: JSON inline, `@file.json` or `-` (any subset of the fields of `evojump
-    /// robot`); replaces the spec's `"robot"`.
+    /// The robot: a name (`prototype`, `paper-fit`; its n_h is then fixed where the search
+    /// does not set n_h) or JSON inline, `@file.json` or `-` (any subset of the fields of
+    /// `evojump robot`); replaces the spec's `"robot"`.
     #[arg(long)]
     pub robot: Option<String>,
     /// Enforce the no-slip condition (f1).

@@ -31,7 +31,8 @@ fn main() -> ExitCode {
         Command::Worker(args) => runtime()
             .and_then(|rt| rt.block_on(cli::serve::worker(args)))
             .map(Ok),
-        Command::Robot => Ok(cli::simulate::print_robot()),
+        Command::Robot(args) => Ok(cli::simulate::print_robot(&args.name)),
+        Command::Reproduce(args) => cli::reproduce::run(args),
         Command::Openapi => {
             print!("{}", evojump::api::openapi_json());
             Ok(Ok(()))

@@ -13,7 +13,7 @@ use super::error::{ApiError, ApiJson};
 use super::views::*;
 use crate::cli::{TRAJECTORY_COLUMNS, trajectory_row};
 use crate::model::{Leg, Robot, Trajectory};
-use crate::problem::{Evaluation, JobRequest, JobSpec};
+use crate::problem::{Evaluation, JobRequest, JobSpec, JumpMode};
 use crate::store::{CancelOutcome, JobRow, JobStatus, NewJob, TrialRow, TrialStatus, now_ms};
 
 type Params = Query<HashMap<String, String>>;
@@ -159,6 +159,7 @@ fn simulate_best(spec: &JobSpec, trial: &TrialRow) -> Result<Option<BestGenome>,
         height: evaluation.height,
         genome: problem.describe(genome),
         model_genome: problem.decode(genome),
+        mode: evaluation.mode.unwrap_or(JumpMode::None),
         evaluation,
     }))
 }
@@ -652,8 +653,10 @@ pub async fn simulate(
     } else {
         (leg.simulate(), None)
     };
+    // The mode from a second, unrecorded run (cheap; keeps the trajectory path as it is).
+    let (_, mode) = crate::problem::mode::simulate(&leg);
     Ok(Json(SimulateResponse {
-        evaluation: Evaluation::of(&jump, request.enforce_slip),
+        evaluation: Evaluation::of(&jump, request.enforce_slip).with_mode(mode),
         trajectory,
     }))
 }

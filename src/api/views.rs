@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use crate::ga::GenerationRecord;
-use crate::problem::{Evaluation, GeneValue, JobRequest};
+use crate::problem::{Evaluation, GeneValue, JobRequest, JumpMode};
 use crate::stats::{MannWhitney, Summary};
 use crate::store::{JobStatus, TrialRow, TrialStatus};
 
@@ -176,6 +176,8 @@ pub struct BestGenome {
     pub model_genome: crate::model::Genome,
     /// The simulated jump.
     pub evaluation: Evaluation,
+    /// Its jump mode (`docs/model.md`, "Jump modes").
+    pub mode: JumpMode,
 }
 
 /// `GET /jobs/{id}/best`.
@@ -343,7 +345,7 @@ pub struct BestTrajectory {
 #[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SimulateRequest {
-    /// The genome (model-spec §2).
+    /// The genome (`docs/model.md`, "The genome").
     #[schema(value_type = Object)]
     #[serde(deserialize_with = "crate::json::object")]
     pub genome: crate::model::Genome,

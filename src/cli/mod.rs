@@ -1,5 +1,7 @@
-//! The subcommands: `simulate` and `run` (local, no database), `serve` and `worker`.
+//! The subcommands: `simulate`, `run` and `reproduce` (local, no database), `serve` and
+//! `worker`.
 
+pub mod reproduce;
 pub mod run;
 pub mod serve;
 pub mod simulate;

@@ -12,7 +12,9 @@ use serde::Serialize;
 use super::UsageError;
 use crate::config::RunArgs;
 use crate::ga::{Ga, GenerationRecord};
-use crate::problem::{Evaluation, GaRequest, GeneValue, JobRequest, JobSpec, ProblemRequest};
+use crate::problem::{
+    Evaluation, GaRequest, GeneRequest, GeneValue, JobRequest, JobSpec, Preset, ProblemRequest,
+};
 use crate::stats;
 
 /// One trial's outcome.
@@ -64,6 +66,9 @@ pub fn request(args: &RunArgs) -> Result<JobRequest, UsageError> {
     }
     if let Some(robot) = &args.robot {
         request.robot = Some(super::simulate::parse_robot_input(robot)?);
+        if let Some(named) = super::simulate::named_robot(robot) {
+            fix_rigid_hip_n_h(&mut request, named.n_h);
+        }
     }
     let ga = request.ga.get_or_insert_with(GaRequest::default);
     ga.population = args.population.or(ga.population);
@@ -78,6 +83,25 @@ pub fn request(args: &RunArgs) -> Result<JobRequest, UsageError> {
         }
     }
     Ok(request)
+}
+
+/// A named robot's rigid-hip gear ratio, fixed in a search that does not set n_h itself
+/// (neither its preset nor its own genes): `docs/model.md`, "The paper-fit robot".
+pub fn fix_rigid_hip_n_h(request: &mut JobRequest, n_h: f64) {
+    let preset_sets_n_h = request
+        .preset
+        .as_deref()
+        .and_then(Preset::parse)
+        .is_some_and(|preset| preset.problem().genes.contains_key("n_h"));
+    if preset_sets_n_h {
+        return;
+    }
+    request
+        .problem
+        .get_or_insert_with(ProblemRequest::default)
+        .genes
+        .entry("n_h".to_string())
+        .or_insert(GeneRequest::Fixed(n_h));
 }
 
 /// Run every trial of `spec` on the current rayon pool, calling `progress(evaluations, best)`

@@ -6,8 +6,8 @@ use rayon::prelude::*;
 
 use super::UsageError;
 use crate::config::SimulateArgs;
-use crate::model::{self, Genome, Leg, Robot, RobotInput, Trajectory, Variant};
-use crate::problem::{Evaluation, published};
+use crate::model::{self, Genome, Leg, NamedRobot, Robot, RobotInput, Trajectory, Variant};
+use crate::problem::{Evaluation, mode, published};
 
 /// Parse one genome from JSON; the error names the field.
 pub fn parse_genome(text: &str) -> Result<Genome, UsageError> {
@@ -15,9 +15,22 @@ pub fn parse_genome(text: &str) -> Result<Genome, UsageError> {
         .map_err(|e| UsageError::field(e.field, format!("invalid genome JSON: {}", e.message)))
 }
 
-/// Read a robot argument (inline JSON, `@file` or `-`) as written; errors name `robot.…`.
+/// Read a robot argument (a name, inline JSON, `@file` or `-`) as written; errors name
+/// `robot.…`. A named robot comes back with every field written out.
 pub fn parse_robot_input(value: &str) -> Result<RobotInput, UsageError> {
+    if let Some(named) = Robot::named(value) {
+        return Ok(named.robot.to_input());
+    }
     let text = read_argument(value)?;
+    if !text.trim_start().starts_with('{') {
+        return Err(UsageError::field(
+            Some("robot".into()),
+            format!(
+                "unknown robot {value:?}: expected {} or a JSON object of its fields",
+                Robot::NAMED.map(|named| named.name).join(", ")
+            ),
+        ));
+    }
     crate::json::parse(text.as_bytes()).map_err(|e| {
         let field = match e.field {
             Some(field) => format!("robot.{field}"),
@@ -34,9 +47,30 @@ pub fn parse_robot(value: &str) -> Result<Robot, UsageError> {
         .map_err(|e| UsageError::field(Some(e.field), format!("invalid robot: {}", e.message)))
 }
 
-/// `evojump robot`: the prototype, every field, as pretty JSON.
-pub fn print_robot() -> Result<(), UsageError> {
-    let text = serde_json::to_string_pretty(&Robot::PROTOTYPE)
+/// The named robot of a robot argument, if it is a name.
+pub fn named_robot(value: &str) -> Option<NamedRobot> {
+    Robot::named(value)
+}
+
+/// `evojump robot NAME`: a named robot, every field, as pretty JSON.
+pub fn print_robot(name: &str) -> Result<(), UsageError> {
+    let named = Robot::named(name).ok_or_else(|| {
+        UsageError::field(
+            Some("name".into()),
+            format!(
+                "unknown robot {name:?}: expected {}",
+                Robot::NAMED.map(|named| named.name).join(", ")
+            ),
+        )
+    })?;
+    if named.n_h != model::params::N_H_PROTOTYPE {
+        eprintln!(
+            "evojump robot: {} goes with the rigid hip's gear ratio n_h = {} (a genome gene, \
+             not a robot field)",
+            named.name, named.n_h
+        );
+    }
+    let text = serde_json::to_string_pretty(&named.robot)
         .map_err(|e| UsageError::field(None, format!("cannot write the robot: {e}")))?;
     println!("{text}");
     Ok(())
@@ -77,6 +111,7 @@ pub fn run(args: &SimulateArgs) -> Result<(), UsageError> {
         Some(value) => parse_robot(value)?,
         None => Robot::PROTOTYPE,
     };
+    let rigid_hip_n_h = args.robot.as_deref().and_then(named_robot).map(|n| n.n_h);
     if let Some(path) = &args.genomes {
         if args.trajectory.is_some() {
             return Err(UsageError::field(
@@ -84,40 +119,65 @@ pub fn run(args: &SimulateArgs) -> Result<(), UsageError> {
                 "--trajectory needs a single genome (--genome or --preset)".into(),
             ));
         }
-        return run_batch(path, args, &robot);
+        return run_batch(path, args, &robot, rigid_hip_n_h);
     }
     let genome = match (&args.genome, &args.preset) {
-        (Some(value), _) => parse_genome(&read_argument(value)?)?,
-        (None, Some(name)) => published::genome(name).ok_or_else(|| {
+        (Some(value), _) => {
+            let text = read_argument(value)?;
+            with_n_h(parse_genome(&text)?, &text, rigid_hip_n_h)
+        }
+        (None, Some(name)) => published::genome(name)
+            .map(|genome| with_n_h(genome, "{}", rigid_hip_n_h))
+            .ok_or_else(|| {
             UsageError::field(
                 Some("preset".into()),
                 format!(
                     "unknown preset {name:?}: expected one of {}",
-                    published::NAMES.join(", ")
-                ),
-            )
-        })?,
+                        published::NAMES.join(", ")
+                    ),
+                )
+            })?,
         (None, None) => unreachable!("clap requires one input"),
     };
     let leg = leg(&genome, args.model, &robot)?;
-    let jump = match &args.trajectory {
-        None => leg.simulate(),
+    let (jump, mode) = match &args.trajectory {
+        None => mode::simulate(&leg),
         Some(path) => {
             let mut trajectory = Trajectory::every(args.stride);
-            let jump = leg.simulate_with(&mut trajectory);
+            let simulated = mode::simulate_with(&leg, &mut trajectory);
             super::write_trajectory_csv(path, &trajectory.samples).map_err(|e| {
                 UsageError::field(
                     Some("trajectory".into()),
                     format!("cannot write {}: {e}", path.display()),
                 )
             })?;
-            jump
+            simulated
         }
     };
-    print_json_line(&Evaluation::of(&jump, args.enforce_slip))
+    print_json_line(&Evaluation::of(&jump, args.enforce_slip).with_mode(mode))
 }
 
-fn run_batch(path: &str, args: &SimulateArgs, robot: &Robot) -> Result<(), UsageError> {
+/// A named robot's rigid-hip gear ratio for a ρ = 0 genome without its own robot whose JSON
+/// `text` does not set `n_h` (`docs/model.md`, "The paper-fit robot").
+fn with_n_h(mut genome: Genome, text: &str, rigid_hip_n_h: Option<f64>) -> Genome {
+    if let Some(n_h) = rigid_hip_n_h {
+        let sets_n_h = serde_json::from_str::<serde_json::Value>(text)
+            .ok()
+            .and_then(|value| value.get("n_h").map(|_| ()))
+            .is_some();
+        if genome.rho == 0 && genome.robot.is_none() && !sets_n_h {
+            genome.n_h = n_h;
+        }
+    }
+    genome
+}
+
+fn run_batch(
+    path: &str,
+    args: &SimulateArgs,
+    robot: &Robot,
+    rigid_hip_n_h: Option<f64>,
+) -> Result<(), UsageError> {
     let text = if path == "-" {
         read_argument("-")?
     } else {
@@ -130,7 +190,7 @@ fn run_batch(path: &str, args: &SimulateArgs, robot: &Robot) -> Result<(), Usage
             continue;
         }
         let at_line = |e: UsageError| e.at_line(index + 1);
-        let genome = parse_genome(line).map_err(at_line)?;
+        let genome = with_n_h(parse_genome(line).map_err(at_line)?, line, rigid_hip_n_h);
         legs.push(leg(&genome, args.model, robot).map_err(at_line)?);
     }
     // Chunks in parallel, each through the batch kernel (vector lanes); order is kept.

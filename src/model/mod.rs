@@ -1,4 +1,4 @@
-//! PHYSICS: the two-link leg with series-elastic actuators (`model-spec.md`), exactly.
+//! PHYSICS: the two-link leg with series-elastic actuators (`docs/model.md`), exactly.
 //!
 //! Pure and total: no I/O, no allocation in the step loop, no panic. A [`Genome`] becomes a
 //! [`Leg`] through [`Leg::new`], which rejects anything that cannot be simulated with a
@@ -14,7 +14,9 @@ mod sim;
 
 pub use genome::{Genome, GenomeError, Profile, Variant};
 pub use genome::{MAX_OSCILLATION_STEP, oscillation_step};
-pub use robot::{DT_RANGE, MAX_T_MAX, Motor, MotorFields, MotorInput, Robot, RobotInput};
+pub use robot::{
+    DT_RANGE, MAX_T_MAX, Motor, MotorFields, MotorInput, NamedRobot, PAPER_FIT_N_H, Robot, RobotInput,
+};
 pub use sim::{
     EndReason, Jump, Lanes, Leg, Penalties, Recorder, Sample, Trajectory, simulate_batch,
     simulate_batch_with,

@@ -123,6 +123,44 @@ impl Robot {
         t_max: params::T_MAX,
     };
 
+    /// `paper-fit`: the prototype with the body mass, supply voltage and rigid-hip motor
+    /// fitted so that the four published genomes give the paper's heights at once
+    /// (`docs/model.md`, "The paper-fit robot"). A fit, not a measurement; it goes with the
+    /// rigid hip's gear ratio [`PAPER_FIT_N_H`].
+    pub const PAPER_FIT: Robot = Robot {
+        m_b: 3.869,
+        v_max: 46.69,
+        hip_motor: Motor {
+            inertia: 4.142e-6,
+            eta_forward: 0.9161,
+            eta_backdrive: 0.7241,
+            torque_constant: 0.03292,
+            resistance: 3.603,
+            ..Motor::EC32
+        },
+        ..Robot::PROTOTYPE
+    };
+
+    /// The robots a user may name (`--robot prototype`, `--robot paper-fit`), each with the
+    /// rigid hip's gear ratio n_h it goes with (a genome gene, not a robot field).
+    pub const NAMED: [NamedRobot; 2] = [
+        NamedRobot {
+            name: "prototype",
+            robot: Robot::PROTOTYPE,
+            n_h: params::N_H_PROTOTYPE,
+        },
+        NamedRobot {
+            name: "paper-fit",
+            robot: Robot::PAPER_FIT,
+            n_h: PAPER_FIT_N_H,
+        },
+    ];
+
+    /// A named robot by name.
+    pub fn named(name: &str) -> Option<NamedRobot> {
+        Robot::NAMED.into_iter().find(|named| named.name == name)
+    }
+
     /// The hip motor for a given ρ.
     pub fn hip(&self, rho: u8) -> Motor {
         if rho == 1 {
@@ -230,6 +268,22 @@ impl Robot {
         scalar("t_max", self.t_max, other.t_max);
         out
     }
+}
+
+/// The rigid hip's gear ratio fitted with [`Robot::PAPER_FIT`] (the prototype's is 33).
+pub const PAPER_FIT_N_H: f64 = 31.54;
+
+/// A robot with a name, and the rigid hip's gear ratio n_h that goes with it: the default
+/// n_h of genomes simulated and searched on it (a genome or a search that sets n_h keeps
+/// its own).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NamedRobot {
+    /// `prototype` or `paper-fit`.
+    pub name: &'static str,
+    /// Its constants.
+    pub robot: Robot,
+    /// The rigid hip's gear ratio it goes with.
+    pub n_h: f64,
 }
 
 impl Default for Robot {

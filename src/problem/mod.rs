@@ -1,9 +1,11 @@
 //! PROBLEMS: the bridge model ↔ GA — search spaces, decoding, fitness (Eq. 11–12), presets
 //! and the job spec that names them.
 
+pub mod mode;
 pub mod published;
 mod space;
 pub mod spec;
 
+pub use mode::JumpMode;
 pub use space::{Evaluation, Gene, GeneValue, Param, PenaltyReport, Problem, Setting};
 pub use spec::{GaRequest, GeneRequest, JobRequest, JobSpec, Preset, ProblemRequest, SpecError};

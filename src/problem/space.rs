@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::mode::JumpMode;
 use crate::ga::{Fitness, GeneBounds};
 use crate::model::{self, EndReason, Genome, Robot, Variant};
 
@@ -192,6 +193,10 @@ pub struct Evaluation {
     pub end_reason: String,
     /// Penalty factors.
     pub penalties: PenaltyReport,
+    /// The jump mode (`docs/model.md`, "Jump modes"): `crouch`, `countermovement`,
+    /// `catapult` or `none`; absent where the stance was not recorded (batch simulation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mode: Option<JumpMode>,
 }
 
 impl Evaluation {
@@ -217,7 +222,20 @@ impl Evaluation {
                 thigh_max: penalties.thigh_max,
                 shank_min: penalties.shank_min,
             },
+            mode: None,
         }
+    }
+
+    /// The report with its jump mode.
+    pub fn with_mode(mut self, mode: JumpMode) -> Evaluation {
+        self.mode = Some(mode);
+        self
+    }
+
+    /// Simulate `leg` and report the jump with its mode.
+    pub fn simulate(leg: &model::Leg, enforce_slip: bool) -> Evaluation {
+        let (jump, mode) = super::mode::simulate(leg);
+        Evaluation::of(&jump, enforce_slip).with_mode(mode)
     }
 }
 
@@ -311,10 +329,9 @@ impl Problem {
         out
     }
 
-    /// Simulate a GA genome and report the jump.
+    /// Simulate a GA genome and report the jump with its mode.
     pub fn evaluate(&self, genome: &[f64]) -> Result<Evaluation, model::GenomeError> {
-        let jump = self.leg(genome)?.simulate();
-        Ok(Evaluation::of(&jump, self.enforce_slip))
+        Ok(Evaluation::simulate(&self.leg(genome)?, self.enforce_slip))
     }
 
     /// The validated leg of a GA genome on the problem's robot.
