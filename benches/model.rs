@@ -19,7 +19,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-/// The four published genomes of `model-spec.md` §8.
+/// The four published genomes (`docs/model.md`, "How faithful").
 fn presets() -> [(&'static str, Genome); 4] {
     [
         (

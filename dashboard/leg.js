@@ -1,7 +1,7 @@
 // evojump dashboard — the jump view: plots like the paper's Fig. 4 and an animated stick
 // figure of the leg, both from one trajectory (`GET …/trajectory`).
 //
-// Geometry (model-spec §3): the hip (body) is at (0, y) on a vertical rail, the foot at
+// Geometry (docs/model.md §3): the hip (body) is at (0, y) on a vertical rail, the foot at
 // (x_f0, 0); angles are from the vertical; the thigh runs from the knee up to the hip at
 // angle θ_t, the shank from the foot up to the knee at θ_s:
 //   knee = hip − l·(sin θ_t, cos θ_t),   foot = knee − l·(sin θ_s, cos θ_s).
@@ -13,8 +13,8 @@
   const EJ = window.EJ;
   const { h, s } = EJ;
 
-  const G = 9.81; // m/s², model-spec §1
-  const PSI_MIN = (50.5 * Math.PI) / 180; // knee hard stop (interior knee angle), model-spec §1
+  const G = 9.81; // m/s², docs/model.md §1
+  const PSI_MIN = (50.5 * Math.PI) / 180; // knee hard stop (interior knee angle), docs/model.md §1
 
   /** Hip height at the knee hard stop for a foot at x_f (the lowest allowed body height). */
   /** Hip height of the knee hard stop (law of cosines at the interior angle Ψ_min). */
@@ -378,6 +378,7 @@
       ["fitness F (Eq. 11)", EJ.num(e.fitness, 4)],
       ["foot clearance h − 2l", `${EJ.num(e.foot_clearance, 4)} m`],
       ["end of stance", e.end_reason],
+      ["jump mode (docs/model.md §11)", best.mode || e.mode || "—"],
       ["liftoff time", e.liftoff_time === null ? "—" : `${EJ.num(e.liftoff_time, 4)} s`],
       ["liftoff velocity", e.liftoff_velocity === null ? "—" : `${EJ.num(e.liftoff_velocity, 3)} m/s`],
       ["lowest body height y_min", `${EJ.num(e.y_min, 4)} m`],

@@ -289,7 +289,7 @@
         h("div", { class: "title-row" }, h("h2", {}, "Best genome"), h("span", { class: "spacer" }),
           h("a", { class: "button primary", href: `#/jobs/${job.id}/best` }, "Jump view of the best ▸")),
         h("p", {}, "Height ", h("strong", { class: "mono", "data-best-height": String(b.height) }, `${EJ.num(b.height, 4)} m`),
-          `, fitness ${EJ.num(b.fitness, 4)}, found by `, h("a", { href: `#/jobs/${job.id}/trials/${b.trial}` }, `trial ${b.trial}`),
+          `, fitness ${EJ.num(b.fitness, 4)}, a `, h("strong", { "data-best-mode": String(b.mode) }, b.mode), ` jump, found by `, h("a", { href: `#/jobs/${job.id}/trials/${b.trial}` }, `trial ${b.trial}`),
           ` in generation ${b.generation}.`),
         EJ.genomeTable(b.genome));
     }
@@ -300,6 +300,7 @@
           { key: "trial", label: "trial", numeric: true, value: (r) => r.trial.trial, cell: (r) => h("a", { href: `#/jobs/${id}/trials/${r.trial.trial}`, "data-trial-link": String(r.trial.trial) }, `trial ${r.trial.trial}`) },
           { key: "status", label: "status", value: (r) => r.trial.status, cell: (r) => EJ.badge(r.trial.status) },
           { key: "height", label: "best height (m)", numeric: true, value: (r) => (r.best ? r.best.height : null), cell: (r) => (r.best ? EJ.num(r.best.height, 4) : "—") },
+          { key: "mode", label: "mode", value: (r) => (r.best ? r.best.mode : null), cell: (r) => (r.best ? r.best.mode : "—") },
           { key: "fitness", label: "best fitness", numeric: true, value: (r) => r.trial.best_fitness, cell: (r) => EJ.num(r.trial.best_fitness, 4) },
           { key: "found", label: "generation found", numeric: true, value: (r) => r.trial.best_generation, cell: (r) => (r.trial.best_generation === null ? "—" : String(r.trial.best_generation)) },
           { key: "done", label: "generations", numeric: true, value: (r) => r.trial.generations_done, cell: (r) => `${r.trial.generations_done}/${job.generations}` },

@@ -47,7 +47,7 @@ pub struct RobotArgs {
 /// How much search `evojump reproduce` spends per problem.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Budget {
-    /// 4 trials × 40 generations × 60: well under a minute for all five searches.
+    /// 6 trials × 50 generations × 80: well under a minute for all five searches.
     Quick,
     /// The paper's 30 trials × 200 generations × 150.
     Paper,

@@ -125,11 +125,12 @@ fn a_jsonl_batch_gives_one_line_per_genome_in_order_as_single_runs_do() {
         .collect();
     assert_eq!(batch.len(), lines.len());
     for (line, result) in lines.iter().zip(&batch) {
-        assert_eq!(
-            &json(&simulate(&["--genome", line], None)),
-            result,
-            "{line}"
-        );
+        // A single run also reports the jump mode; the batch (vector kernel, no recorder)
+        // does not: everything else is the same.
+        let mut single = json(&simulate(&["--genome", line], None));
+        assert!(single["mode"].is_string(), "{line}");
+        single.as_object_mut().unwrap().remove("mode");
+        assert_eq!(&single, result, "{line}");
     }
 }
 
@@ -141,4 +142,57 @@ fn a_bad_line_in_a_batch_names_its_line_and_prints_nothing() {
     let output = simulate(&["--genomes", path.to_str().unwrap()], None);
     rejected(&output, "line 2");
     rejected(&output, "bar");
+}
+
+#[test]
+fn a_named_robot_carries_its_rigid_hip_gear_ratio_to_genomes_that_set_none() {
+    let preset = json(&simulate(
+        &["--preset", "cmj", "--robot", "paper-fit"],
+        None,
+    ));
+    let height = preset["height"].as_f64().unwrap();
+    assert!((height - 0.7516).abs() < 5e-5, "height {height}");
+    assert_eq!(preset["mode"], "countermovement");
+    let crouch = r#"{"y_b0": 0.119, "i_h": [-7.5], "i_k": [12.0]}"#;
+    let implicit = json(&simulate(
+        &["--genome", crouch, "--robot", "paper-fit"],
+        None,
+    ));
+    let explicit = json(&simulate(
+        &[
+            "--genome",
+            r#"{"y_b0": 0.119, "i_h": [-7.5], "i_k": [12.0], "n_h": 31.54}"#,
+            "--robot",
+            "paper-fit",
+        ],
+        None,
+    ));
+    assert_eq!(implicit, explicit);
+    assert!((implicit["height"].as_f64().unwrap() - 0.6697).abs() < 5e-5);
+    // A genome that sets n_h keeps it.
+    let own = json(&simulate(
+        &[
+            "--genome",
+            r#"{"y_b0": 0.119, "i_h": [-7.5], "i_k": [12.0], "n_h": 33}"#,
+            "--robot",
+            "paper-fit",
+        ],
+        None,
+    ));
+    assert_ne!(own["height"], implicit["height"]);
+    assert_eq!(
+        json(&simulate(
+            &["--preset", "crouch", "--robot", "prototype"],
+            None
+        )),
+        json(&simulate(&["--preset", "crouch"], None))
+    );
+}
+
+#[test]
+fn an_unknown_robot_name_is_rejected_naming_the_known_ones() {
+    rejected(
+        &simulate(&["--preset", "crouch", "--robot", "paper"], None),
+        "prototype, paper-fit",
+    );
 }

@@ -1,7 +1,7 @@
 //! The model's physics checked against independent computations: kinematic derivatives
 //! against finite differences, ground forces against J⁻ᵀτ from nalgebra, the trig-free centred
 //! path against the general one, energy conservation of the lossless leg, the obvious
-//! monotonicities of a jump, and genome validation (`model-spec.md` §2–7).
+//! monotonicities of a jump, and genome validation (`docs/model.md`, §2–7).
 
 use evojump::model::kinematics::{self, Pose};
 use evojump::model::params::{C_COLLAPSE, C_EXTENDED, DT, G, L, T_MAX};

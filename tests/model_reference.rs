@@ -1,4 +1,5 @@
-//! The published genomes reproduce `model-spec.md` §8 under both variants.
+//! The published genomes reproduce their reference values (`docs/model.md`, "Variants" and "How faithful") under both
+//! variants.
 
 use evojump::model::{EndReason, Genome, Leg, Robot, Variant};
 

@@ -21,7 +21,7 @@ use crate::problem::{
 /// Trials, generations and population of a budget.
 pub fn budget_size(budget: Budget) -> (u32, u32, u32) {
     match budget {
-        Budget::Quick => (4, 40, 60),
+        Budget::Quick => (6, 50, 80),
         Budget::Paper => (30, 200, 150),
     }
 }
@@ -237,10 +237,7 @@ pub fn run(args: &ReproduceArgs) -> anyhow::Result<Result<(), UsageError>> {
 fn resolve_robot(value: &str) -> Result<(Robot, f64), UsageError> {
     match Robot::named(value) {
         Some(named) => Ok((named.robot, named.n_h)),
-        None => Ok((
-            super::simulate::parse_robot(value)?,
-            params::N_H_PROTOTYPE,
-        )),
+        None => Ok((super::simulate::parse_robot(value)?, params::N_H_PROTOTYPE)),
     }
 }
 

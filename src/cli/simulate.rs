@@ -129,10 +129,10 @@ pub fn run(args: &SimulateArgs) -> Result<(), UsageError> {
         (None, Some(name)) => published::genome(name)
             .map(|genome| with_n_h(genome, "{}", rigid_hip_n_h))
             .ok_or_else(|| {
-            UsageError::field(
-                Some("preset".into()),
-                format!(
-                    "unknown preset {name:?}: expected one of {}",
+                UsageError::field(
+                    Some("preset".into()),
+                    format!(
+                        "unknown preset {name:?}: expected one of {}",
                         published::NAMES.join(", ")
                     ),
                 )

@@ -1,4 +1,4 @@
-//! The model's input — one genome in its JSON form (`model-spec.md` §2) — and its validation.
+//! The model's input — one genome in its JSON form (`docs/model.md`, "The genome") — and its validation.
 //!
 //! [`Genome`] is the raw, user-facing form; [`super::Leg::new`] turns it into a validated,
 //! precomputed leg or a [`GenomeError`] naming the field.
@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::robot::{Motor, Robot, RobotInput};
 
-/// Which reading of the paper's actuator equations to simulate (`model-spec.md` §5).
+/// Which reading of the paper's actuator equations to simulate (`docs/model.md`, "Variants").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Variant {
@@ -41,7 +41,7 @@ impl std::str::FromStr for Variant {
     }
 }
 
-/// One vector of evolvable parameters in the JSON form of `model-spec.md` §2.
+/// One vector of evolvable parameters in the JSON form of `docs/model.md`, "The genome".
 ///
 /// Missing `i_h`/`i_k` mean full extending current from t = 0; missing `t_h`/`t_k` mean no
 /// steps. Unknown fields are rejected.

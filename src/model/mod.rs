@@ -15,7 +15,8 @@ mod sim;
 pub use genome::{Genome, GenomeError, Profile, Variant};
 pub use genome::{MAX_OSCILLATION_STEP, oscillation_step};
 pub use robot::{
-    DT_RANGE, MAX_T_MAX, Motor, MotorFields, MotorInput, NamedRobot, PAPER_FIT_N_H, Robot, RobotInput,
+    DT_RANGE, MAX_T_MAX, Motor, MotorFields, MotorInput, NamedRobot, PAPER_FIT_N_H, Robot,
+    RobotInput,
 };
 pub use sim::{
     EndReason, Jump, Lanes, Leg, Penalties, Recorder, Sample, Trajectory, simulate_batch,

@@ -5,7 +5,8 @@
 //! The rule looks at the dip of the hip below its start, y_b0 − y_min, and at the knee spring
 //! during it:
 //!
-//! 1. no liftoff → `none`;
+//! 1. no liftoff, or a top of flight not above y_b0 (the foot unloaded while the body fell)
+//!    → `none`;
 //! 2. the hip never dips more than [`DIP_CROUCH_M`] below y_b0 → `crouch` (it rises from the
 //!    start);
 //! 3. it dips [`DIP_COUNTERMOVEMENT_M`] or more → `countermovement` (the body falls and is
@@ -28,9 +29,7 @@ pub const DIP_COUNTERMOVEMENT_M: f64 = 0.030;
 pub const SPRING_LOADING: f64 = 1.5;
 
 /// How a jump uses its stance (`docs/model.md`, "Jump modes").
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum JumpMode {
     /// The hip rises from the start (Table III).
@@ -39,7 +38,7 @@ pub enum JumpMode {
     Countermovement,
     /// The hip settles slightly while the knee spring loads, then releases (Table IV, second).
     Catapult,
-    /// The leg did not lift off.
+    /// The leg did not lift off, or its top of flight is not above its start.
     None,
 }
 
@@ -70,12 +69,13 @@ pub struct ModeRecorder {
 }
 
 impl ModeRecorder {
-    /// The mode of the stance recorded, given how it ended.
-    pub fn mode(&self, end: EndReason) -> JumpMode {
+    /// The mode of the stance recorded, given the jump it ended in.
+    pub fn mode(&self, jump: &Jump) -> JumpMode {
         let (Some((y_b0, tau_s0)), Some((y_min, tau_s_low))) = (self.start, self.lowest) else {
             return JumpMode::None;
         };
-        if end != EndReason::Liftoff {
+        // Unloading the foot while falling is a liftoff (f_y ≤ 0) but not a jump.
+        if jump.end_reason != EndReason::Liftoff || jump.height_m <= y_b0 {
             return JumpMode::None;
         }
         classify(y_b0, tau_s0, y_min, tau_s_low)
@@ -130,7 +130,7 @@ pub fn simulate(leg: &Leg) -> (Jump, JumpMode) {
 pub fn simulate_with<R: Recorder>(leg: &Leg, recorder: &mut R) -> (Jump, JumpMode) {
     let mut both = (ModeRecorder::default(), recorder);
     let jump = leg.simulate_with(&mut both);
-    (jump, both.0.mode(jump.end_reason))
+    (jump, both.0.mode(&jump))
 }
 
 impl<R: Recorder> Recorder for &mut R {
