@@ -137,6 +137,7 @@ fn mixed_genomes(count: usize) -> Vec<Genome> {
                 n_k: rng.random_range(5.0..=1000.0),
                 k_t: rng.random_range(1.0..=500.0),
                 k_s: rng.random_range(1.0..=500.0),
+                robot: None,
             }
         })
         .collect()

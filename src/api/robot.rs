@@ -7,6 +7,11 @@
     reason = "wire descriptions: read by utoipa, never constructed"
 )]
 
+#![allow(
+    clippy::approx_constant,
+    reason = "utoipa's bounds take literals: π to the digits the document prints"
+)]
+
 use serde::Deserialize;
 use utoipa::ToSchema;
 use utoipa::openapi::{RefOr, Schema};

@@ -222,13 +222,13 @@ pub fn run(args: &ReproduceArgs) -> anyhow::Result<Result<(), UsageError>> {
         seed: args.seed,
         rows,
     };
-    match args.format {
-        Format::Json => println!(
-            "{}",
-            serde_json::to_string_pretty(&report).context("writing the report")?
-        ),
-        Format::Markdown => print!("{}", markdown(&report)),
-    }
+    let text = match args.format {
+        Format::Json => serde_json::to_string_pretty(&report).context("writing the report")? + "\n",
+        Format::Markdown => markdown(&report),
+    };
+    // A closed stdout (`| head`) is an error, not a panic.
+    std::io::Write::write_all(&mut std::io::stdout().lock(), text.as_bytes())
+        .context("writing stdout")?;
     Ok(Ok(()))
 }
 
