@@ -303,6 +303,13 @@ async fn a_job_reports_its_progress_before_during_and_after_its_trials_run() {
     assert_eq!(best["status"], "running");
     assert_eq!(best["best"]["trial"], 0, "{best}");
     assert_eq!(best["best"]["fitness"], job["best_fitness"]);
+    // Its jump mode, next to the evaluation and in it (docs/model.md §11).
+    let mode = &best["best"]["mode"];
+    assert!(
+        ["crouch", "countermovement", "catapult", "none"].contains(&mode.as_str().unwrap_or("")),
+        "{best}"
+    );
+    assert_eq!(&best["best"]["evaluation"]["mode"], mode, "{best}");
 
     api.run_all().await;
     let job = api.get_json(&uri).await;

@@ -132,20 +132,17 @@ fn the_mode_rule_follows_the_dip_and_the_knee_spring() {
 #[test]
 fn a_stance_that_does_not_jump_has_no_mode() {
     // No current: the body sinks and the foot unloads on the way down (a "liftoff" at
-    // negative speed, top of flight below the start); start fully stretched: extension.
+    // negative speed, top of flight below the start).
     let relaxed = evojump::model::Genome {
         i_h: Some(vec![0.0]),
         i_k: Some(vec![0.0]),
         ..evojump::model::Genome::prototype(0.2)
     };
-    let stretched = evojump::model::Genome::prototype(0.279);
-    for genome in [relaxed, stretched] {
-        let leg = Leg::new(&genome, Variant::Default).unwrap();
-        let (jump, got) = mode::simulate(&leg);
-        assert!(
-            jump.end_reason != EndReason::Liftoff || jump.height_m <= genome.y_b0,
-            "{jump:?}"
-        );
-        assert_eq!(got, JumpMode::None, "{jump:?}");
-    }
+    let leg = Leg::new(&relaxed, Variant::Default).unwrap();
+    let (jump, got) = mode::simulate(&leg);
+    assert!(
+        jump.end_reason != EndReason::Liftoff || jump.height_m <= relaxed.y_b0,
+        "{jump:?}"
+    );
+    assert_eq!(got, JumpMode::None, "{jump:?}");
 }

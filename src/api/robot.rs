@@ -6,7 +6,6 @@
     dead_code,
     reason = "wire descriptions: read by utoipa, never constructed"
 )]
-
 #![allow(
     clippy::approx_constant,
     reason = "utoipa's bounds take literals: π to the digits the document prints"
