@@ -166,6 +166,17 @@ pub fn run(args: &ReproduceArgs) -> anyhow::Result<Result<(), UsageError>> {
         };
         let results = pool.install(|| super::run::run_trials(&spec, &progress))?;
         let wall = started.elapsed().as_secs_f64();
+        if !args.quiet {
+            // One line per search too, for logs where the bar is not drawn (no terminal).
+            bar.suspend(|| {
+                eprintln!(
+                    "evojump reproduce: search {} done ({trials} × {generations} × {population}, \
+                     {} evaluations, {wall:.1} s)",
+                    preset.name(),
+                    evaluations.load(Ordering::Relaxed)
+                )
+            });
+        }
         let Some(best) = results.iter().max_by(|a, b| {
             a.best_fitness
                 .total_cmp(&b.best_fitness)
