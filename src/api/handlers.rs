@@ -15,7 +15,7 @@ use super::error::{ApiError, ApiJson};
 use super::limits::{on_blocking_pool, too_large};
 use super::views::*;
 use crate::model::{Leg, Robot, TRAJECTORY_COLUMNS, Trajectory, trajectory_row};
-use crate::problem::{Evaluation, JobRequest, JobSpec};
+use crate::problem::{Evaluation, JobRequest, JobSpec, JumpMode};
 use crate::store::{
     CancelOutcome, GenerationRow, JobRow, JobStatus, NewJob, TrialRow, TrialStatus, TrialTotals,
     now_ms,
@@ -166,6 +166,7 @@ fn simulate_best(spec: &JobSpec, trial: &TrialRow) -> Result<Option<BestGenome>,
         height: evaluation.height,
         genome: problem.describe(genome),
         model_genome: problem.decode(genome),
+        mode: evaluation.mode.unwrap_or(JumpMode::None),
         evaluation,
     }))
 }
@@ -966,8 +967,10 @@ pub async fn simulate(
         } else {
             (leg.simulate(), None)
         };
+        // The mode from a second, unrecorded run (cheap; keeps the trajectory path as it is).
+        let (_, mode) = crate::problem::mode::simulate(&leg);
         to_json_bytes(&SimulateResponse {
-            evaluation: Evaluation::of(&jump, request.enforce_slip),
+            evaluation: Evaluation::of(&jump, request.enforce_slip).with_mode(mode),
             trajectory,
         })
     })
