@@ -6,10 +6,6 @@
     clippy::approx_constant,
     reason = "utoipa's bounds take literals: π to the digits the document prints"
 )]
-#![allow(
-    clippy::approx_constant,
-    reason = "utoipa's bounds take literals: π to the digits the document prints"
-)]
 
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
