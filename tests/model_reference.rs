@@ -98,3 +98,38 @@ fn crouch_details_match_reference() {
     );
     assert!((Robot::PROTOTYPE.knee_stop_height() - 0.11918).abs() < 0.000005);
 }
+
+/// The energy quantities of `docs/model.md` ("Energy and power"), `default` variant, no
+/// regeneration: (genome, E_elec J, E_cu J), each to ±0.1 %.
+#[test]
+fn electrical_energy_and_copper_loss_match_the_reference() {
+    for (name, genome, elec, copper) in [
+        ("crouch", crouch(), 119.44, 68.58),
+        ("catapult", catapult(), 116.72, 62.81),
+        ("cmj", cmj(), 97.67, 60.73),
+        ("sea", sea(), 98.49, 37.02),
+    ] {
+        let jump = Leg::new(&genome, Variant::Default).unwrap().simulate();
+        for (what, actual, expected) in [
+            ("E_elec", jump.energy_elec_j, elec),
+            ("E_cu", jump.energy_copper_j, copper),
+        ] {
+            assert!(
+                (actual - expected).abs() <= 1e-3 * expected,
+                "{name}: {what} {actual} J vs {expected} J"
+            );
+        }
+        // Regeneration can only return energy; the peak power is drawn in some step.
+        assert!(jump.energy_elec_net_j <= jump.energy_elec_j, "{name}");
+        assert!(
+            jump.power_peak_w > 0.0 && jump.power_peak_w.is_finite(),
+            "{name}"
+        );
+        assert!(
+            jump.energy_elec_j <= jump.power_peak_w * jump.end_time_s + 1e-9,
+            "{name}"
+        );
+        // The supply covers the copper loss and the mechanical work.
+        assert!(jump.energy_elec_j >= jump.energy_copper_j, "{name}");
+    }
+}

@@ -349,7 +349,11 @@ fn the_prototype_gives_the_bits_recorded_before_robots() {
             let bits = |e: &Evaluation| serde_json::to_string(e).unwrap();
             let line = n + 1;
             if genome.x_f0 == 0.0 {
-                assert_eq!(bits(&actual), bits(&expected), "line {line}: {variant:?}");
+                // Every recorded field (quantities added since are not in the recording).
+                let actual_json = serde_json::to_value(&actual).unwrap();
+                for (key, value) in record[key].as_object().unwrap() {
+                    assert_eq!(&actual_json[key], value, "line {line}: {variant:?} {key}");
+                }
             } else {
                 assert_eq!(
                     actual.end_reason, expected.end_reason,

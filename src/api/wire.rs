@@ -66,7 +66,7 @@ pub enum PresetName {
     Actuator,
 }
 
-/// The model variant (`model-spec.md` §5).
+/// The model variant (`docs/model.md` §9).
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum VariantName {
@@ -220,7 +220,7 @@ pub struct GaRequestDoc {
     pub sigma_shrink: Option<f64>,
 }
 
-/// One genome of the model (`model-spec.md` §2), SI units. A missing `i_h`/`i_k` is full
+/// One genome of the model (`docs/model.md` §2), SI units. A missing `i_h`/`i_k` is full
 /// extending current from t = 0; `i_h` has one more entry than `t_h` (and `i_k` than
 /// `t_k`). The leg must also be able to stand at y_b0 and the springs must be stable at
 /// Δt (the refusal names the field).

@@ -1,4 +1,4 @@
-//! The stance's Euler loop (`model-spec.md` §4–7), written once over [`Real`] lanes.
+//! The stance's Euler loop (`docs/model.md`, "Dynamics" and "One jump"), written once over [`Real`] lanes.
 //!
 //! With `V = f64` it simulates one jump (and can record it); with four AVX2 lanes it simulates
 //! four jumps in lock-step, and a lane whose jump ends is refilled with the next leg of the
@@ -63,6 +63,8 @@ lane_struct! {
         damping,
         /// Rotor inertia J, kg·m².
         inertia,
+        /// Winding resistance R, Ω.
+        resistance,
         /// η_f.
         eta_forward,
         /// The η of the back-driven gearbox, 1/η_b.
@@ -118,6 +120,9 @@ lane_struct! {
         /// The step index k, as a float (exact).
         k,
         y_min, slip, stop, thigh, shank, energy,
+        /// Electrical energy (no regeneration), its net form (with regeneration), copper
+        /// loss and peak electrical power ("Energy and power" in `docs/model.md`).
+        elec, elec_net, copper, peak,
         /// The commanded currents and the times of each motor's next current step (∞ after
         /// the last).
         i_h_cmd, i_k_cmd, next_h, next_k,
@@ -134,6 +139,7 @@ impl Drive<f64> {
             torque_constant: motor.torque_constant,
             damping: motor.damping,
             inertia: motor.inertia,
+            resistance: motor.resistance,
             eta_forward: motor.eta_forward,
             eta_back,
             inv_j_n: 1.0 / (motor.inertia * ratio),
@@ -239,6 +245,10 @@ impl State<f64> {
             thigh: 0.0,
             shank: 0.0,
             energy: 0.0,
+            elec: 0.0,
+            elec_net: 0.0,
+            copper: 0.0,
+            peak: 0.0,
             i_h_cmd: hip.currents[0],
             i_k_cmd: knee.currents[0],
             next_h: first(&hip.times),
@@ -249,7 +259,9 @@ impl State<f64> {
 
 /// The jump of a lane that ended: the scalar epilogue of the loop.
 fn finish(reason: EndReason, t: f64, s: &State<f64>, y_min: f64, c: &Consts<f64>) -> Jump {
-    let totals = [s.slip, s.stop, s.thigh, s.shank, s.energy];
+    let totals = [
+        s.slip, s.stop, s.thigh, s.shank, s.energy, s.elec, s.elec_net, s.copper, s.peak,
+    ];
     // A runaway (non-finite) state is no jump at all: a collapse, its non-finite numbers
     // reported as 0 so that no output is ever NaN or infinite.
     let runaway = !(s.y.is_finite() && s.y_dot.is_finite() && s.energy.is_finite());
@@ -279,6 +291,10 @@ fn finish(reason: EndReason, t: f64, s: &State<f64>, y_min: f64, c: &Consts<f64>
         thigh_max_time_s: totals[2],
         shank_min_time_s: totals[3],
         energy_j: totals[4],
+        energy_elec_j: totals[5],
+        energy_elec_net_j: totals[6],
+        energy_copper_j: totals[7],
+        power_peak_w: totals[8],
         dt_s: c.dt,
         leg_length_m: c.l_t + c.l_s,
     }
@@ -566,6 +582,16 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
         state.thigh = s.thigh + V::select(pose.theta_t.gt(consts.theta_max), dt, zero);
         state.shank = s.shank + V::select(pose.theta_s.lt(consts.theta_min), dt, zero);
         state.energy = s.energy + dt * (tau_t * hip_rate + tau_s * s.omega_k);
+        // Armature power of each motor, P = i·(R·i + K·w): what the amplifier draws.
+        let w_h = hip.ratio * hip_rate;
+        let (copper_h, copper_k) = (hip.resistance * i_h * i_h, knee.resistance * i_k * i_k);
+        let p_h = copper_h + i_h * hip.torque_constant * w_h;
+        let p_k = copper_k + i_k * knee.torque_constant * w_k;
+        let drawn = V::select(p_h.gt(zero), p_h, zero) + V::select(p_k.gt(zero), p_k, zero);
+        state.elec = s.elec + dt * drawn;
+        state.elec_net = s.elec_net + dt * (p_h + p_k);
+        state.copper = s.copper + dt * (copper_h + copper_k);
+        state.peak = V::select(drawn.gt(s.peak), drawn, s.peak);
 
         // 5. Explicit Euler.
         state.y = s.y + dt * s.y_dot;

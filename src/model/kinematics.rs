@@ -1,4 +1,4 @@
-//! Stance kinematics of the two-link leg (`model-spec.md` §3): foot fixed at (x_f, 0), hip at
+//! Stance kinematics of the two-link leg (`docs/model.md`, "Kinematics"): foot fixed at (x_f, 0), hip at
 //! (0, y), angles from the vertical, the knee bent so that θ_t > θ_s.
 
 use super::lanes::{self, Real};

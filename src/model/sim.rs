@@ -1,4 +1,4 @@
-//! One simulated jump (`model-spec.md` §4–7): a validated [`Leg`] and its Euler time loop.
+//! One simulated jump (`docs/model.md`, "One jump"): a validated [`Leg`] and its Euler time loop.
 
 use super::genome::{Checked, Genome, GenomeError, Profile, Variant};
 use super::kernel::{self, Consts, Drive, Prepared, State};
@@ -86,6 +86,14 @@ pub struct Jump {
     pub shank_min_time_s: f64,
     /// Work done by both joints on the leg, J.
     pub energy_j: f64,
+    /// Electrical energy drawn by both motors, no regeneration: Σ Δt·Σ_m max(P_m, 0), J.
+    pub energy_elec_j: f64,
+    /// The same with regeneration (the amplifier returns power): Σ Δt·Σ_m P_m, J.
+    pub energy_elec_net_j: f64,
+    /// Copper loss Σ Δt·Σ_m R_m·i_m², J.
+    pub energy_copper_j: f64,
+    /// Peak electrical power max_k Σ_m max(P_m, 0), W.
+    pub power_peak_w: f64,
     /// The robot's integration step Δt, s (the shortest stance).
     pub dt_s: f64,
     /// The robot's fully extended leg l_t + l_s, m.
@@ -106,6 +114,10 @@ impl Jump {
         thigh_max_time_s: 0.0,
         shank_min_time_s: 0.0,
         energy_j: 0.0,
+        energy_elec_j: 0.0,
+        energy_elec_net_j: 0.0,
+        energy_copper_j: 0.0,
+        power_peak_w: 0.0,
         dt_s: 0.0,
         leg_length_m: 0.0,
     };

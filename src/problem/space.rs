@@ -187,8 +187,18 @@ pub struct Evaluation {
     pub y_min: f64,
     /// Fraction of the stance with the foot force outside the friction cone.
     pub slip_fraction: f64,
-    /// Work done by the joints during stance, J.
+    /// Work done by the joints during stance (mechanical, at the gear outputs), J.
     pub energy_used: f64,
+    /// Electrical energy both motors drew from the supply, no regeneration, J
+    /// (`docs/model.md`, "Energy and power").
+    #[serde(default)]
+    pub energy_elec: f64,
+    /// Copper loss in both windings, J.
+    #[serde(default)]
+    pub energy_copper: f64,
+    /// Peak electrical power drawn, W.
+    #[serde(default)]
+    pub power_peak: f64,
     /// `liftoff`, `extension`, `collapse` or `timeout`.
     pub end_reason: String,
     /// Penalty factors.
@@ -215,6 +225,9 @@ impl Evaluation {
             y_min: jump.y_min_m,
             slip_fraction: jump.slip_fraction(),
             energy_used: jump.energy_j,
+            energy_elec: jump.energy_elec_j,
+            energy_copper: jump.energy_copper_j,
+            power_peak: jump.power_peak_w,
             end_reason: jump.end_reason.as_str().to_string(),
             penalties: PenaltyReport {
                 slip: penalties.slip,
