@@ -258,7 +258,8 @@ impl State<f64> {
 }
 
 /// The jump of a lane that ended: the scalar epilogue of the loop.
-fn finish(reason: EndReason, t: f64, s: &State<f64>, y_min: f64, c: &Consts<f64>) -> Jump {
+/// `dt` and `leg_length` are the lane's robot's Δt and l_t + l_s.
+fn finish(reason: EndReason, t: f64, s: &State<f64>, y_min: f64, dt: f64, leg_length: f64) -> Jump {
     let totals = [
         s.slip, s.stop, s.thigh, s.shank, s.energy, s.elec, s.elec_net, s.copper, s.peak,
     ];
@@ -295,8 +296,8 @@ fn finish(reason: EndReason, t: f64, s: &State<f64>, y_min: f64, c: &Consts<f64>
         energy_elec_net_j: totals[6],
         energy_copper_j: totals[7],
         power_peak_w: totals[8],
-        dt_s: c.dt,
-        leg_length_m: c.l_t + c.l_s,
+        dt_s: dt,
+        leg_length_m: leg_length,
     }
 }
 
@@ -542,9 +543,11 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
             for i in (0..V::LANES).filter(|i| ended & (1 << i) != 0) {
                 let bit = 1 << i;
                 let lane = state.lane(i);
-                let c = consts.lane(i);
+                // Only the constants the epilogue needs: reading the whole lane would keep
+                // every constant live through the loop.
+                let dt = consts.dt.lane(i);
                 let (reason, t, y_min) = if timeout & bit != 0 {
-                    (EndReason::Timeout, c.last_step * c.dt, lane.y_min)
+                    (EndReason::Timeout, consts.last_step.lane(i) * dt, lane.y_min)
                 } else if valid & bit == 0 {
                     (EndReason::Collapse, t.lane(i), y_min.lane(i))
                 } else if extended & bit != 0 {
@@ -554,7 +557,8 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
                     (EndReason::Liftoff, t.lane(i), y_min.lane(i))
                 };
                 if lanes.active[i] {
-                    out[lanes.slot[i]] = finish(reason, t, &lane, y_min, &c);
+                    let leg_length = consts.l_t.lane(i) + consts.l_s.lane(i);
+                    out[lanes.slot[i]] = finish(reason, t, &lane, y_min, dt, leg_length);
                 }
                 if let Some(next) = lanes.refill(i) {
                     state.set_lane(i, &next.initial);
