@@ -119,8 +119,7 @@ fn electrical_energy_and_copper_loss_match_the_reference() {
                 "{name}: {what} {actual} J vs {expected} J"
             );
         }
-        // Regeneration can only return energy; the peak power is drawn in some step.
-        assert!(jump.energy_elec_net_j <= jump.energy_elec_j, "{name}");
+        // The peak power is drawn in some step.
         assert!(
             jump.power_peak_w > 0.0 && jump.power_peak_w.is_finite(),
             "{name}"

@@ -120,9 +120,10 @@ lane_struct! {
         /// The step index k, as a float (exact).
         k,
         y_min, slip, stop, thigh, shank, energy,
-        /// Electrical energy (no regeneration), its net form (with regeneration), copper
-        /// loss and peak electrical power ("Energy and power" in `docs/model.md`).
-        elec, elec_net, copper, peak,
+        /// Σ of the electrical power drawn (no regeneration) and of the copper loss over the
+        /// steps (× Δt at the end: energies), and the peak power ("Energy and power" in
+        /// `docs/model.md`).
+        elec, copper, peak,
         /// The commanded currents and the times of each motor's next current step (∞ after
         /// the last).
         i_h_cmd, i_k_cmd, next_h, next_k,
@@ -246,7 +247,6 @@ impl State<f64> {
             shank: 0.0,
             energy: 0.0,
             elec: 0.0,
-            elec_net: 0.0,
             copper: 0.0,
             peak: 0.0,
             i_h_cmd: hip.currents[0],
@@ -261,7 +261,7 @@ impl State<f64> {
 /// `dt` and `leg_length` are the lane's robot's Δt and l_t + l_s.
 fn finish(reason: EndReason, t: f64, s: &State<f64>, y_min: f64, dt: f64, leg_length: f64) -> Jump {
     let totals = [
-        s.slip, s.stop, s.thigh, s.shank, s.energy, s.elec, s.elec_net, s.copper, s.peak,
+        s.slip, s.stop, s.thigh, s.shank, s.energy, s.elec, s.copper, s.peak,
     ];
     // A runaway (non-finite) state is no jump at all: a collapse, its non-finite numbers
     // reported as 0 so that no output is ever NaN or infinite.
@@ -292,10 +292,9 @@ fn finish(reason: EndReason, t: f64, s: &State<f64>, y_min: f64, dt: f64, leg_le
         thigh_max_time_s: totals[2],
         shank_min_time_s: totals[3],
         energy_j: totals[4],
-        energy_elec_j: totals[5],
-        energy_elec_net_j: totals[6],
-        energy_copper_j: totals[7],
-        power_peak_w: totals[8],
+        energy_elec_j: totals[5] * dt,
+        energy_copper_j: totals[6] * dt,
+        power_peak_w: totals[7],
         dt_s: dt,
         leg_length_m: leg_length,
     }
@@ -547,7 +546,11 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
                 // every constant live through the loop.
                 let dt = consts.dt.lane(i);
                 let (reason, t, y_min) = if timeout & bit != 0 {
-                    (EndReason::Timeout, consts.last_step.lane(i) * dt, lane.y_min)
+                    (
+                        EndReason::Timeout,
+                        consts.last_step.lane(i) * dt,
+                        lane.y_min,
+                    )
                 } else if valid & bit == 0 {
                     (EndReason::Collapse, t.lane(i), y_min.lane(i))
                 } else if extended & bit != 0 {
@@ -592,9 +595,8 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
         let p_h = copper_h + i_h * hip.torque_constant * w_h;
         let p_k = copper_k + i_k * knee.torque_constant * w_k;
         let drawn = V::select(p_h.gt(zero), p_h, zero) + V::select(p_k.gt(zero), p_k, zero);
-        state.elec = s.elec + dt * drawn;
-        state.elec_net = s.elec_net + dt * (p_h + p_k);
-        state.copper = s.copper + dt * (copper_h + copper_k);
+        state.elec = s.elec + drawn;
+        state.copper = s.copper + (copper_h + copper_k);
         state.peak = V::select(drawn.gt(s.peak), drawn, s.peak);
 
         // 5. Explicit Euler.

@@ -88,8 +88,6 @@ pub struct Jump {
     pub energy_j: f64,
     /// Electrical energy drawn by both motors, no regeneration: Σ Δt·Σ_m max(P_m, 0), J.
     pub energy_elec_j: f64,
-    /// The same with regeneration (the amplifier returns power): Σ Δt·Σ_m P_m, J.
-    pub energy_elec_net_j: f64,
     /// Copper loss Σ Δt·Σ_m R_m·i_m², J.
     pub energy_copper_j: f64,
     /// Peak electrical power max_k Σ_m max(P_m, 0), W.
@@ -115,7 +113,6 @@ impl Jump {
         shank_min_time_s: 0.0,
         energy_j: 0.0,
         energy_elec_j: 0.0,
-        energy_elec_net_j: 0.0,
         energy_copper_j: 0.0,
         power_peak_w: 0.0,
         dt_s: 0.0,
