@@ -64,7 +64,7 @@ fn classify(y: f64, reach: f64, fold: f64) -> Result<(), Invalid> {
 /// numbers, and the kernel's masks discard them). With d = √(x_f² + y²):
 /// `reach` = d/(l_t + l_s) (extended at ≥ 1 − 10⁻⁴) and `fold` = (d − |l_t − l_s|)/(l_t + l_s)
 /// (collapsed at ≤ 10⁻³); for equal links both are the paper's c = d/2l.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 pub(crate) struct PoseV<V> {
     pub(crate) reach: V,
     pub(crate) fold: V,

@@ -445,6 +445,12 @@ fn check(prefix: &str, name: &str, value: f64, rule: Rule, unit: &str) -> Result
             format!("must be a finite number, got {value}"),
         ));
     }
+    // " kg", or nothing for a dimensionless number.
+    let unit = if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    };
     let (ok, what) = match rule {
         Rule::Positive => (value > 0.0, "must be greater than 0".to_string()),
         Rule::NonNegative => (value >= 0.0, "must not be negative".to_string()),
@@ -456,25 +462,15 @@ fn check(prefix: &str, name: &str, value: f64, rule: Rule, unit: &str) -> Result
             (if lo_closed { value >= lo } else { value > lo })
                 && (if hi_closed { value <= hi } else { value < hi }),
             format!(
-                "must lie in {}{lo}, {hi}{}{}",
+                "must lie in {}{lo}, {hi}{}{unit}",
                 if lo_closed { "[" } else { "(" },
                 if hi_closed { "]" } else { ")" },
-                if unit.is_empty() {
-                    String::new()
-                } else {
-                    format!(" {unit}")
-                }
             ),
         ),
     };
     if ok {
         Ok(value)
     } else {
-        let unit = if unit.is_empty() {
-            String::new()
-        } else {
-            format!(" {unit}")
-        };
         Err(GenomeError::new(
             field(),
             format!("{what}, got {value}{unit}"),
