@@ -371,6 +371,12 @@ pub struct RunArgs {
     /// gives them.
     #[arg(long, value_parser = ["ga", "de", "cmaes"])]
     pub optimiser: Option<String>,
+    /// What to optimise: `height` (Eq. 11–12, default), `penalised:W` (F − W·E_elec, W in
+    /// m/J), `penalised:mech:W`, `pareto` (height against electrical energy),
+    /// `pareto:energy_mech`, `pareto:power_peak`, or the spec's JSON objective inline;
+    /// replaces the spec's `"objective"`. A Pareto run prints the merged front.
+    #[arg(long)]
+    pub objective: Option<String>,
     /// Job seed (default 1 when the spec has none).
     #[arg(long)]
     pub seed: Option<u64>,

@@ -15,9 +15,10 @@ use super::error::{ApiError, ApiJson};
 use super::limits::{on_blocking_pool, too_large};
 use super::views::*;
 use crate::model::{Leg, Robot, TRAJECTORY_COLUMNS, Trajectory, trajectory_row};
-use crate::problem::{Evaluation, JobRequest, JobSpec, JumpMode};
+use crate::problem::objective;
+use crate::problem::{Battery, Evaluation, JobRequest, JobSpec, JumpMode, Objective};
 use crate::store::{
-    CancelOutcome, GenerationRow, JobRow, JobStatus, NewJob, TrialRow, TrialStatus, TrialTotals,
+    CancelOutcome, GenerationRow, JobRow, JobStatus, NewJob, Series, TrialRow, TrialStatus, TrialTotals,
     now_ms,
 };
 
@@ -167,9 +168,39 @@ fn simulate_best(spec: &JobSpec, trial: &TrialRow) -> Result<Option<BestGenome>,
         genome: problem.describe(genome),
         model_genome: problem.decode(genome),
         mode: evaluation.mode.unwrap_or(JumpMode::None),
+        battery: Battery::of(
+            evaluation.energy_elec,
+            objective::DEFAULT_JUMPS,
+            objective::DEFAULT_SPECIFIC_ENERGY,
+        ),
         evaluation,
     }))
 }
+
+/// The battery estimate's query parameters: `jumps` (1 – 10⁶, default 100) and
+/// `specific_energy` (Wh/kg, in (0, 1000], default 150).
+fn battery_params(params: &HashMap<String, String>) -> Result<(u32, f64), ApiError> {
+    let jumps_rule = "an integer from 1 to 1000000";
+    let jumps =
+        query_number::<u32>(params, "jumps", jumps_rule)?.unwrap_or(objective::DEFAULT_JUMPS);
+    if !(1..=1_000_000).contains(&jumps) {
+        return Err(ApiError::invalid(
+            "jumps",
+            format!("jumps must be {jumps_rule}, got {jumps}"),
+        ));
+    }
+    let energy_rule = "a number of Wh/kg in (0, 1000]";
+    let specific = query_number::<f64>(params, "specific_energy", energy_rule)?
+        .unwrap_or(objective::DEFAULT_SPECIFIC_ENERGY);
+    if !(specific > 0.0 && specific <= 1000.0) {
+        return Err(ApiError::invalid(
+            "specific_energy",
+            format!("specific_energy must be {energy_rule}, got {specific}"),
+        ));
+    }
+    Ok((jumps, specific))
+}
+
 
 fn trajectory_view(
     leg: &Leg,
@@ -437,13 +468,17 @@ pub async fn get_job(
 }
 
 /// The best genome so far, decoded, with its jump (also while the job runs).
-#[utoipa::path(get, path = "/jobs/{id}/best", params(("id" = i64, Path, description = "job id")),
+#[utoipa::path(get, path = "/jobs/{id}/best", params(("id" = i64, Path, description = "job id"),
+    ("jumps" = Option<u32>, Query, description = "jumps the battery estimate supplies (default 100)", minimum = 1, maximum = 1000000),
+    ("specific_energy" = Option<f64>, Query, description = "the battery's specific energy, Wh/kg (default 150)", exclusive_minimum = 0, maximum = 1000)),
     responses((status = 200, body = BestView), (status = 404, body = super::error::ErrorBody)))]
 pub async fn get_best(
     State(state): State<AppState>,
     Path(id): Path<String>,
+    Query(params): Params,
 ) -> Result<Json<BestView>, ApiError> {
     let job_id = parse_id(&id, "job")?;
+    let (jumps, specific_energy) = battery_params(&params)?;
     let read = || async {
         let job = job_row(&state, &id).await?;
         let spec = state.spec(&job)?;
@@ -458,7 +493,93 @@ pub async fn get_best(
             best,
         })
     };
-    Ok(Json(state.best_view(job_id, read).await?))
+    let mut view = state.best_view(job_id, read).await?;
+    if let Some(best) = &mut view.best {
+        best.battery = Battery::of(best.evaluation.energy_elec, jumps, specific_energy);
+    }
+    Ok(Json(view))
+}
+
+/// The merged front of a Pareto job, every point decoded and simulated.
+#[utoipa::path(get, path = "/jobs/{id}/pareto",
+    params(("id" = i64, Path, description = "job id"),
+           ("jumps" = Option<u32>, Query, description = "jumps the battery estimate supplies (default 100)", minimum = 1, maximum = 1000000),
+           ("specific_energy" = Option<f64>, Query, description = "the battery's specific energy, Wh/kg (default 150)", exclusive_minimum = 0, maximum = 1000)),
+    responses((status = 200, body = ParetoView), (status = 404, body = super::error::ErrorBody),
+              (status = 409, body = super::error::ErrorBody), (status = 422, body = super::error::ErrorBody),
+              (status = 503, body = super::error::ErrorBody)))]
+pub async fn get_pareto(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+    Query(params): Params,
+) -> Result<Response, ApiError> {
+    let (jumps, specific_energy) = battery_params(&params)?;
+    let job = job_row(&state, &id).await?;
+    let spec = state.spec(&job)?;
+    let Objective::Pareto { cost, reference } = spec.problem.objective else {
+        return Err(ApiError::Conflict(format!(
+            "job {} optimises one objective ({}): only a job with objective.kind = pareto \
+             has a front",
+            job.id,
+            spec.problem.objective.kind()
+        )));
+    };
+    let trials = state.store.trials(job.id).await?;
+    // The answer changes only when a generation is written: key it by the progress.
+    let done: u64 = trials.iter().map(|t| u64::from(t.generations_done)).sum();
+    let key = format!("pareto {} {done} {jumps} {specific_energy:?}", job.id);
+    if let Some(body) = state.jumps.get(&key) {
+        return Ok(json_bytes(body));
+    }
+    let stored = state.store.front_points(job.id).await?;
+    let status = job.status;
+    let job_id = job.id;
+    let body = on_blocking_pool(&state.simulations, move || {
+        let mut sizes: HashMap<u32, usize> = HashMap::new();
+        for (trial, _) in &stored {
+            *sizes.entry(*trial).or_default() += 1;
+        }
+        let merged = crate::ga::merge_fronts(stored);
+        let objectives: Vec<(f64, f64)> = merged.iter().map(|(_, p)| (p.fitness, p.cost)).collect();
+        let problem = &spec.problem;
+        let mut points = Vec::with_capacity(merged.len());
+        for (trial, point) in merged {
+            let evaluation = problem.evaluate(&point.genome).map_err(|e| {
+                ApiError::Internal(format!("stored front genome does not simulate: {e}"))
+            })?;
+            points.push(ParetoPoint {
+                trial,
+                generation: point.generation,
+                fitness: point.fitness,
+                cost: point.cost,
+                height: evaluation.height,
+                genome: problem.describe(&point.genome),
+                model_genome: problem.decode(&point.genome),
+                battery: Battery::of(evaluation.energy_elec, jumps, specific_energy),
+                evaluation,
+            });
+        }
+        to_json_bytes(&ParetoView {
+            job_id,
+            status,
+            objectives: vec!["height".into(), cost.as_str().into()],
+            cost_unit: cost.unit().into(),
+            reference,
+            hypervolume: crate::ga::hypervolume(&objectives, reference),
+            points,
+            trials: trials
+                .iter()
+                .map(|t| ParetoTrial {
+                    trial: t.trial,
+                    front_size: sizes.get(&t.trial).copied().unwrap_or(0),
+                    hypervolume: t.hypervolume,
+                })
+                .collect(),
+        })
+    })
+    .await?;
+    state.jumps.put(key, body.clone());
+    Ok(json_bytes(body))
 }
 
 /// The time series of the best jump.
@@ -822,22 +943,50 @@ pub async fn compare(
         ));
     }
     let _permit = state.downloads.take()?;
-    let mut jobs = Vec::with_capacity(ids.len());
-    let mut curves = Vec::with_capacity(ids.len());
+    let mut rows = Vec::with_capacity(ids.len());
     for &id in &ids {
         let job = state
             .store
             .job(id)
             .await?
             .ok_or_else(|| ApiError::NotFound(format!("no job with id {id}")))?;
+        let spec = state.spec(&job)?;
+        rows.push((job, spec));
+    }
+    // Pareto jobs of one objective and reference point compare by hypervolume; any other
+    // mix by the best fitness.
+    let objectives: Vec<Objective> = rows.iter().map(|(_, spec)| spec.problem.objective).collect();
+    let metric = match objectives.first() {
+        Some(first @ Objective::Pareto { .. }) if objectives.iter().all(|o| o == first) => {
+            Series::Hypervolume
+        }
+        _ if objectives.iter().all(|o| o.pareto().is_some()) => {
+            return Err(ApiError::invalid(
+                "jobs",
+                "these Pareto jobs differ in their objectives or reference point: their \
+                 hypervolumes do not compare",
+            ));
+        }
+        _ => Series::BestFitness,
+    };
+    let mut jobs = Vec::with_capacity(ids.len());
+    let mut curves = Vec::with_capacity(ids.len());
+    for (job, spec) in rows {
+        let id = job.id;
         // The trial bests come from the trial rows; the convergence curve from at most
         // CONVERGENCE_POINTS generations of each trial, never from every generation row.
         let trials = state.store.trials(id).await?;
-        let trial_bests: Vec<f64> = trials.iter().filter_map(|t| t.best_fitness).collect();
-        let optimiser = state.spec(&job)?.optimiser.kind().to_string();
+        let trial_bests: Vec<f64> = trials
+            .iter()
+            .filter_map(|t| match metric {
+                Series::BestFitness => t.best_fitness,
+                Series::Hypervolume => t.hypervolume,
+            })
+            .collect();
+        let optimiser = spec.optimiser.kind().to_string();
         let every = job.generations.div_ceil(CONVERGENCE_POINTS).max(1);
         let last = job.generations.saturating_sub(1);
-        let series = state.store.best_fitness_series(id, every, last).await?;
+        let series = state.store.series(id, metric, every, last).await?;
         // Each trial's curve of (generation, evaluations, best so far) over the samples.
         let mut by_trial: std::collections::BTreeMap<u32, Vec<(u32, u64, f64)>> =
             Default::default();
@@ -924,6 +1073,11 @@ pub async fn compare(
         }
     }
     Ok(Json(CompareView {
+        metric: match metric {
+            Series::BestFitness => "best_fitness",
+            Series::Hypervolume => "hypervolume",
+        }
+        .to_string(),
         jobs,
         fraction,
         target,

@@ -413,7 +413,7 @@ async fn require_token(State(state): State<AppState>, request: Request, next: Ne
     info(title = "evojump", description = "Evolve the highest jump of a two-link leg with series-elastic actuators: submit GA jobs, follow their trials, compare them."),
     paths(
         handlers::create_job, handlers::list_jobs, handlers::get_job, handlers::get_best,
-        handlers::get_best_trajectory, handlers::list_trials, handlers::get_trial,
+        handlers::get_pareto, handlers::get_best_trajectory, handlers::list_trials, handlers::get_trial,
         handlers::get_trial_trajectory, handlers::generations_csv, handlers::cancel_job,
         handlers::compare, handlers::simulate, handlers::healthz, handlers::metrics
     ),
@@ -436,7 +436,9 @@ fn error_statuses(method: &str, path: &str) -> &'static [u16] {
         ("get", "/healthz" | "/metrics") => &[403, 500],
         ("get", p) if p.ends_with("/trajectory") => &[403, 404, 422, 500, 503],
         ("get", "/jobs/{id}/trials/{trial}") => &[403, 404, 422, 500, 503],
-        ("get", "/jobs/{id}/best" | "/jobs/{id}/generations.csv") => &[403, 404, 500, 503],
+        ("get", "/jobs/{id}/best") => &[403, 404, 422, 500, 503],
+        ("get", "/jobs/{id}/pareto") => &[403, 404, 409, 422, 500, 503],
+        ("get", "/jobs/{id}/generations.csv") => &[403, 404, 500, 503],
         _ => &[403, 404, 500],
     }
 }
@@ -539,6 +541,7 @@ pub fn app_with(state: AppState, options: &HttpOptions) -> Router {
         .route("/jobs", post(handlers::create_job).get(handlers::list_jobs))
         .route("/jobs/{id}", get(handlers::get_job))
         .route("/jobs/{id}/best", get(handlers::get_best))
+        .route("/jobs/{id}/pareto", get(handlers::get_pareto))
         .route(
             "/jobs/{id}/best/trajectory",
             get(handlers::get_best_trajectory),

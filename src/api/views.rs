@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use crate::ga::GenerationRecord;
-use crate::problem::{Evaluation, GeneValue, JobRequest, JumpMode};
+use crate::problem::{Battery, Evaluation, GeneValue, JobRequest, JumpMode};
 use crate::stats::{MannWhitney, Summary};
 use crate::store::{JobStatus, TrialRow, TrialStatus};
 
@@ -181,6 +181,8 @@ pub struct BestGenome {
     pub evaluation: Evaluation,
     /// Its jump mode (`docs/model.md`, "Jump modes").
     pub mode: JumpMode,
+    /// What a battery for this jump weighs (`?jumps=` and `?specific_energy=`).
+    pub battery: Battery,
 }
 
 /// `GET /jobs/{id}/best`.
@@ -452,6 +454,11 @@ pub struct ComparePair {
 /// `GET /compare`.
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct CompareView {
+    /// What `trial_bests`, `stats`, `best`, the convergence and `reach` measure:
+    /// `best_fitness` (each trial's best fitness), or `hypervolume` when every compared job
+    /// is a Pareto search of the same objectives and reference point (each trial's final
+    /// hypervolume, in fitness × cost units, e.g. m·J).
+    pub metric: String,
     /// The jobs, in the order asked.
     pub jobs: Vec<CompareJob>,
     /// The fraction of the best that `reach` counts (`?fraction=`, default 0.99).
@@ -461,6 +468,64 @@ pub struct CompareView {
     pub target: Option<f64>,
     /// Every pair.
     pub pairs: Vec<ComparePair>,
+}
+
+/// One point of a Pareto job's merged front.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct ParetoPoint {
+    /// Trial that found it.
+    pub trial: u32,
+    /// Generation that first evaluated it.
+    pub generation: u32,
+    /// Fitness of Eq. 11–12, m (the first objective, maximised).
+    pub fitness: f64,
+    /// The second objective (minimised), in its unit (`cost_unit` of the view).
+    pub cost: f64,
+    /// Body height at the top of flight, m.
+    pub height: f64,
+    /// Every parameter with its unit and range (null range = fixed).
+    pub genome: Vec<GeneValue>,
+    /// The genome in the model's JSON form (`POST /simulate` gives its jump view).
+    #[schema(value_type = super::wire::GenomeDoc)]
+    pub model_genome: crate::model::Genome,
+    /// The simulated jump: height, fitness, `energy_used`, `energy_elec`, `energy_copper`,
+    /// `power_peak`, …
+    pub evaluation: Evaluation,
+    /// What a battery for this jump weighs.
+    pub battery: Battery,
+}
+
+/// One trial's share of a Pareto job.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct ParetoTrial {
+    /// Trial index.
+    pub trial: u32,
+    /// Points in its stored non-dominated set.
+    pub front_size: usize,
+    /// The hypervolume of that set (fitness × cost units).
+    pub hypervolume: Option<f64>,
+}
+
+/// `GET /jobs/{id}/pareto`: the job's merged front — the non-dominated points of every
+/// trial's front — sorted by cost.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct ParetoView {
+    /// Job id.
+    pub job_id: i64,
+    /// Job status.
+    pub status: JobStatus,
+    /// `["height", cost]`: the fitness of Eq. 11–12 (maximised) and the cost (minimised).
+    pub objectives: Vec<String>,
+    /// The cost's unit (`J` or `W`).
+    pub cost_unit: String,
+    /// The hypervolume's reference point, [fitness in m, cost].
+    pub reference: [f64; 2],
+    /// The merged front's hypervolume (m × cost unit).
+    pub hypervolume: f64,
+    /// The merged front, cost ascending.
+    pub points: Vec<ParetoPoint>,
+    /// Every trial's front size and hypervolume.
+    pub trials: Vec<ParetoTrial>,
 }
 
 /// `GET /healthz`.

@@ -11,10 +11,11 @@ use serde::Serialize;
 
 use super::UsageError;
 use crate::config::RunArgs;
-use crate::ga::{GenerationRecord, Optimiser};
+use crate::ga::{FrontPoint, GenerationRecord};
+use crate::problem::objective::{DEFAULT_JUMPS, DEFAULT_SPECIFIC_ENERGY, ObjectiveKind};
 use crate::problem::{
-    Evaluation, GaRequest, GeneRequest, GeneValue, JobRequest, JobSpec, OptimiserKind,
-    OptimiserRequest, Preset, ProblemRequest,
+    Battery, Energy, Evaluation, GaRequest, GeneRequest, GeneValue, JobRequest, JobSpec,
+    Objective, ObjectiveRequest, OptimiserKind, OptimiserRequest, Preset, ProblemRequest,
 };
 use crate::stats;
 
@@ -33,6 +34,28 @@ pub struct TrialResult {
     pub best_evaluation: Option<Evaluation>,
     /// Every generation record.
     pub generations: Vec<GenerationRecord>,
+    /// A Pareto search: the trial's final non-dominated set.
+    #[serde(skip)]
+    pub front: Vec<FrontPoint>,
+}
+
+/// One point of a Pareto run's merged front (`--out`).
+#[derive(Debug, Clone, Serialize)]
+pub struct FrontRow {
+    /// Trial that found it.
+    pub trial: u32,
+    /// Generation that first evaluated it.
+    pub generation: u32,
+    /// Fitness of Eq. 11–12, m.
+    pub fitness: f64,
+    /// The second objective, in its unit.
+    pub cost: f64,
+    /// The genome, decoded with units.
+    pub genome: Vec<GeneValue>,
+    /// Its jump.
+    pub evaluation: Option<Evaluation>,
+    /// Its battery estimate (100 jumps at 150 Wh/kg).
+    pub battery: Option<Battery>,
 }
 
 /// The `--out` document.
@@ -42,6 +65,8 @@ struct RunReport<'a> {
     trials: &'a [TrialResult],
     best_trial: u32,
     summary: Option<stats::Summary>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    front: Option<Vec<FrontRow>>,
     wall_time_s: f64,
     evaluations: u64,
     evaluations_per_s: f64,
@@ -102,6 +127,9 @@ pub fn request(args: &RunArgs) -> Result<JobRequest, UsageError> {
         ga.population = args.population.or(ga.population);
         ga.generations = args.generations.or(ga.generations);
     }
+    if let Some(objective) = &args.objective {
+        request.objective = Some(parse_objective(objective)?);
+    }
     request.trials = args.trials.or(request.trials);
     request.seed = args.seed.or(request.seed);
     if args.model.is_some() || args.enforce_slip {
@@ -109,6 +137,67 @@ pub fn request(args: &RunArgs) -> Result<JobRequest, UsageError> {
         problem.model = args.model.or(problem.model);
         if args.enforce_slip {
             problem.enforce_slip = Some(true);
+        }
+    }
+    Ok(request)
+}
+
+/// `--objective`: a shorthand (`height`, `penalised:W`, `penalised:elec|mech:W`, `pareto`,
+/// `pareto:COST`) or the JSON objective of a spec.
+pub fn parse_objective(text: &str) -> Result<ObjectiveRequest, UsageError> {
+    let field = || Some("objective".to_string());
+    let text = text.trim();
+    if text.starts_with('{') {
+        return crate::json::parse(text.as_bytes())
+            .map_err(|e| UsageError::field(field(), format!("invalid objective: {}", e.message)));
+    }
+    let mut request = ObjectiveRequest {
+        kind: ObjectiveKind::Height,
+        energy: None,
+        weight: None,
+        objectives: None,
+        reference: None,
+    };
+    let parts: Vec<&str> = text.split(':').collect();
+    let weight = |w: &str| {
+        w.parse::<f64>().map_err(|_| {
+            UsageError::field(field(), format!("the weight must be a number in m/J, got {w:?}"))
+        })
+    };
+    match parts.as_slice() {
+        ["height"] => {}
+        ["penalised", w] => {
+            request.kind = ObjectiveKind::Penalised;
+            request.weight = Some(weight(w)?);
+        }
+        ["penalised", energy, w] => {
+            request.kind = ObjectiveKind::Penalised;
+            request.energy = Some(match *energy {
+                "elec" => Energy::Elec,
+                "mech" => Energy::Mech,
+                other => {
+                    return Err(UsageError::field(
+                        field(),
+                        format!("unknown energy {other:?}: expected elec or mech"),
+                    ));
+                }
+            });
+            request.weight = Some(weight(w)?);
+        }
+        ["pareto"] => request.kind = ObjectiveKind::Pareto,
+        ["pareto", cost] => {
+            request.kind = ObjectiveKind::Pareto;
+            request.objectives = Some(vec!["height".into(), (*cost).into()]);
+        }
+        _ => {
+            return Err(UsageError::field(
+                field(),
+                format!(
+                    "unknown objective {text:?}: expected height, penalised:W, \
+                     penalised:elec:W, penalised:mech:W, pareto, pareto:energy_elec, \
+                     pareto:energy_mech, pareto:power_peak or a JSON object"
+                ),
+            ));
         }
     }
     Ok(request)
@@ -140,7 +229,7 @@ pub fn run_trials(
     progress: &(dyn Fn(u64, f64) + Sync),
 ) -> anyhow::Result<Vec<TrialResult>> {
     let problem = &spec.problem;
-    let ga = Optimiser::new(spec.optimiser, problem.bounds()).context("building the optimiser")?;
+    let ga = spec.optimiser().context("building the optimiser")?;
     let results = (0..spec.trials)
         .into_par_iter()
         .map(|trial| {
@@ -162,6 +251,7 @@ pub fn run_trials(
                 best_genome: problem.describe(&best.genome),
                 best_evaluation: problem.evaluate(&best.genome).ok(),
                 generations: records,
+                front: state.front.map(|f| f.points).unwrap_or_default(),
             }
         })
         .collect();
@@ -219,6 +309,14 @@ pub fn run(args: &RunArgs) -> anyhow::Result<Result<(), UsageError>> {
     let evaluations = evaluations.load(Ordering::Relaxed);
 
     print_table(&spec, &results, wall, evaluations);
+    let front = spec
+        .problem
+        .objective
+        .pareto_cost()
+        .map(|_| merged_front(&spec, &results));
+    if let Some(front) = &front {
+        print_front(&spec, front);
+    }
     if let Some(path) = &args.out {
         let best_trial = best_trial(&results);
         let bests: Vec<f64> = results.iter().map(|r| r.best_fitness).collect();
@@ -227,6 +325,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<Result<(), UsageError>> {
             trials: &results,
             best_trial,
             summary: stats::summary(&bests),
+            front,
             wall_time_s: wall,
             evaluations,
             evaluations_per_s: evaluations as f64 / wall,
@@ -249,6 +348,80 @@ fn best_trial(results: &[TrialResult]) -> u32 {
                 .then(b.trial.cmp(&a.trial))
         })
         .map_or(0, |r| r.trial)
+}
+
+/// The merged front of every trial's final front, each point simulated.
+fn merged_front(spec: &JobSpec, results: &[TrialResult]) -> Vec<FrontRow> {
+    let problem = &spec.problem;
+    let tagged = results
+        .iter()
+        .flat_map(|r| r.front.iter().map(|p| (r.trial, p.clone())))
+        .collect();
+    crate::ga::merge_fronts(tagged)
+        .into_iter()
+        .map(|(trial, point)| {
+            let evaluation = problem.evaluate(&point.genome).ok();
+            FrontRow {
+                trial,
+                generation: point.generation,
+                fitness: point.fitness,
+                cost: point.cost,
+                genome: problem.describe(&point.genome),
+                battery: evaluation.as_ref().map(|e| {
+                    Battery::of(e.energy_elec, DEFAULT_JUMPS, DEFAULT_SPECIFIC_ENERGY)
+                }),
+                evaluation,
+            }
+        })
+        .collect()
+}
+
+fn print_front(spec: &JobSpec, front: &[FrontRow]) {
+    let Objective::Pareto { cost, reference } = spec.problem.objective else {
+        return;
+    };
+    let objectives: Vec<(f64, f64)> = front.iter().map(|p| (p.fitness, p.cost)).collect();
+    println!();
+    println!(
+        "merged front: {} points, fitness against {} ({}), hypervolume {:.4} m·{} above [{}, {}]",
+        front.len(),
+        cost.as_str(),
+        cost.unit(),
+        crate::ga::hypervolume(&objectives, reference),
+        cost.unit(),
+        reference[0],
+        reference[1]
+    );
+    println!(
+        "{:>10}  {:>8}  {:>8}  {:>10}  {:>12}  {:>5}  {:>5}  genome",
+        cost.as_str(),
+        "fitness",
+        "height",
+        "elec Wh",
+        "battery g",
+        "trial",
+        "gen"
+    );
+    for point in front {
+        let height = point.evaluation.as_ref().map_or(f64::NAN, |e| e.height);
+        let (wh, grams) = point
+            .battery
+            .map_or((f64::NAN, f64::NAN), |b| (b.energy_elec_wh, b.mass_kg * 1000.0));
+        println!(
+            "{:>10.3}  {:>8.4}  {:>8.4}  {:>10.5}  {:>12.1}  {:>5}  {:>5}  {}",
+            point.cost,
+            point.fitness,
+            height,
+            wh,
+            grams,
+            point.trial,
+            point.generation,
+            genome_text(&point.genome)
+        );
+    }
+    println!(
+        "battery: {DEFAULT_JUMPS} jumps at {DEFAULT_SPECIFIC_ENERGY} Wh/kg (mass = jumps × elec Wh / specific energy)"
+    );
 }
 
 fn genome_text(genome: &[GeneValue]) -> String {

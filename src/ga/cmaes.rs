@@ -341,6 +341,7 @@ impl Cmaes {
             mode: None,
             sigma: run.sigma,
             search: None,
+            front: None,
         };
         let eigen = Eigen::of(&run.cov, self.genes.len());
         state.population = self.chunk(&run, eigen.as_ref(), &mut state.rng);
@@ -385,6 +386,7 @@ impl Cmaes {
             .map(|x| Individual {
                 genome: decode(&self.genes, &x),
                 fitness: None,
+                cost: None,
             })
             .collect()
     }
@@ -487,9 +489,15 @@ impl Cmaes {
             sigma: run.sigma,
             best_genome,
             evaluations: state.evaluations,
+            front_size: None,
+            hypervolume: None,
         };
         state.search = Some(SearchState::Cmaes(Box::new(run)));
-        StepOutput { record, evaluated }
+        StepOutput {
+            record,
+            evaluated,
+            front: None,
+        }
     }
 
     /// The margin of integer genes: move the mean of each integer coordinate towards the

@@ -157,6 +157,7 @@ impl De {
             .map(|_| Individual {
                 genome: super::optimiser::uniform_point(self.genes.len(), &mut rng),
                 fitness: None,
+                cost: None,
             })
             .collect();
         self.state(0, trials, Vec::new(), rng, 0, None)
@@ -176,6 +177,7 @@ impl De {
             .map(|t| Individual {
                 genome: decode(&self.genes, &t.genome),
                 fitness: None,
+                cost: None,
             })
             .collect();
         TrialState {
@@ -187,6 +189,7 @@ impl De {
             mode: None,
             sigma: 0.0,
             search: Some(SearchState::De(DeState { targets, trials })),
+            front: None,
         }
     }
 
@@ -225,6 +228,7 @@ impl De {
                 .map(|(t, &f)| Individual {
                     genome: t.genome,
                     fitness: Some(f),
+                    cost: None,
                 })
                 .collect();
         } else {
@@ -233,6 +237,7 @@ impl De {
                     *target = Individual {
                         genome: trial.genome,
                         fitness: Some(score),
+                        cost: None,
                     };
                 }
             }
@@ -256,6 +261,7 @@ impl De {
             .map(|t| Individual {
                 genome: decode(&self.genes, &t.genome),
                 fitness: t.fitness,
+                cost: None,
             })
             .collect();
         let diversity = operators::diversity(&decoded, &self.genes);
@@ -284,8 +290,11 @@ impl De {
                 sigma: step_size,
                 best_genome,
                 evaluations: state.evaluations,
+                front_size: None,
+                hypervolume: None,
             },
             evaluated,
+            front: None,
         }
     }
 
@@ -340,6 +349,7 @@ impl De {
             next.push(Individual {
                 genome,
                 fitness: None,
+                cost: None,
             });
         }
         (next, total_step / size as f64)
@@ -363,6 +373,7 @@ fn normalise(genes: &[GeneBounds], population: &[Individual]) -> Vec<Individual>
                 })
                 .collect(),
             fitness: None,
+            cost: None,
         })
         .collect()
 }

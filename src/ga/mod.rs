@@ -18,6 +18,7 @@ mod de;
 mod operators;
 mod optimiser;
 mod packed;
+mod pareto;
 mod settings;
 
 use std::collections::HashMap;
@@ -29,6 +30,7 @@ use serde::{Deserialize, Serialize};
 pub use cmaes::{Cmaes, CmaesSettings, CmaesState, Restarts};
 pub use de::{De, DeSettings, DeState, DeStrategy};
 pub use optimiser::{Optimiser, OptimiserSettings, SearchState, decode, mirror};
+pub use pareto::{FRONT_CAP, Front, FrontPoint, ParetoSettings, hypervolume, merge_fronts};
 pub use settings::{GaSettings, SettingsError};
 
 /// What the GA maximises, asked a batch at a time so that an evaluator can share work across
@@ -37,6 +39,25 @@ pub use settings::{GaSettings, SettingsError};
 pub trait Fitness: Sync {
     /// The fitness of each genome, in order (NaN counts as the worst).
     fn fitness_batch(&self, genomes: &[&[f64]]) -> Vec<f64>;
+
+    /// The fitness and the cost of each genome, in order, for a two-objective search
+    /// (maximise the fitness, minimise the cost; NaN counts as the worst). By default the
+    /// cost is 0: an evaluator with a second objective overrides this.
+    fn score_batch(&self, genomes: &[&[f64]]) -> Vec<Score> {
+        self.fitness_batch(genomes)
+            .into_iter()
+            .map(|fitness| Score { fitness, cost: 0.0 })
+            .collect()
+    }
+}
+
+/// One genome's evaluation in a two-objective search.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Score {
+    /// Maximised.
+    pub fitness: f64,
+    /// Minimised (e.g. the electrical energy of a jump).
+    pub cost: f64,
 }
 
 impl<F> Fitness for F
@@ -153,6 +174,13 @@ pub struct GenerationRecord {
     pub best_genome: Vec<f64>,
     /// Simulations run in this trial so far (cached genomes are not counted).
     pub evaluations: u64,
+    /// A two-objective search: the size of the trial's non-dominated set after this
+    /// generation (of everything evaluated so far, within the reference point).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub front_size: Option<u32>,
+    /// A two-objective search: that set's hypervolume up to the reference point.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hypervolume: Option<f64>,
 }
 
 /// An individual with its fitness, once known.
@@ -162,6 +190,9 @@ pub struct Individual {
     pub genome: Vec<f64>,
     /// Fitness, known for elites and cached clones before evaluation.
     pub fitness: Option<f64>,
+    /// The second objective (minimised), in a two-objective search; known with the fitness.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cost: Option<f64>,
 }
 
 /// The best genome a trial has found.
@@ -198,6 +229,9 @@ pub struct TrialState {
     /// checkpoints read and write as before.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub search: Option<SearchState>,
+    /// A two-objective search: the non-dominated set of everything evaluated so far.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub front: Option<Front>,
 }
 
 impl TrialState {
@@ -214,6 +248,9 @@ pub struct StepOutput {
     pub record: GenerationRecord,
     /// The generation's population with every fitness, in population order.
     pub evaluated: Vec<(Vec<f64>, f64)>,
+    /// A two-objective search: the trial's non-dominated set, when this generation changed
+    /// it.
+    pub front: Option<Vec<FrontPoint>>,
 }
 
 /// The adaptive GA over a box of genes.
@@ -225,6 +262,9 @@ pub struct Ga {
     /// results are the same bits either way; sequential suits callers that already run one
     /// trial per core.
     parallel: bool,
+    /// Rank by NSGA-II's non-dominated sorting and crowding (fitness and cost) instead of
+    /// by fitness.
+    pareto: Option<ParetoSettings>,
 }
 
 /// The random stream of trial `trial` of a job seeded `seed`.
@@ -243,7 +283,22 @@ impl Ga {
             settings,
             genes,
             parallel: true,
+            pareto: None,
         })
+    }
+
+    /// The same GA with two objectives: selection ranks by non-dominated sorting with
+    /// crowding distance (NSGA-II) in place of the scalar rank, and the elites are the
+    /// trial's non-dominated set (at most half the population, thinned by crowding; topped
+    /// up to χ from the ranking while it is smaller).
+    pub fn with_pareto(mut self, pareto: ParetoSettings) -> Ga {
+        self.pareto = Some(pareto);
+        self
+    }
+
+    /// The two-objective settings, if any.
+    pub fn pareto(&self) -> Option<&ParetoSettings> {
+        self.pareto.as_ref()
     }
 
     /// The same GA evaluating populations on the calling thread (same results).
@@ -273,6 +328,7 @@ impl Ga {
                     .map(|gene| operators::uniform(gene, &mut rng))
                     .collect(),
                 fitness: None,
+                cost: None,
             })
             .collect();
         TrialState {
@@ -284,6 +340,7 @@ impl Ga {
             mode: None,
             sigma: self.settings.sigma_scale,
             search: None,
+            front: self.pareto.map(|_| Front::default()),
         }
     }
 
@@ -297,7 +354,12 @@ impl Ga {
         let settings = &self.settings;
 
         // Evaluate. Results are collected in index order: thread count cannot change them.
-        state.evaluations += optimiser::evaluate(&mut state.population, fitness, self.parallel);
+        state.evaluations += optimiser::evaluate_scores(
+            &mut state.population,
+            fitness,
+            self.parallel,
+            self.pareto.is_some(),
+        );
 
         let population = std::mem::take(&mut state.population);
         let fitnesses: Vec<f64> = population
@@ -307,7 +369,34 @@ impl Ga {
         // Rank order: best first; ties keep population order (stable sort).
         let mut order: Vec<usize> = (0..population.len()).collect();
         order.sort_by(|&a, &b| fitnesses[b].total_cmp(&fitnesses[a]));
+        // The highest fitness, the first of equals (in either ranking).
         let best_index = order[0];
+        let worst_index = order[order.len() - 1];
+        let mut front_change = None;
+        let mut front_stats = (None, None);
+        let mut elites = None;
+        if let Some(pareto) = &self.pareto {
+            let costs: Vec<f64> = population
+                .iter()
+                .map(|individual| individual.cost.unwrap_or(f64::INFINITY))
+                .collect();
+            order = pareto::rank_order(&fitnesses, &costs).0;
+            let old = state.front.take().unwrap_or_default();
+            let candidates = population
+                .iter()
+                .zip(fitnesses.iter().zip(&costs))
+                .map(|(individual, (&f, &c))| (individual.genome.as_slice(), f, c));
+            let front = old.merged(candidates, k, pareto.reference);
+            if front != old || k == 0 {
+                front_change = Some(front.points.clone());
+            }
+            front_stats = (
+                Some(front.points.len() as u32),
+                Some(front.hypervolume(pareto.reference)),
+            );
+            elites = Some(self.pareto_elites(&front, &population, &order));
+            state.front = Some(front);
+        }
         let best_fitness = fitnesses[best_index];
         let improved = state
             .best
@@ -348,7 +437,7 @@ impl Ga {
             generation: k,
             best_fitness,
             mean_fitness,
-            worst_fitness: fitnesses[order[order.len() - 1]],
+            worst_fitness: fitnesses[worst_index],
             diversity,
             mode,
             p_c,
@@ -356,13 +445,22 @@ impl Ga {
             sigma,
             best_genome: population[best_index].genome.clone(),
             evaluations: state.evaluations,
+            front_size: front_stats.0,
+            hypervolume: front_stats.1,
         };
 
         state.population = if k + 1 < settings.generations {
+            let elites = elites.unwrap_or_else(|| {
+                order[..settings.elite as usize]
+                    .iter()
+                    .map(|&i| population[i].clone())
+                    .collect()
+            });
             self.breed(
                 &population,
                 &fitnesses,
                 &order,
+                elites,
                 mode,
                 p_c,
                 p_m,
@@ -384,16 +482,50 @@ impl Ga {
                 .zip(fitnesses)
                 .map(|(individual, fitness)| (individual.genome, fitness))
                 .collect(),
+            front: front_change,
         }
     }
 
-    /// W(k + 1): χ elites, round((S − χ)·p_c) crossover children, the rest mutants.
+    /// The elites of a two-objective generation: the trial's non-dominated set, at most
+    /// ⌊S/2⌋ points (thinned by crowding), topped up to χ from `order` while smaller.
+    fn pareto_elites(
+        &self,
+        front: &Front,
+        population: &[Individual],
+        order: &[usize],
+    ) -> Vec<Individual> {
+        let half = (self.settings.population / 2) as usize;
+        let mut elites: Vec<Individual> = front
+            .thinned(half.max(1))
+            .into_iter()
+            .map(|p| Individual {
+                genome: p.genome,
+                fitness: Some(p.fitness),
+                cost: Some(p.cost),
+            })
+            .collect();
+        let mut taken: std::collections::HashSet<Vec<u64>> =
+            elites.iter().map(|e| bits(&e.genome)).collect();
+        for &i in order {
+            if elites.len() >= self.settings.elite as usize {
+                break;
+            }
+            if taken.insert(bits(&population[i].genome)) {
+                elites.push(population[i].clone());
+            }
+        }
+        elites
+    }
+
+    /// W(k + 1): the elites (χ of them, or a two-objective search's), round((S − E)·p_c)
+    /// crossover children, the rest mutants.
     #[allow(clippy::too_many_arguments)]
     fn breed(
         &self,
         population: &[Individual],
         fitnesses: &[f64],
         order: &[usize],
+        elites: Vec<Individual>,
         mode: Mode,
         p_c: f64,
         p_m: f64,
@@ -401,7 +533,7 @@ impl Ga {
         rng: &mut ChaCha8Rng,
     ) -> Vec<Individual> {
         let size = self.settings.population as usize;
-        let elite = self.settings.elite as usize;
+        let elite = elites.len();
         let children = size - elite;
         let crossover_children = ((children as f64) * p_c).round() as usize;
         let mutation_children = children - crossover_children;
@@ -415,7 +547,7 @@ impl Ga {
         operators::shuffle(&mut parents, rng);
 
         let mut next = Vec::with_capacity(size);
-        next.extend(order[..elite].iter().map(|&i| population[i].clone()));
+        next.extend(elites);
         for pair in parents[..2 * crossover_children].chunks_exact(2) {
             let genome = operators::scattered(
                 &population[pair[0]].genome,
@@ -425,6 +557,7 @@ impl Ga {
             next.push(Individual {
                 genome,
                 fitness: None,
+                cost: None,
             });
         }
         for &parent in &parents[2 * crossover_children..] {
@@ -443,18 +576,22 @@ impl Ga {
             next.push(Individual {
                 genome,
                 fitness: None,
+                cost: None,
             });
         }
 
-        // A child identical to a genome of this generation inherits its fitness: no
-        // re-simulation of elites and clones.
-        let known: HashMap<Vec<u64>, f64> = population
+        // A child identical to a genome of this generation inherits its fitness (and cost):
+        // no re-simulation of elites and clones.
+        let known: HashMap<Vec<u64>, (f64, Option<f64>)> = population
             .iter()
             .zip(fitnesses)
-            .map(|(individual, &fitness)| (bits(&individual.genome), fitness))
+            .map(|(individual, &fitness)| (bits(&individual.genome), (fitness, individual.cost)))
             .collect();
         for child in next.iter_mut().skip(elite) {
-            child.fitness = known.get(&bits(&child.genome)).copied();
+            if let Some(&(fitness, cost)) = known.get(&bits(&child.genome)) {
+                child.fitness = Some(fitness);
+                child.cost = cost;
+            }
         }
         next
     }

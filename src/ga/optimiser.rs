@@ -16,7 +16,8 @@ use serde::{Deserialize, Serialize};
 
 use super::cmaes::{Cmaes, CmaesSettings};
 use super::de::{De, DeSettings};
-use super::{Fitness, Ga, GaSettings, GeneBounds, Individual, MIN_BATCH, SettingsError};
+use super::{Fitness, Ga, GaSettings, GeneBounds, Individual, MIN_BATCH, Score, SettingsError};
+use super::ParetoSettings;
 use super::{StepOutput, TrialState};
 
 /// Which optimiser a job runs, with its validated settings.
@@ -104,6 +105,22 @@ impl Optimiser {
             OptimiserSettings::De(s) => Optimiser::De(De::new(s, genes)?),
             OptimiserSettings::Cmaes(s) => Optimiser::Cmaes(Cmaes::new(s, genes)?),
         })
+    }
+
+    /// The same optimiser with two objectives (fitness and cost): only the GA ranks by
+    /// them (NSGA-II's ranking); the others refuse.
+    pub fn with_pareto(self, pareto: Option<ParetoSettings>) -> Result<Optimiser, SettingsError> {
+        match (self, pareto) {
+            (optimiser, None) => Ok(optimiser),
+            (Optimiser::Ga(ga), Some(pareto)) => Ok(Optimiser::Ga(ga.with_pareto(pareto))),
+            (other, Some(_)) => Err(SettingsError::new(
+                "kind",
+                format!(
+                    "a two-objective (pareto) search needs the GA; {} optimises one fitness",
+                    other.settings().kind()
+                ),
+            )),
+        }
     }
 
     /// The same optimiser evaluating batches on the calling thread (same results).
@@ -202,6 +219,20 @@ pub(super) fn evaluate<F>(population: &mut [Individual], fitness: &F, parallel: 
 where
     F: Fitness + ?Sized,
 {
+    evaluate_scores(population, fitness, parallel, false)
+}
+
+/// [`evaluate`], keeping each individual's cost too when `with_cost` (a two-objective
+/// search; NaN becomes +∞).
+pub(super) fn evaluate_scores<F>(
+    population: &mut [Individual],
+    fitness: &F,
+    parallel: bool,
+    with_cost: bool,
+) -> u64
+where
+    F: Fitness + ?Sized,
+{
     let pending: Vec<usize> = (0..population.len())
         .filter(|&i| population[i].fitness.is_none())
         .collect();
@@ -209,14 +240,25 @@ where
         .iter()
         .map(|&i| population[i].genome.as_slice())
         .collect();
-    let scores: Vec<f64> = if parallel {
-        let batch = MIN_BATCH.max(genomes.len().div_ceil(rayon::current_num_threads()));
+    let batch = |chunk: &[&[f64]]| -> Vec<Score> {
+        if with_cost {
+            fitness.score_batch(chunk)
+        } else {
+            fitness
+                .fitness_batch(chunk)
+                .into_iter()
+                .map(|fitness| Score { fitness, cost: 0.0 })
+                .collect()
+        }
+    };
+    let scores: Vec<Score> = if parallel {
+        let size = MIN_BATCH.max(genomes.len().div_ceil(rayon::current_num_threads()));
         genomes
-            .par_chunks(batch)
-            .flat_map_iter(|chunk| fitness.fitness_batch(chunk))
+            .par_chunks(size)
+            .flat_map_iter(batch)
             .collect()
     } else {
-        fitness.fitness_batch(&genomes)
+        batch(&genomes)
     };
     assert_eq!(
         scores.len(),
@@ -224,10 +266,15 @@ where
         "a fitness batch returned the wrong count"
     );
     for (&i, score) in pending.iter().zip(scores) {
-        population[i].fitness = Some(if score.is_nan() {
+        population[i].fitness = Some(if score.fitness.is_nan() {
             f64::NEG_INFINITY
         } else {
-            score
+            score.fitness
+        });
+        population[i].cost = with_cost.then_some(if score.cost.is_nan() {
+            f64::INFINITY
+        } else {
+            score.cost
         });
     }
     pending.len() as u64

@@ -23,6 +23,10 @@ struct Packed {
     /// How `data` is compressed: `"lz4"` (an LZ4 block), or absent (raw bytes).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     codec: Option<String>,
+    /// Each record also ends with a cost (a two-objective search; NaN: not known). Absent
+    /// (false) for a single objective, so those checkpoints read and write as before.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    costs: bool,
     data: String,
 }
 
@@ -46,22 +50,29 @@ pub(super) fn serialize<S: Serializer>(
     let genes = population.first().map_or(0, |i| i.genome.len());
     // NaN stands for "unknown", so a NaN fitness (the GA never keeps one) or genomes of
     // different lengths take the plain form.
-    let regular = population
-        .iter()
-        .all(|i| i.genome.len() == genes && !i.fitness.is_some_and(f64::is_nan));
+    let regular = population.iter().all(|i| {
+        i.genome.len() == genes
+            && !i.fitness.is_some_and(f64::is_nan)
+            && !i.cost.is_some_and(f64::is_nan)
+    });
     if !regular {
         return population.serialize(serializer);
     }
-    let mut bytes = Vec::with_capacity(population.len() * (genes + 1) * 8);
+    let costs = population.iter().any(|i| i.cost.is_some());
+    let mut bytes = Vec::with_capacity(population.len() * (genes + 2) * 8);
     for individual in population {
         for value in &individual.genome {
             bytes.extend_from_slice(&value.to_le_bytes());
         }
         bytes.extend_from_slice(&individual.fitness.unwrap_or(f64::NAN).to_le_bytes());
+        if costs {
+            bytes.extend_from_slice(&individual.cost.unwrap_or(f64::NAN).to_le_bytes());
+        }
     }
     Packed {
         genes,
         individuals: population.len(),
+        costs,
         codec: Some(LZ4.to_string()),
         data: STANDARD.encode(lz4_flex::block::compress(&bytes)),
     }
@@ -78,7 +89,11 @@ pub(super) fn deserialize<'de, D: Deserializer<'de>>(
     let data = STANDARD
         .decode(packed.data.as_bytes())
         .map_err(|e| D::Error::custom(format!("population data is not base64: {e}")))?;
-    let record = packed.genes.checked_add(1).and_then(|n| n.checked_mul(8));
+    let scores = if packed.costs { 2 } else { 1 };
+    let record = packed
+        .genes
+        .checked_add(scores)
+        .and_then(|n| n.checked_mul(8));
     let expected = record.and_then(|r| packed.individuals.checked_mul(r));
     let bytes = match packed.codec.as_deref() {
         None => data,
@@ -119,10 +134,16 @@ pub(super) fn deserialize<'de, D: Deserializer<'de>>(
         .chunks_exact(record)
         .map(|chunk| {
             let mut values: Vec<f64> = chunk.chunks_exact(8).map(value).collect();
+            let cost = if packed.costs {
+                values.pop().filter(|c| !c.is_nan())
+            } else {
+                None
+            };
             let fitness = values.pop().filter(|f| !f.is_nan());
             Individual {
                 genome: values,
                 fitness,
+                cost,
             }
         })
         .collect())
@@ -143,10 +164,12 @@ mod tests {
             Individual {
                 genome: vec![0.1, -0.0, f64::MAX, 5e-324],
                 fitness: Some(f64::NEG_INFINITY),
+                cost: None,
             },
             Individual {
                 genome: vec![1.0 / 3.0, 2.0, 3.0, 4.0],
                 fitness: None,
+                cost: None,
             },
         ]
     }

@@ -2,11 +2,13 @@
 //! and the job spec that names them.
 
 pub mod mode;
+pub mod objective;
 pub mod published;
 mod space;
 pub mod spec;
 
 pub use mode::JumpMode;
+pub use objective::{Battery, Cost, Energy, Objective, ObjectiveRequest};
 pub use space::{Evaluation, Gene, GeneValue, Param, PenaltyReport, Problem, Setting};
 pub use spec::{
     GaRequest, GeneRequest, JobRequest, JobSpec, OptimiserKind, OptimiserRequest, Preset,

@@ -4,7 +4,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::mode::JumpMode;
-use crate::ga::{Fitness, GeneBounds};
+use super::objective::Objective;
+use crate::ga::{Fitness, GeneBounds, Score};
 use crate::model::{self, EndReason, Genome, Robot, Variant};
 
 /// A model parameter that a search can evolve or fix.
@@ -139,6 +140,8 @@ pub struct Problem {
     pub model: Variant,
     /// The robot every genome is simulated on.
     pub robot: Robot,
+    /// What the search optimises.
+    pub objective: Objective,
 }
 
 /// One decoded gene of a result, with its unit and how it was searched.
@@ -256,7 +259,20 @@ impl Evaluation {
 /// same bits as [`Problem::fitness`] alone.
 impl Fitness for Problem {
     fn fitness_batch(&self, genomes: &[&[f64]]) -> Vec<f64> {
-        let mut scores = vec![0.0; genomes.len()];
+        self.score_batch(genomes)
+            .into_iter()
+            .map(|score| score.fitness)
+            .collect()
+    }
+
+    /// The objective's fitness and cost; a genome the model rejects scores 0 at an infinite
+    /// cost (never on a front).
+    fn score_batch(&self, genomes: &[&[f64]]) -> Vec<Score> {
+        let rejected = Score {
+            fitness: 0.0,
+            cost: f64::INFINITY,
+        };
+        let mut scores = vec![rejected; genomes.len()];
         let mut legs = Vec::with_capacity(genomes.len());
         let mut simulated = Vec::with_capacity(genomes.len());
         for (index, genome) in genomes.iter().enumerate() {
@@ -266,7 +282,12 @@ impl Fitness for Problem {
             }
         }
         for (index, jump) in simulated.into_iter().zip(model::simulate_batch(&legs)) {
-            scores[index] = jump.fitness(self.enforce_slip);
+            scores[index] = Score {
+                fitness: self
+                    .objective
+                    .fitness(jump.fitness(self.enforce_slip), &jump),
+                cost: self.objective.cost(&jump),
+            };
         }
         scores
     }

@@ -9,6 +9,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
+use super::objective::{Objective, ObjectiveRequest};
 use super::space::{Gene, Param, Problem, Setting};
 use crate::ga::{CmaesSettings, DeSettings, DeStrategy, GaSettings, OptimiserSettings, Restarts};
 use crate::model::{self, Robot, RobotInput, Variant, params};
@@ -389,6 +390,13 @@ pub struct JobRequest {
     )]
     #[schema(value_type = Option<Object>)]
     pub robot: Option<RobotInput>,
+    /// What the search optimises (default `{"kind": "height"}`: the fitness of Eq. 11–12).
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::json::optional_object"
+    )]
+    pub objective: Option<ObjectiveRequest>,
 }
 
 /// A validated job: everything concrete, nothing left to check.
@@ -471,12 +479,27 @@ impl JobRequest {
                 .map_err(|e| SpecError::new(e.field, e.message))?,
         };
         let base = preset.map(Preset::problem).unwrap_or_default();
-        let problem = resolve_problem(
+        let mut problem = resolve_problem(
             &base,
             self.problem.as_ref().unwrap_or(&Default::default()),
             robot,
         )?;
+        if let Some(objective) = &self.objective {
+            problem.objective = objective.resolve(&problem.robot).map_err(|(field, message)| {
+                SpecError::new(format!("objective.{field}"), message)
+            })?;
+        }
         let optimiser = resolve_optimiser(self.ga.as_ref(), self.optimiser.as_ref(), &problem)?;
+        if problem.objective.pareto().is_some() && optimiser.ga().is_none() {
+            return Err(SpecError::new(
+                "objective.kind",
+                format!(
+                    "a pareto search needs the GA (NSGA-II's ranking in the paper's GA); \
+                     optimiser.kind = {} optimises one fitness: use height or penalised",
+                    optimiser.kind()
+                ),
+            ));
+        }
         let trials = self.trials.unwrap_or(30);
         if !(1..=1000).contains(&trials) {
             return Err(SpecError::new(
@@ -766,6 +789,7 @@ fn resolve_problem(
         enforce_slip: user.enforce_slip.or(base.enforce_slip).unwrap_or(false),
         model: user.model.or(base.model).unwrap_or_default(),
         robot,
+        objective: Objective::Height,
     })
 }
 
@@ -958,6 +982,14 @@ fn check_setting(
 }
 
 impl JobSpec {
+    /// The job's optimiser over its problem's genes, ranking by two objectives when the
+    /// objective is a Pareto search (refused for an optimiser other than the GA, which
+    /// validation already does).
+    pub fn optimiser(&self) -> Result<crate::ga::Optimiser, crate::ga::SettingsError> {
+        crate::ga::Optimiser::new(self.optimiser, self.problem.bounds())?
+            .with_pareto(self.problem.objective.pareto())
+    }
+
     /// The fully explicit request of this job: what is stored, and what re-validates to the
     /// same job.
     pub fn to_request(&self) -> JobRequest {
@@ -1029,6 +1061,10 @@ impl JobSpec {
             seed: Some(self.seed),
             record_evaluations: Some(self.record_evaluations),
             robot: Some(self.problem.robot.to_input()),
+            // Older jobs' specs have no objective: the height stays implicit, so they store
+            // as they did.
+            objective: (self.problem.objective != Objective::Height)
+                .then(|| self.problem.objective.to_request()),
         }
     }
 
@@ -1060,8 +1096,15 @@ impl JobSpec {
                 format!("; CMA-ES, restarts {}", cmaes.restarts.as_str())
             }
         };
+        let objective = match self.problem.objective {
+            Objective::Height => String::new(),
+            Objective::Penalised { energy, weight } => {
+                format!("; penalised by {weight} m/J × energy {energy:?}").to_lowercase()
+            }
+            Objective::Pareto { cost, .. } => format!("; pareto height vs {}", cost.as_str()),
+        };
         format!(
-            "{shape}; slip {}; model {}{robot}{optimiser}; {} trials × {} generations × {}",
+            "{shape}; slip {}; model {}{robot}{optimiser}{objective}; {} trials × {} generations × {}",
             if self.problem.enforce_slip {
                 "enforced"
             } else {

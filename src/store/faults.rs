@@ -190,6 +190,13 @@ impl Store for FaultyStore {
         self.faults.check()?;
         self.inner.trials(job_id).await
     }
+    async fn front_points(
+        &self,
+        job_id: i64,
+    ) -> Result<Vec<(u32, crate::ga::FrontPoint)>, StoreError> {
+        self.faults.check()?;
+        self.inner.front_points(job_id).await
+    }
     async fn generations(
         &self,
         job_id: i64,

@@ -21,7 +21,7 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 use async_trait::async_trait;
 use serde::Serialize;
 
-use crate::ga::{GenerationRecord, Mode};
+use crate::ga::{FrontPoint, GenerationRecord, Mode};
 
 /// A storage failure. Callers log it; the API answers 500 without details.
 #[derive(Debug, thiserror::Error)]
@@ -345,6 +345,8 @@ pub struct TrialRow {
     pub failures: u32,
     /// The last such error (why the trial failed, once `failed`).
     pub error: Option<String>,
+    /// A two-objective job: the hypervolume of the trial's non-dominated set so far.
+    pub hypervolume: Option<f64>,
 }
 
 /// A trial's latest checkpoint, as stored.
@@ -396,6 +398,9 @@ pub struct GenerationWrite {
     pub best: Option<(f64, Vec<f64>, u32)>,
     /// Every evaluated individual (genome, fitness), when the job records them.
     pub evaluations: Option<Vec<(Vec<f64>, f64)>>,
+    /// A two-objective job: the trial's non-dominated set, when this generation changed it
+    /// (replaces the stored set).
+    pub front: Option<Vec<FrontPoint>>,
 }
 
 impl GenerationWrite {
@@ -611,27 +616,55 @@ pub trait Store: Send + Sync + std::fmt::Debug {
         }
         Ok(totals)
     }
-    /// (trial, generation, evaluations so far, best fitness) of a job's generations that are multiples of
-    /// `every` or equal to `last`, by generation then trial: a convergence curve without
-    /// reading every generation row (the default does read them: backends override it).
-    async fn best_fitness_series(
+    /// (trial, generation, evaluations so far, value) of a job's generations that are
+    /// multiples of `every` or equal to `last`, by generation then trial, the value the best
+    /// fitness or the hypervolume ([`Series`]; generations without one are left out): a
+    /// convergence curve without reading every generation row (the default does read them:
+    /// backends override it).
+    async fn series(
         &self,
         job_id: i64,
+        series: Series,
         every: u32,
         last: u32,
     ) -> Result<Vec<(u32, u32, u64, f64)>, StoreError> {
-        let mut series: Vec<(u32, u32, u64, f64)> = self
+        let mut points: Vec<(u32, u32, u64, f64)> = self
             .generations(job_id, None, None)
             .await?
             .iter()
-            .map(|row| {
+            .filter_map(|row| {
                 let r = &row.record;
-                (row.trial, r.generation, r.evaluations, r.best_fitness)
+                let value = match series {
+                    Series::BestFitness => Some(r.best_fitness),
+                    Series::Hypervolume => r.hypervolume,
+                };
+                Some((row.trial, r.generation, r.evaluations, value?))
             })
             .filter(|(_, k, _, _)| k.is_multiple_of(every.max(1)) || *k == last)
             .collect();
-        series.sort_by_key(|(trial, k, _, _)| (*k, *trial));
-        Ok(series)
+        points.sort_by_key(|(trial, k, _, _)| (*k, *trial));
+        Ok(points)
+    }
+    /// Every trial's stored non-dominated set (a two-objective job), by trial then cost.
+    async fn front_points(&self, job_id: i64) -> Result<Vec<(u32, FrontPoint)>, StoreError>;
+}
+
+/// Which per-generation value [`Store::series`] reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Series {
+    /// The best fitness of the generation.
+    BestFitness,
+    /// The hypervolume of the trial's non-dominated set (two-objective jobs).
+    Hypervolume,
+}
+
+impl Series {
+    /// The generations column.
+    pub(crate) fn column(self) -> &'static str {
+        match self {
+            Series::BestFitness => "best_fitness",
+            Series::Hypervolume => "hypervolume",
+        }
     }
 }
 
@@ -760,6 +793,7 @@ macro_rules! row_decoders {
                 finished_at: row.try_get("finished_at")?,
                 failures: row.try_get::<i64, _>("failures")? as u32,
                 error: row.try_get("error")?,
+                hypervolume: row.try_get("hypervolume")?,
             })
         }
 
@@ -780,9 +814,26 @@ macro_rules! row_decoders {
                     sigma: row.try_get("sigma")?,
                     best_genome: genome_from(&genome)?,
                     evaluations: row.try_get::<i64, _>("evaluations")? as u64,
+                    front_size: row
+                        .try_get::<Option<i64>, _>("front_size")?
+                        .map(|n| n as u32),
+                    hypervolume: row.try_get("hypervolume")?,
                 },
                 created_at: row.try_get("created_at")?,
             })
+        }
+
+        fn front_point_from(row: &$row) -> Result<(u32, FrontPoint), StoreError> {
+            let genome: String = row.try_get("genome")?;
+            Ok((
+                row.try_get::<i64, _>("trial")? as u32,
+                FrontPoint {
+                    genome: genome_from(&genome)?,
+                    fitness: row.try_get("fitness")?,
+                    cost: row.try_get("cost")?,
+                    generation: row.try_get::<i64, _>("generation")? as u32,
+                },
+            ))
         }
     };
 }

@@ -22,7 +22,8 @@ use super::{
     StoreError, StoreStats, StoredCheckpoint, TrialFailure, TrialRow, TrialStatus, TrialTotals,
     WriteOutcome, genome_from, genome_json, mode_from,
 };
-use crate::ga::GenerationRecord;
+use super::Series;
+use crate::ga::{FrontPoint, GenerationRecord};
 
 /// The database clock in Unix milliseconds.
 const NOW: &str = "(EXTRACT(EPOCH FROM clock_timestamp()) * 1000)::BIGINT";
@@ -31,7 +32,8 @@ const JOB_COLUMNS: &str = "id, name, summary, spec, seed, trials, generations, p
                            status, error, created_at, started_at, finished_at";
 const TRIAL_COLUMNS: &str = "job_id, trial, status, lease_owner, lease_expires_at, attempt, \
                              generations_done, evaluations, best_fitness, best_genome, \
-                             best_generation, started_at, finished_at, failures, error";
+                             best_generation, started_at, finished_at, failures, error, \
+                             hypervolume";
 
 /// End a job none of whose trials is pending or running any more: `failed` (naming the
 /// first failed trial's reason and how many failed) if any trial failed, else `done`.
@@ -220,7 +222,8 @@ impl Store for PostgresStore {
     ) -> Result<Vec<GenerationRow>, StoreError> {
         let rows = sqlx::query(
             "SELECT trial, generation, best_fitness, mean_fitness, worst_fitness, diversity, \
-             mode, p_c, p_m, sigma, best_genome, evaluations, created_at FROM generations \
+             mode, p_c, p_m, sigma, best_genome, evaluations, front_size, hypervolume, created_at \
+             FROM generations \
              WHERE job_id = $1 AND ($2::BIGINT IS NULL OR trial = $2) \
              AND ($3::BIGINT IS NULL OR generation > $3) ORDER BY trial, generation",
         )
@@ -241,7 +244,8 @@ impl Store for PostgresStore {
         let (trial, generation) = after.map_or((-1, -1), |(t, k)| (i64::from(t), i64::from(k)));
         let rows = sqlx::query(
             "SELECT trial, generation, best_fitness, mean_fitness, worst_fitness, diversity, \
-             mode, p_c, p_m, sigma, best_genome, evaluations, created_at FROM generations \
+             mode, p_c, p_m, sigma, best_genome, evaluations, front_size, hypervolume, created_at \
+             FROM generations \
              WHERE job_id = $1 AND (trial, generation) > ($2, $3) \
              ORDER BY trial, generation LIMIT $4",
         )
@@ -383,7 +387,8 @@ impl Store for PostgresStore {
             "UPDATE trials SET generations_done = $4 + 1, evaluations = $5, \
              lease_expires_at = {NOW} + $6, \
              best_fitness = COALESCE($7, best_fitness), best_genome = COALESCE($8, best_genome), \
-             best_generation = COALESCE($9, best_generation) \
+             best_generation = COALESCE($9, best_generation), \
+             hypervolume = COALESCE($10, hypervolume) \
              WHERE job_id = $1 AND trial = $2 AND attempt = $3 AND generations_done = $4"
         ))
         .bind(claim.job_id)
@@ -395,6 +400,7 @@ impl Store for PostgresStore {
         .bind(write.best.as_ref().map(|b| b.0))
         .bind(write.best_genome_json())
         .bind(write.best.as_ref().map(|b| i64::from(b.2)))
+        .bind(record.hypervolume)
         .execute(&mut *tx)
         .await?;
         if progressed.rows_affected() != 1 {
@@ -403,8 +409,9 @@ impl Store for PostgresStore {
         }
         sqlx::query(&format!(
             "INSERT INTO generations (job_id, trial, generation, best_fitness, mean_fitness, \
-             worst_fitness, diversity, mode, p_c, p_m, sigma, best_genome, evaluations, created_at) \
-             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, {NOW})"
+             worst_fitness, diversity, mode, p_c, p_m, sigma, best_genome, evaluations, created_at, \
+             front_size, hypervolume) \
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, {NOW}, $14, $15)"
         ))
         .bind(claim.job_id)
         .bind(i64::from(claim.trial))
@@ -419,8 +426,33 @@ impl Store for PostgresStore {
         .bind(record.sigma)
         .bind(genome_json(&record.best_genome))
         .bind(record.evaluations as i64)
+        .bind(record.front_size.map(i64::from))
+        .bind(record.hypervolume)
         .execute(&mut *tx)
         .await?;
+        if let Some(front) = &write.front {
+            sqlx::query("DELETE FROM front_points WHERE job_id = $1 AND trial = $2")
+                .bind(claim.job_id)
+                .bind(i64::from(claim.trial))
+                .execute(&mut *tx)
+                .await?;
+            // 7 binds per row; FRONT_CAP rows fit one statement.
+            if !front.is_empty() {
+                let mut insert = QueryBuilder::new(
+                    "INSERT INTO front_points (job_id, trial, point, generation, genome, fitness, cost) ",
+                );
+                insert.push_values(front.iter().enumerate(), |mut row, (i, point)| {
+                    row.push_bind(claim.job_id)
+                        .push_bind(i64::from(claim.trial))
+                        .push_bind(i as i64)
+                        .push_bind(i64::from(point.generation))
+                        .push_bind(genome_json(&point.genome))
+                        .push_bind(point.fitness)
+                        .push_bind(point.cost);
+                });
+                insert.build().execute(&mut *tx).await?;
+            }
+        }
         sqlx::query(
             "INSERT INTO checkpoints (job_id, trial, generation, state, format) \
              VALUES ($1, $2, $3, $4, $5) ON CONFLICT (job_id, trial) DO UPDATE SET \
@@ -571,17 +603,19 @@ impl Store for PostgresStore {
         rows.iter().map(totals_from).collect()
     }
 
-    async fn best_fitness_series(
+    async fn series(
         &self,
         job_id: i64,
+        series: Series,
         every: u32,
         last: u32,
     ) -> Result<Vec<(u32, u32, u64, f64)>, StoreError> {
-        let rows = sqlx::query(
-            "SELECT trial, generation, evaluations, best_fitness FROM generations \
+        let column = series.column();
+        let rows = sqlx::query(&format!(
+            "SELECT trial, generation, evaluations, {column} AS value FROM generations \
              WHERE job_id = $1 AND (generation % $2 = 0 OR generation = $3) \
-             ORDER BY generation, trial",
-        )
+             AND {column} IS NOT NULL ORDER BY generation, trial"
+        ))
         .bind(job_id)
         .bind(i64::from(every.max(1)))
         .bind(i64::from(last))
@@ -593,10 +627,21 @@ impl Store for PostgresStore {
                     row.try_get::<i64, _>("trial")? as u32,
                     row.try_get::<i64, _>("generation")? as u32,
                     row.try_get::<i64, _>("evaluations")?.max(0) as u64,
-                    row.try_get::<f64, _>("best_fitness")?,
+                    row.try_get::<f64, _>("value")?,
                 ))
             })
             .collect()
+    }
+
+    async fn front_points(&self, job_id: i64) -> Result<Vec<(u32, FrontPoint)>, StoreError> {
+        let rows = sqlx::query(
+            "SELECT trial, point, generation, genome, fitness, cost FROM front_points \
+             WHERE job_id = $1 ORDER BY trial, point",
+        )
+        .bind(job_id)
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter().map(front_point_from).collect()
     }
 
     async fn stats(&self) -> Result<StoreStats, StoreError> {

@@ -27,7 +27,8 @@ use super::{
     Store, StoreError, StoreStats, StoredCheckpoint, TRIAL_TOTALS_COLUMNS, TrialFailure, TrialRow,
     TrialStatus, TrialTotals, WriteOutcome, genome_from, genome_json, mode_from, now_ms,
 };
-use crate::ga::GenerationRecord;
+use super::Series;
+use crate::ga::{FrontPoint, GenerationRecord};
 
 /// The embedded SQLite store.
 #[derive(Debug, Clone)]
@@ -46,7 +47,8 @@ const JOB_COLUMNS: &str = "id, name, summary, spec, seed, trials, generations, p
                            status, error, created_at, started_at, finished_at";
 const TRIAL_COLUMNS: &str = "job_id, trial, status, lease_owner, lease_expires_at, attempt, \
                              generations_done, evaluations, best_fitness, best_genome, \
-                             best_generation, started_at, finished_at, failures, error";
+                             best_generation, started_at, finished_at, failures, error, \
+                             hypervolume";
 
 fn lease_ms(lease: Duration) -> i64 {
     lease.as_millis().min(i64::MAX as u128) as i64
@@ -171,13 +173,18 @@ const BUSY_TIMEOUT: Duration = Duration::from_secs(10);
 /// trial's best.
 const PROGRESS_TRIAL: &str = "UPDATE trials SET generations_done = ?3 + 1, evaluations = ?5, \
     lease_expires_at = ?6, best_fitness = COALESCE(?7, best_fitness), \
-    best_genome = COALESCE(?8, best_genome), best_generation = COALESCE(?9, best_generation) \
+    best_genome = COALESCE(?8, best_genome), best_generation = COALESCE(?9, best_generation), \
+    hypervolume = COALESCE(?10, hypervolume) \
     WHERE job_id = ?1 AND trial = ?2 AND attempt = ?4 AND generations_done = ?3 \
     AND status = 'running' AND (SELECT status FROM jobs WHERE id = ?1) NOT IN ('cancelled', 'failed')";
 
 const INSERT_GENERATION: &str = "INSERT INTO generations (job_id, trial, generation, \
     best_fitness, mean_fitness, worst_fitness, diversity, mode, p_c, p_m, sigma, best_genome, \
-    evaluations, created_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14)";
+    evaluations, created_at, front_size, hypervolume) \
+    VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16)";
+
+const INSERT_FRONT_POINT: &str = "INSERT INTO front_points (job_id, trial, point, generation, \
+    genome, fitness, cost) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)";
 
 const UPSERT_CHECKPOINT: &str = "INSERT INTO checkpoints (job_id, trial, generation, state, \
     format) VALUES (?1, ?2, ?3, ?4, ?5) ON CONFLICT (job_id, trial) DO UPDATE SET \
@@ -260,6 +267,7 @@ fn write_generation_on(
         write.best.as_ref().map(|b| b.0),
         write.best_genome_json(),
         write.best.as_ref().map(|b| b.2),
+        record.hypervolume,
     ])?;
     if progressed != 1 {
         // Fenced off; nothing is written. Say why: a live lease whose generation count
@@ -284,7 +292,25 @@ fn write_generation_on(
         genome_json(&record.best_genome),
         record.evaluations as i64,
         now,
+        record.front_size,
+        record.hypervolume,
     ])?;
+    if let Some(front) = &write.front {
+        tx.prepare_cached("DELETE FROM front_points WHERE job_id = ?1 AND trial = ?2")?
+            .execute(params![claim.job_id, claim.trial])?;
+        let mut insert = tx.prepare_cached(INSERT_FRONT_POINT)?;
+        for (index, point) in front.iter().enumerate() {
+            insert.execute(params![
+                claim.job_id,
+                claim.trial,
+                index as i64,
+                point.generation,
+                genome_json(&point.genome),
+                point.fitness,
+                point.cost,
+            ])?;
+        }
+    }
     tx.prepare_cached(UPSERT_CHECKPOINT)?.execute(params![
         claim.job_id,
         claim.trial,
@@ -584,7 +610,8 @@ impl Store for SqliteStore {
     ) -> Result<Vec<GenerationRow>, StoreError> {
         let rows = sqlx::query(
             "SELECT trial, generation, best_fitness, mean_fitness, worst_fitness, diversity, \
-             mode, p_c, p_m, sigma, best_genome, evaluations, created_at FROM generations \
+             mode, p_c, p_m, sigma, best_genome, evaluations, front_size, hypervolume, created_at \
+             FROM generations \
              WHERE job_id = ?1 AND (?2 IS NULL OR trial = ?2) AND (?3 IS NULL OR generation > ?3) \
              ORDER BY trial, generation",
         )
@@ -605,7 +632,8 @@ impl Store for SqliteStore {
         let (trial, generation) = after.map_or((-1, -1), |(t, k)| (i64::from(t), i64::from(k)));
         let rows = sqlx::query(
             "SELECT trial, generation, best_fitness, mean_fitness, worst_fitness, diversity, \
-             mode, p_c, p_m, sigma, best_genome, evaluations, created_at FROM generations \
+             mode, p_c, p_m, sigma, best_genome, evaluations, front_size, hypervolume, created_at \
+             FROM generations \
              WHERE job_id = ?1 AND (trial, generation) > (?2, ?3) \
              ORDER BY trial, generation LIMIT ?4",
         )
@@ -746,17 +774,19 @@ impl Store for SqliteStore {
         rows.iter().map(totals_from).collect()
     }
 
-    async fn best_fitness_series(
+    async fn series(
         &self,
         job_id: i64,
+        series: Series,
         every: u32,
         last: u32,
     ) -> Result<Vec<(u32, u32, u64, f64)>, StoreError> {
-        let rows = sqlx::query(
-            "SELECT trial, generation, evaluations, best_fitness FROM generations \
+        let column = series.column();
+        let rows = sqlx::query(&format!(
+            "SELECT trial, generation, evaluations, {column} AS value FROM generations \
              WHERE job_id = ?1 AND (generation % ?2 = 0 OR generation = ?3) \
-             ORDER BY generation, trial",
-        )
+             AND {column} IS NOT NULL ORDER BY generation, trial"
+        ))
         .bind(job_id)
         .bind(i64::from(every.max(1)))
         .bind(i64::from(last))
@@ -768,10 +798,21 @@ impl Store for SqliteStore {
                     row.try_get::<i64, _>("trial")? as u32,
                     row.try_get::<i64, _>("generation")? as u32,
                     row.try_get::<i64, _>("evaluations")?.max(0) as u64,
-                    row.try_get::<f64, _>("best_fitness")?,
+                    row.try_get::<f64, _>("value")?,
                 ))
             })
             .collect()
+    }
+
+    async fn front_points(&self, job_id: i64) -> Result<Vec<(u32, FrontPoint)>, StoreError> {
+        let rows = sqlx::query(
+            "SELECT trial, point, generation, genome, fitness, cost FROM front_points \
+             WHERE job_id = ?1 ORDER BY trial, point",
+        )
+        .bind(job_id)
+        .fetch_all(&self.pool)
+        .await?;
+        rows.iter().map(front_point_from).collect()
     }
 
     async fn defer_trial(&self, claim: &Claim, delay: Duration) -> Result<(), StoreError> {

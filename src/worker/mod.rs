@@ -207,7 +207,8 @@ fn prepare(spec_json: &str) -> Result<PreparedJob, Unusable> {
     let spec = request
         .validate(0)
         .map_err(|e| Unusable::Broken(format!("stored spec no longer validates: {e}")))?;
-    let ga = Optimiser::new(spec.optimiser, spec.problem.bounds())
+    let ga = spec
+        .optimiser()
         .map_err(|e| Unusable::Broken(format!("optimiser settings: {e}")))?;
     Ok(PreparedJob {
         spec: Arc::new(spec),
@@ -696,6 +697,7 @@ pub fn compute(
             checkpoint_format: CHECKPOINT_FORMAT,
             best,
             evaluations,
+            front: output.front,
         },
     })
 }

@@ -190,6 +190,10 @@ pub(crate) fn first_difference(a: &GenerationRecord, b: &GenerationRecord) -> Op
         Some("best genome")
     } else if a.evaluations != b.evaluations {
         Some("evaluation count")
+    } else if a.front_size != b.front_size
+        || a.hypervolume.map(f64::to_bits) != b.hypervolume.map(f64::to_bits)
+    {
+        Some("front")
     } else {
         None
     }

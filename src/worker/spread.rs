@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
-use crate::ga::Fitness;
+use crate::ga::{Fitness, Score};
 use crate::problem::JobSpec;
 
 /// Fewest genomes in a share. Smaller shares fill a vector evaluator's lanes less well (of
@@ -58,7 +58,7 @@ struct Shared {
 struct Round {
     shares: Vec<Vec<Vec<f64>>>,
     next: AtomicUsize,
-    results: Vec<OnceLock<Vec<f64>>>,
+    results: Vec<OnceLock<Vec<Score>>>,
     done: AtomicUsize,
 }
 
@@ -75,7 +75,7 @@ impl Round {
             // A panic (the model promises none) leaves the result unset for the trial's
             // thread to compute itself; it must not take down the pool.
             let scores = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                spec.problem.fitness_batch(&as_slices(share))
+                spec.problem.score_batch(&as_slices(share))
             }));
             if let Ok(scores) = scores {
                 // Set exactly once: `index` was handed out once.
@@ -133,10 +133,17 @@ impl Drop for Spread {
 
 impl Fitness for Spread {
     fn fitness_batch(&self, genomes: &[&[f64]]) -> Vec<f64> {
+        self.score_batch(genomes)
+            .into_iter()
+            .map(|score| score.fitness)
+            .collect()
+    }
+
+    fn score_batch(&self, genomes: &[&[f64]]) -> Vec<Score> {
         let problem = &self.shared.spec.problem;
         let shares = (self.helpers + 1).min(genomes.len() / MIN_SHARE);
         if shares < 2 {
-            return problem.fitness_batch(genomes);
+            return problem.score_batch(genomes);
         }
         // Near-equal shares; the first stays with this thread, the others are posted.
         let size = genomes.len().div_ceil(shares);
@@ -155,7 +162,7 @@ impl Fitness for Spread {
         self.shared.posted.fetch_add(1, Ordering::AcqRel);
         self.ensure_helpers(shares - 1);
 
-        let mut scores = problem.fitness_batch(own);
+        let mut scores = problem.score_batch(own);
         round.work(&self.shared.spec);
         let mut spins = 0;
         while round.done.load(Ordering::Acquire) < round.shares.len() {
@@ -165,7 +172,7 @@ impl Fitness for Spread {
         for (share, result) in round.shares.iter().zip(&round.results) {
             match result.get() {
                 Some(result) => scores.extend_from_slice(result),
-                None => scores.extend(problem.fitness_batch(&as_slices(share))),
+                None => scores.extend(problem.score_batch(&as_slices(share))),
             }
         }
         scores
@@ -252,7 +259,7 @@ mod tests {
         }
         .validate(1)
         .expect("profile1");
-        let ga = Optimiser::new(spec.optimiser, spec.problem.bounds()).expect("GA");
+        let ga = spec.optimiser().expect("GA");
         let state = ga.start(7, 3);
         let genomes: Vec<&[f64]> = state
             .population
