@@ -88,6 +88,8 @@ fn record(generation: u32) -> GenerationRecord {
         sigma: 0.08,
         best_genome: vec![0.1, std::f64::consts::PI, -1.0e-300],
         evaluations: u64::from(generation + 1) * 4,
+        front_size: None,
+        hypervolume: None,
     }
 }
 
@@ -104,6 +106,7 @@ async fn write(store: &Arc<dyn Store>, claim: &Claim, generation: u32) -> WriteO
         checkpoint_format: 1,
         best: Some((record.best_fitness, genome, generation)),
         evaluations: None,
+        front: None,
         record,
     };
     let lease = Duration::from_secs(30);
@@ -673,6 +676,7 @@ async fn recorded_evaluations_are_written_with_their_generation_or_not_at_all() 
                 checkpoint_format: 1,
                 best: None,
                 evaluations: Some(evaluated),
+                front: None,
             };
             store
                 .write_generation(&claim, &write, LONG)
@@ -723,4 +727,101 @@ fn both_sqlite_drivers_link_one_sqlite_library() {
         copies, 1,
         "Cargo.lock holds {copies} versions of libsqlite3-sys"
     );
+}
+
+/// A two-objective job's rows: each generation's front size and hypervolume, the trial's
+/// latest hypervolume, and its front, replaced by the generation that changed it and left
+/// alone by one that did not, and never by a refused write.
+#[tokio::test]
+async fn pareto_fronts_are_written_with_their_generation() {
+    use evojump::ga::FrontPoint;
+    for backend in backends().await {
+        let store = &backend.store;
+        let created = store.create_job(&job(1)).await.expect("create");
+        let claim = store
+            .claim_trial("a", LONG)
+            .await
+            .expect("claim")
+            .expect("a trial");
+        let point = |g: f64, generation: u32| FrontPoint {
+            genome: vec![g, 1.0 / 3.0],
+            fitness: 0.5 + g,
+            cost: 10.0 + g,
+            generation,
+        };
+        let write_front = |generation: u32, front: Option<Vec<FrontPoint>>| {
+            let mut record = record(generation);
+            record.front_size = Some(generation + 1);
+            record.hypervolume = Some(f64::from(generation) + 0.25);
+            GenerationWrite {
+                checkpoint_json: "{}".into(),
+                checkpoint_format: 1,
+                best: None,
+                evaluations: None,
+                front,
+                record,
+            }
+        };
+        let fronts = [
+            Some(vec![point(0.0, 0), point(1.0, 0)]),
+            None,
+            Some(vec![point(0.5, 2)]),
+        ];
+        for (generation, front) in fronts.into_iter().enumerate() {
+            let write = write_front(generation as u32, front);
+            assert_eq!(
+                store.write_generation(&claim, &write, LONG).await.unwrap(),
+                WriteOutcome::Written,
+                "{}",
+                backend.name
+            );
+            let stored = store.front_points(created.id).await.unwrap();
+            let expected = match generation {
+                0 | 1 => vec![(0, point(0.0, 0)), (0, point(1.0, 0))],
+                _ => vec![(0, point(0.5, 2))],
+            };
+            assert_eq!(
+                stored, expected,
+                "{} after generation {generation}",
+                backend.name
+            );
+        }
+        // A refused write (generation 1 again) replaces nothing.
+        let refused = write_front(1, Some(vec![]));
+        assert_eq!(
+            store
+                .write_generation(&claim, &refused, LONG)
+                .await
+                .unwrap(),
+            WriteOutcome::LeaseLost
+        );
+        assert_eq!(store.front_points(created.id).await.unwrap().len(), 1);
+        let rows = store.generations(created.id, None, None).await.unwrap();
+        let stats: Vec<_> = rows
+            .iter()
+            .map(|r| (r.record.front_size, r.record.hypervolume))
+            .collect();
+        assert_eq!(
+            stats,
+            [
+                (Some(1), Some(0.25)),
+                (Some(2), Some(1.25)),
+                (Some(3), Some(2.25))
+            ],
+            "{}",
+            backend.name
+        );
+        let trials = store.trials(created.id).await.unwrap();
+        assert_eq!(trials[0].hypervolume, Some(2.25), "{}", backend.name);
+        let series = store
+            .series(created.id, evojump::store::Series::Hypervolume, 2, 2)
+            .await
+            .unwrap();
+        assert_eq!(
+            series,
+            [(0, 0, 4, 0.25), (0, 2, 12, 2.25)],
+            "{}",
+            backend.name
+        );
+    }
 }

@@ -18,8 +18,8 @@ use crate::model::{Leg, Robot, TRAJECTORY_COLUMNS, Trajectory, trajectory_row};
 use crate::problem::objective;
 use crate::problem::{Battery, Evaluation, JobRequest, JobSpec, JumpMode, Objective};
 use crate::store::{
-    CancelOutcome, GenerationRow, JobRow, JobStatus, NewJob, Series, TrialRow, TrialStatus, TrialTotals,
-    now_ms,
+    CancelOutcome, GenerationRow, JobRow, JobStatus, NewJob, Series, TrialRow, TrialStatus,
+    TrialTotals, now_ms,
 };
 
 type Params = Query<HashMap<String, String>>;
@@ -200,7 +200,6 @@ fn battery_params(params: &HashMap<String, String>) -> Result<(u32, f64), ApiErr
     }
     Ok((jumps, specific))
 }
-
 
 fn trajectory_view(
     leg: &Leg,
@@ -955,7 +954,10 @@ pub async fn compare(
     }
     // Pareto jobs of one objective and reference point compare by hypervolume; any other
     // mix by the best fitness.
-    let objectives: Vec<Objective> = rows.iter().map(|(_, spec)| spec.problem.objective).collect();
+    let objectives: Vec<Objective> = rows
+        .iter()
+        .map(|(_, spec)| spec.problem.objective)
+        .collect();
     let metric = match objectives.first() {
         Some(first @ Objective::Pareto { .. }) if objectives.iter().all(|o| o == first) => {
             Series::Hypervolume

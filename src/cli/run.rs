@@ -14,8 +14,8 @@ use crate::config::RunArgs;
 use crate::ga::{FrontPoint, GenerationRecord};
 use crate::problem::objective::{DEFAULT_JUMPS, DEFAULT_SPECIFIC_ENERGY, ObjectiveKind};
 use crate::problem::{
-    Battery, Energy, Evaluation, GaRequest, GeneRequest, GeneValue, JobRequest, JobSpec,
-    Objective, ObjectiveRequest, OptimiserKind, OptimiserRequest, Preset, ProblemRequest,
+    Battery, Energy, Evaluation, GaRequest, GeneRequest, GeneValue, JobRequest, JobSpec, Objective,
+    ObjectiveRequest, OptimiserKind, OptimiserRequest, Preset, ProblemRequest,
 };
 use crate::stats;
 
@@ -161,7 +161,10 @@ pub fn parse_objective(text: &str) -> Result<ObjectiveRequest, UsageError> {
     let parts: Vec<&str> = text.split(':').collect();
     let weight = |w: &str| {
         w.parse::<f64>().map_err(|_| {
-            UsageError::field(field(), format!("the weight must be a number in m/J, got {w:?}"))
+            UsageError::field(
+                field(),
+                format!("the weight must be a number in m/J, got {w:?}"),
+            )
         })
     };
     match parts.as_slice() {
@@ -367,9 +370,9 @@ fn merged_front(spec: &JobSpec, results: &[TrialResult]) -> Vec<FrontRow> {
                 fitness: point.fitness,
                 cost: point.cost,
                 genome: problem.describe(&point.genome),
-                battery: evaluation.as_ref().map(|e| {
-                    Battery::of(e.energy_elec, DEFAULT_JUMPS, DEFAULT_SPECIFIC_ENERGY)
-                }),
+                battery: evaluation
+                    .as_ref()
+                    .map(|e| Battery::of(e.energy_elec, DEFAULT_JUMPS, DEFAULT_SPECIFIC_ENERGY)),
                 evaluation,
             }
         })
@@ -404,9 +407,9 @@ fn print_front(spec: &JobSpec, front: &[FrontRow]) {
     );
     for point in front {
         let height = point.evaluation.as_ref().map_or(f64::NAN, |e| e.height);
-        let (wh, grams) = point
-            .battery
-            .map_or((f64::NAN, f64::NAN), |b| (b.energy_elec_wh, b.mass_kg * 1000.0));
+        let (wh, grams) = point.battery.map_or((f64::NAN, f64::NAN), |b| {
+            (b.energy_elec_wh, b.mass_kg * 1000.0)
+        });
         println!(
             "{:>10.3}  {:>8.4}  {:>8.4}  {:>10.5}  {:>12.1}  {:>5}  {:>5}  {}",
             point.cost,

@@ -14,10 +14,10 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::ParetoSettings;
 use super::cmaes::{Cmaes, CmaesSettings};
 use super::de::{De, DeSettings};
 use super::{Fitness, Ga, GaSettings, GeneBounds, Individual, MIN_BATCH, Score, SettingsError};
-use super::ParetoSettings;
 use super::{StepOutput, TrialState};
 
 /// Which optimiser a job runs, with its validated settings.
@@ -253,10 +253,7 @@ where
     };
     let scores: Vec<Score> = if parallel {
         let size = MIN_BATCH.max(genomes.len().div_ceil(rayon::current_num_threads()));
-        genomes
-            .par_chunks(size)
-            .flat_map_iter(batch)
-            .collect()
+        genomes.par_chunks(size).flat_map_iter(batch).collect()
     } else {
         batch(&genomes)
     };

@@ -259,7 +259,11 @@ impl Front {
             })
             .map(|(_, p)| p)
             .collect();
-        kept.sort_by(|a, b| a.cost.total_cmp(&b.cost).then(b.fitness.total_cmp(&a.fitness)));
+        kept.sort_by(|a, b| {
+            a.cost
+                .total_cmp(&b.cost)
+                .then(b.fitness.total_cmp(&a.fitness))
+        });
         Front {
             points: thin(kept, FRONT_CAP),
         }
@@ -339,7 +343,10 @@ mod tests {
         // (1, 2) and (3, 6): 1·(6 − 2) + 3·(10 − 6) = 16.
         assert_eq!(hypervolume(&[(3.0, 6.0), (1.0, 2.0)], reference), 16.0);
         // Points outside the reference add nothing.
-        assert_eq!(hypervolume(&[(1.0, 4.0), (-1.0, 1.0), (5.0, 11.0)], reference), 6.0);
+        assert_eq!(
+            hypervolume(&[(1.0, 4.0), (-1.0, 1.0), (5.0, 11.0)], reference),
+            6.0
+        );
     }
 
     #[test]
@@ -366,7 +373,10 @@ mod tests {
         assert_eq!(front.points[FRONT_CAP - 1].genome, vec![297.0]);
         // A known genome is not added twice; a round trip through JSON is exact.
         let again = front.merged(
-            front.points.iter().map(|p| (p.genome.as_slice(), p.fitness, p.cost)),
+            front
+                .points
+                .iter()
+                .map(|p| (p.genome.as_slice(), p.fitness, p.cost)),
             5,
             reference,
         );

@@ -242,7 +242,10 @@ impl ObjectiveRequest {
                 ObjectiveKind::Penalised => "penalised",
                 ObjectiveKind::Pareto => "pareto",
             };
-            return err(field, format!("is not a setting of objective.kind = {kind}"));
+            return err(
+                field,
+                format!("is not a setting of objective.kind = {kind}"),
+            );
         }
         match self.kind {
             ObjectiveKind::Height => Ok(Objective::Height),
@@ -268,15 +271,16 @@ impl ObjectiveRequest {
                 if names.len() != 2 || names[0] != "height" {
                     return err(
                         "objectives",
-                        format!(
-                            "must be [\"height\", X] with X one of {expected}, got {names:?}"
-                        ),
+                        format!("must be [\"height\", X] with X one of {expected}, got {names:?}"),
                     );
                 }
                 let Some(cost) = Cost::parse(&names[1]) else {
                     return err(
                         "objectives[1]",
-                        format!("unknown objective {:?}: expected one of {expected}", names[1]),
+                        format!(
+                            "unknown objective {:?}: expected one of {expected}",
+                            names[1]
+                        ),
                     );
                 };
                 let reference = self

@@ -485,9 +485,11 @@ impl JobRequest {
             robot,
         )?;
         if let Some(objective) = &self.objective {
-            problem.objective = objective.resolve(&problem.robot).map_err(|(field, message)| {
-                SpecError::new(format!("objective.{field}"), message)
-            })?;
+            problem.objective = objective
+                .resolve(&problem.robot)
+                .map_err(|(field, message)| {
+                    SpecError::new(format!("objective.{field}"), message)
+                })?;
         }
         let optimiser = resolve_optimiser(self.ga.as_ref(), self.optimiser.as_ref(), &problem)?;
         if problem.objective.pareto().is_some() && optimiser.ga().is_none() {

@@ -17,12 +17,12 @@ use sqlx::postgres::{PgConnectOptions, PgPoolOptions, PgRow};
 use sqlx::{PgPool, QueryBuilder, Row};
 use std::str::FromStr;
 
+use super::Series;
 use super::{
     CancelOutcome, Claim, GenerationRow, GenerationWrite, JobRow, JobStatus, NewJob, Store,
     StoreError, StoreStats, StoredCheckpoint, TrialFailure, TrialRow, TrialStatus, TrialTotals,
     WriteOutcome, genome_from, genome_json, mode_from,
 };
-use super::Series;
 use crate::ga::{FrontPoint, GenerationRecord};
 
 /// The database clock in Unix milliseconds.

@@ -22,12 +22,12 @@ use sqlx::sqlite::{
 };
 use sqlx::{Row, SqlitePool};
 
+use super::Series;
 use super::{
     CancelOutcome, Claim, GenerationRow, GenerationWrite, InlineWriter, JobRow, JobStatus, NewJob,
     Store, StoreError, StoreStats, StoredCheckpoint, TRIAL_TOTALS_COLUMNS, TrialFailure, TrialRow,
     TrialStatus, TrialTotals, WriteOutcome, genome_from, genome_json, mode_from, now_ms,
 };
-use super::Series;
 use crate::ga::{FrontPoint, GenerationRecord};
 
 /// The embedded SQLite store.
@@ -958,11 +958,14 @@ mod tests {
                 sigma: 0.1,
                 best_genome: vec![1.0],
                 evaluations: 2,
+                front_size: None,
+                hypervolume: None,
             },
             checkpoint_json: "{}".into(),
             checkpoint_format: 1,
             best: Some((1.0, vec![1.0], 0)),
             evaluations: None,
+            front: None,
         };
         let writer = store.inline_writer().expect("SQLite writes inline");
         let busy = store.write_lock.lock().await;

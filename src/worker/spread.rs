@@ -246,7 +246,7 @@ fn relax(spins: &mut u32) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ga::Optimiser;
+
     use crate::problem::JobRequest;
 
     /// Whether shared among helpers or not, and however many, the scores are those of one
