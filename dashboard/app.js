@@ -79,6 +79,9 @@
     if (parts.length === 0) return { page: "jobs", params };
     if (parts[0] === "jobs" && parts.length === 2 && id(parts[1]) !== null) return { page: "job", id: id(parts[1]), params };
     if (parts[0] === "jobs" && parts.length === 3 && parts[2] === "best" && id(parts[1]) !== null) return { page: "best", id: id(parts[1]), params };
+    if (parts[0] === "jobs" && parts.length === 4 && parts[2] === "pareto" && id(parts[1]) !== null && id(parts[3]) !== null) {
+      return { page: "paretoPoint", id: id(parts[1]), index: id(parts[3]), params };
+    }
     if (parts[0] === "jobs" && parts.length === 4 && parts[2] === "trials" && id(parts[1]) !== null && id(parts[3]) !== null) {
       return { page: "trial", id: id(parts[1]), trial: id(parts[3]), params };
     }

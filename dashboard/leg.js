@@ -383,11 +383,14 @@
       ["liftoff velocity", e.liftoff_velocity === null ? "—" : `${EJ.num(e.liftoff_velocity, 3)} m/s`],
       ["lowest body height y_min", `${EJ.num(e.y_min, 4)} m`],
       ["slip fraction", `${EJ.num(100 * e.slip_fraction, 1)} %`],
-      ["energy used", `${EJ.num(e.energy_used, 2)} J`],
+      ["energy used (mechanical, at the gears)", `${EJ.num(e.energy_used, 2)} J`],
+      ["electrical energy drawn", `${EJ.num(e.energy_elec, 2)} J = ${EJ.num(e.energy_elec / 3600, 5)} Wh`],
+      ["copper loss · peak electrical power", `${EJ.num(e.energy_copper, 2)} J · ${EJ.num(e.power_peak, 1)} W`],
+      best.battery ? ["battery", `${EJ.num(1000 * best.battery.mass_kg, 1)} g for ${best.battery.jumps} jumps at ${best.battery.specific_energy_wh_per_kg} Wh/kg`] : null,
       ["penalties f1 slip · f2 knee stop · f3 thigh · f4 shank", `${EJ.num(p.slip, 3)} · ${EJ.num(p.knee_stop, 3)} · ${EJ.num(p.thigh_max, 3)} · ${EJ.num(p.shank_min, 3)}`],
       ["found in", `trial ${best.trial}, generation ${best.generation}`],
     ];
     return h("table", { class: "kv", "data-table": "evaluation" },
-      h("tbody", {}, rows.map(([k, v]) => h("tr", {}, h("th", { scope: "row" }, k), h("td", { class: "mono" }, v)))));
+      h("tbody", {}, rows.filter(Boolean).map(([k, v]) => h("tr", {}, h("th", { scope: "row" }, k), h("td", { class: "mono" }, v)))));
   };
 })();

@@ -210,7 +210,10 @@
     chartsSection.append(chartWide, chartGrid);
     const bestSection = h("section", { class: "card" }, h("h2", {}, "Best genome"), h("p", { class: "muted" }, "No result yet."));
     const trialsSection = h("section", { class: "card" }, h("h2", {}, "Trials"));
+    const paretoSection = h("section", { class: "card", "data-section": "pareto" });
     main.append(header, chartsSection, bestSection, trialsSection);
+    let pareto = false;
+    let paretoShown = null;
 
     let histories = null;
     let charts = null;
@@ -256,6 +259,8 @@
     }
 
     function makeCharts(gamma) {
+      const hypervolume = pareto ? trialsChart(chartWide, "hypervolume", "Hypervolume of each trial's front per generation", "hypervolume (m × cost unit)", histories, "hypervolume", EJ.palette[1],
+        { note: "The area each trial's non-dominated set dominates up to the job's reference point; every trial faint, bold the median, band its IQR.", height: 300 }) : null;
       const convergence = trialsChart(chartWide, "convergence", "Best fitness per generation", "best fitness F", histories, "best_fitness", EJ.palette[0],
         { note: "Every trial faint; bold: the median over trials, band: its interquartile range (q1–q3).", height: 300 });
       const mean = trialsChart(chartGrid, "mean-fitness", "Mean fitness of the population", "mean fitness", histories, "mean_fitness", EJ.palette[2],
@@ -275,7 +280,7 @@
       };
       refreshShare();
       diversity.refresh();
-      const all = [convergence, mean, diversity];
+      const all = [convergence, mean, diversity, hypervolume].filter(Boolean);
       all.forEach((chart) => views.push(chart));
       return { all, refreshShare };
     }
@@ -327,8 +332,22 @@
           if (stale) await history.fetch();
         });
         const best = job.best_fitness === null ? null : await EJ.api.get(`/jobs/${id}/best`);
+        pareto = Boolean(job.spec && job.spec.objective && job.spec.objective.kind === "pareto");
+        const doneNow = list.trials.reduce((sum, trial) => sum + trial.generations_done, 0);
+        const front = pareto && doneNow > 0 && paretoShown !== doneNow ? await EJ.api.get(`/jobs/${id}/pareto`) : null;
         if (!context.active) return;
         renderHeader(job);
+        if (front) {
+          paretoShown = doneNow;
+          const href = (i) => `#/jobs/${id}/pareto/${i}`;
+          EJ.replace(paretoSection,
+            h("h2", {}, `Pareto front: fitness against ${front.objectives[1]}`),
+            h("p", { class: "muted small" }, `${front.points.length} points of the merged front of every trial (a line: the best fitness for each ${front.objectives[1]}); colours are trials. `,
+              `Hypervolume ${EJ.num(front.hypervolume, 3)} above the reference [${front.reference.join(", ")}]. Click a point for its jump.`),
+            EJ.paretoScatter(front, href),
+            h("details", {}, h("summary", {}, "Every point, with its battery (100 jumps at 150 Wh/kg)"), EJ.paretoTable(front, href)));
+          if (!paretoSection.isConnected) main.insertBefore(paretoSection, chartsSection);
+        }
         if (!charts) charts = makeCharts(gammaMin);
         else {
           charts.refreshShare();

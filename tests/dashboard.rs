@@ -960,3 +960,79 @@ fn the_dashboard_renders_every_page_and_clicks_through_in_headless_chromium() {
         browser.problems
     );
 }
+
+/// A Pareto job's page shows its merged front as a scatter (a circle per point, coloured by
+/// trial, the front as a line) and the hypervolume per generation; clicking a point opens
+/// its jump view with its energies and battery.
+#[test]
+fn a_pareto_job_shows_its_front_and_a_point_opens_its_jump() {
+    if !Path::new(CHROMIUM).exists() {
+        skip::skipped(
+            "chromium",
+            "the Pareto dashboard test",
+            &format!("{CHROMIUM} is missing (apt-get install chromium)"),
+        );
+        return;
+    }
+    let dir = tempfile::tempdir().expect("temp dir");
+    let (_server, url) = serve(dir.path());
+    let id = submit(
+        &url,
+        &json!({"preset": "profile1", "name": "front", "trials": 3, "seed": 21,
+                "ga": {"population": 40, "generations": 25}, "objective": {"kind": "pareto"}}),
+    );
+    wait_done(&url, id);
+    let front = get_json(&format!("{url}/jobs/{id}/pareto"));
+    let points = front["points"].as_array().expect("points").len();
+    assert!(points > 5, "{front}");
+
+    let mut browser = Browser::launch();
+    browser.navigate(&format!("{url}/#/jobs/{id}"));
+    browser.wait_page("job");
+    browser.wait_for(
+        &format!("document.querySelectorAll('svg.pareto [data-pareto-point]').length === {points}"),
+        "every front point drawn",
+    );
+    assert_eq!(
+        browser.eval("!!document.querySelector('svg.pareto path.front-line')"),
+        json!(true),
+        "the merged front is drawn as a line"
+    );
+    let colours = browser.eval(
+        "new Set([...document.querySelectorAll('svg.pareto circle')].map(c => c.getAttribute('fill'))).size",
+    );
+    assert!(
+        colours.as_u64().unwrap_or(0) >= 2,
+        "coloured by trial: {colours}"
+    );
+    let charts = browser.charts();
+    assert_charts_drawn(&charts, &["hypervolume", "convergence"]);
+    browser.screenshot("08-pareto-job.png");
+
+    let last = points - 1;
+    browser.click(&format!("svg.pareto [data-pareto-point='{last}'] circle"));
+    browser.wait_page("paretoPoint");
+    browser.wait_for(
+        "document.querySelector('[data-table=evaluation]')",
+        "the jump view",
+    );
+    let charts = browser.charts();
+    assert_charts_drawn(
+        &charts,
+        &["jump-height", "jump-spring", "jump-currents", "jump-forces"],
+    );
+    let table = text_of(&mut browser, "[data-table=evaluation]");
+    let energy = front["points"][last]["evaluation"]["energy_elec"]
+        .as_f64()
+        .expect("energy");
+    assert!(
+        table.contains(&format!("{energy:.2} J")) && table.contains("battery"),
+        "the jump view shows the point's energy and battery: {table}"
+    );
+    browser.screenshot("09-pareto-point.png");
+    assert!(
+        browser.problems.is_empty(),
+        "the browser reported problems: {:#?}",
+        browser.problems
+    );
+}

@@ -58,6 +58,11 @@ static ASSETS: &[Asset] = &[
         body: include_bytes!("../../dashboard/pages.js"),
     },
     Asset {
+        path: "pareto.js",
+        content_type: JAVASCRIPT,
+        body: include_bytes!("../../dashboard/pareto.js"),
+    },
+    Asset {
         path: "app.js",
         content_type: JAVASCRIPT,
         body: include_bytes!("../../dashboard/app.js"),

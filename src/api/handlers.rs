@@ -515,14 +515,7 @@ pub async fn get_pareto(
     let (jumps, specific_energy) = battery_params(&params)?;
     let job = job_row(&state, &id).await?;
     let spec = state.spec(&job)?;
-    let Objective::Pareto { cost, reference } = spec.problem.objective else {
-        return Err(ApiError::Conflict(format!(
-            "job {} optimises one objective ({}): only a job with objective.kind = pareto \
-             has a front",
-            job.id,
-            spec.problem.objective.kind()
-        )));
-    };
+    let (cost, reference) = pareto_of(&job, &spec)?;
     let trials = state.store.trials(job.id).await?;
     // The answer changes only when a generation is written: key it by the progress.
     let done: u64 = trials.iter().map(|t| u64::from(t.generations_done)).sum();
@@ -578,6 +571,82 @@ pub async fn get_pareto(
     })
     .await?;
     state.jumps.put(key, body.clone());
+    Ok(json_bytes(body))
+}
+
+/// The objective of a Pareto job, or 409.
+fn pareto_of(job: &JobRow, spec: &JobSpec) -> Result<(crate::problem::Cost, [f64; 2]), ApiError> {
+    match spec.problem.objective {
+        Objective::Pareto { cost, reference } => Ok((cost, reference)),
+        other => Err(ApiError::Conflict(format!(
+            "job {} optimises one objective ({}): only a job with objective.kind = pareto \
+             has a front",
+            job.id,
+            other.kind()
+        ))),
+    }
+}
+
+/// The jump view of one point of a Pareto job's merged front (`point` indexes the points of
+/// `GET /jobs/{id}/pareto` as they are now, cost ascending).
+#[utoipa::path(get, path = "/jobs/{id}/pareto/{point}/trajectory",
+    params(("id" = i64, Path, description = "job id"), ("point" = u32, Path, description = "index into the merged front, cost ascending", minimum = 0),
+           ("stride" = Option<u32>, Query, description = "steps between samples (default 10); 15 000 / stride + 2 must not exceed max_trajectory_samples (8000 by default, so stride ≥ 2)", minimum = 2, maximum = 1000),
+           ("jumps" = Option<u32>, Query, description = "jumps the battery estimate supplies (default 100)", minimum = 1, maximum = 1000000),
+           ("specific_energy" = Option<f64>, Query, description = "the battery's specific energy, Wh/kg (default 150)", exclusive_minimum = 0, maximum = 1000)),
+    responses((status = 200, body = BestTrajectory), (status = 404, body = super::error::ErrorBody),
+              (status = 409, body = super::error::ErrorBody)))]
+pub async fn get_pareto_trajectory(
+    State(state): State<AppState>,
+    Path((id, point)): Path<(String, String)>,
+    Query(params): Params,
+) -> Result<Response, ApiError> {
+    let stride = stride_param(&params)?;
+    let (jumps, specific_energy) = battery_params(&params)?;
+    let job = job_row(&state, &id).await?;
+    let spec = state.spec(&job)?;
+    pareto_of(&job, &spec)?;
+    let index: usize = point.parse().map_err(|_| {
+        ApiError::invalid(
+            "point",
+            format!("point must be a non-negative integer, got {point:?}"),
+        )
+    })?;
+    check_stride(&state, stride, spec.problem.robot.steps())?;
+    let merged = crate::ga::merge_fronts(state.store.front_points(job.id).await?);
+    let count = merged.len();
+    let (trial, point) = merged.into_iter().nth(index).ok_or_else(|| {
+        ApiError::NotFound(format!(
+            "the front of job {} has no point {index} (it has {count})",
+            job.id
+        ))
+    })?;
+    let job_id = job.id;
+    let body = on_blocking_pool(&state.simulations, move || {
+        let problem = &spec.problem;
+        let leg = problem.leg(&point.genome).map_err(|e| {
+            ApiError::Internal(format!("stored front genome does not simulate: {e}"))
+        })?;
+        let model_genome = problem.decode(&point.genome);
+        let (_, trajectory) = trajectory_view(&leg, &problem.robot, model_genome.x_f0, stride);
+        let evaluation = Evaluation::simulate(&leg, problem.enforce_slip);
+        to_json_bytes(&BestTrajectory {
+            job_id,
+            best: BestGenome {
+                trial,
+                generation: point.generation,
+                fitness: point.fitness,
+                height: evaluation.height,
+                genome: problem.describe(&point.genome),
+                model_genome,
+                mode: evaluation.mode.unwrap_or(JumpMode::None),
+                battery: Battery::of(evaluation.energy_elec, jumps, specific_energy),
+                evaluation,
+            },
+            trajectory,
+        })
+    })
+    .await?;
     Ok(json_bytes(body))
 }
 

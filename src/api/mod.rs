@@ -413,7 +413,7 @@ async fn require_token(State(state): State<AppState>, request: Request, next: Ne
     info(title = "evojump", description = "Evolve the highest jump of a two-link leg with series-elastic actuators: submit GA jobs, follow their trials, compare them."),
     paths(
         handlers::create_job, handlers::list_jobs, handlers::get_job, handlers::get_best,
-        handlers::get_pareto, handlers::get_best_trajectory, handlers::list_trials, handlers::get_trial,
+        handlers::get_pareto, handlers::get_pareto_trajectory, handlers::get_best_trajectory, handlers::list_trials, handlers::get_trial,
         handlers::get_trial_trajectory, handlers::generations_csv, handlers::cancel_job,
         handlers::compare, handlers::simulate, handlers::healthz, handlers::metrics
     ),
@@ -542,6 +542,10 @@ pub fn app_with(state: AppState, options: &HttpOptions) -> Router {
         .route("/jobs/{id}", get(handlers::get_job))
         .route("/jobs/{id}/best", get(handlers::get_best))
         .route("/jobs/{id}/pareto", get(handlers::get_pareto))
+        .route(
+            "/jobs/{id}/pareto/{point}/trajectory",
+            get(handlers::get_pareto_trajectory),
+        )
         .route(
             "/jobs/{id}/best/trajectory",
             get(handlers::get_best_trajectory),

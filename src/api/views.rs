@@ -224,6 +224,9 @@ pub struct TrialView {
     pub failures: u32,
     /// The last such error: why the trial failed, once `failed`.
     pub error: Option<String>,
+    /// A Pareto job: the hypervolume of the trial's front so far (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hypervolume: Option<f64>,
 }
 
 impl From<&TrialRow> for TrialView {
@@ -241,6 +244,7 @@ impl From<&TrialRow> for TrialView {
             finished_at: row.finished_at.map(timestamp),
             failures: row.failures,
             error: row.error.clone(),
+            hypervolume: row.hypervolume,
         }
     }
 }
@@ -270,6 +274,14 @@ pub struct GenerationView {
     pub best_genome: Vec<f64>,
     /// Simulations so far in this trial.
     pub evaluations: u64,
+    /// A Pareto job: the size of the trial's front after this generation (absent
+    /// otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub front_size: Option<u32>,
+    /// A Pareto job: that front's hypervolume up to the job's reference point (absent
+    /// otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hypervolume: Option<f64>,
 }
 
 impl From<&GenerationRecord> for GenerationView {
@@ -286,6 +298,8 @@ impl From<&GenerationRecord> for GenerationView {
             sigma: r.sigma,
             best_genome: r.best_genome.clone(),
             evaluations: r.evaluations,
+            front_size: r.front_size,
+            hypervolume: r.hypervolume,
         }
     }
 }
