@@ -506,3 +506,39 @@ async fn an_interrupted_pareto_job_resumes_to_the_same_front() {
     assert_eq!(a["hypervolume"], b["hypervolume"]);
     assert_eq!(a["trials"], b["trials"]);
 }
+
+/// `regeneration: true` on the robot counts braking power back: the electrical energy falls
+/// (the crouch brakes its knee at the end of stance), and nothing else of the jump moves.
+#[test]
+fn regeneration_returns_braking_power_and_changes_nothing_else() {
+    let simulate = |robot: Value| -> Value {
+        let spec = spec(json!({"preset": "crouch", "robot": robot}));
+        serde_json::to_value(spec.problem.evaluate(&[0.119, -7.5, 12.0]).unwrap()).unwrap()
+    };
+    let plain = simulate(json!({}));
+    let regen = simulate(json!({"regeneration": true}));
+    let (a, b) = (
+        plain["energy_elec"].as_f64().unwrap(),
+        regen["energy_elec"].as_f64().unwrap(),
+    );
+    assert!(b < a, "with regeneration {b} J, without {a} J");
+    for field in [
+        "height",
+        "fitness",
+        "energy_used",
+        "energy_copper",
+        "power_peak",
+    ] {
+        assert_eq!(plain[field], regen[field], "{field}");
+    }
+    // Stored specs say it only when on.
+    let spec = spec(json!({"preset": "crouch", "robot": {"regeneration": true}}));
+    let stored = serde_json::to_value(spec.to_request()).unwrap();
+    assert_eq!(stored["robot"]["regeneration"], true);
+    let plain = self::spec(json!({"preset": "crouch"}));
+    assert!(
+        serde_json::to_value(plain.to_request()).unwrap()["robot"]
+            .get("regeneration")
+            .is_none()
+    );
+}

@@ -57,6 +57,9 @@ pub struct RobotWire {
     /// time stamps must lie in [0, t_max].
     #[schema(exclusive_minimum = 0.0, maximum = 10.0)]
     t_max: Option<f64>,
+    /// The amplifier regenerates: braking power returns to the battery, so `energy_elec`
+    /// sums the armature power P instead of max(P, 0) (default false).
+    regeneration: Option<bool>,
 }
 
 /// A motor: `"EC40"`, `"EC32"`, or its numbers (any subset; the rest from the prototype's

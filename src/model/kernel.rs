@@ -108,6 +108,8 @@ lane_struct! {
         n2_j,
         /// n_h²·B_h.
         n2_b,
+        /// 1 when the amplifier regenerates (the electrical energy sums P, not max(P, 0)).
+        regen,
     }
 }
 
@@ -218,6 +220,7 @@ impl Consts<f64> {
             weight: robot.m_b * G,
             n2_j: hip.ratio * hip.ratio * hip.inertia,
             n2_b: hip.ratio * hip.ratio * hip.damping,
+            regen: if robot.regeneration { 1.0 } else { 0.0 },
         }
     }
 }
@@ -595,7 +598,7 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
         let p_h = copper_h + i_h * hip.torque_constant * w_h;
         let p_k = copper_k + i_k * knee.torque_constant * w_k;
         let drawn = V::select(p_h.gt(zero), p_h, zero) + V::select(p_k.gt(zero), p_k, zero);
-        state.elec = s.elec + drawn;
+        state.elec = s.elec + V::select(consts.regen.gt(zero), p_h + p_k, drawn);
         state.copper = s.copper + (copper_h + copper_k);
         state.peak = V::select(drawn.gt(s.peak), drawn, s.peak);
 

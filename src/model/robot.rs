@@ -103,6 +103,10 @@ pub struct Robot {
     pub dt: f64,
     /// Longest simulated stance t_max, s.
     pub t_max: f64,
+    /// The amplifier returns braking power to the battery: the electrical energy counts
+    /// Σ P instead of Σ max(P, 0) (`docs/model.md`, "Energy and power"). Default false.
+    #[serde(default)]
+    pub regeneration: bool,
 }
 
 impl Robot {
@@ -121,6 +125,7 @@ impl Robot {
         hip_sea_motor: Motor::EC40,
         dt: params::DT,
         t_max: params::T_MAX,
+        regeneration: false,
     };
 
     /// `paper-fit`: the prototype with the body mass, supply voltage and rigid-hip motor
@@ -227,6 +232,8 @@ impl Robot {
             hip_sea_motor: motor(self.hip_sea_motor),
             dt: Some(self.dt),
             t_max: Some(self.t_max),
+            // Written only when on, so robots stored before the switch read the same.
+            regeneration: self.regeneration.then_some(true),
         }
     }
 
@@ -266,6 +273,12 @@ impl Robot {
         }
         scalar("dt", self.dt, other.dt);
         scalar("t_max", self.t_max, other.t_max);
+        let flag = |on: bool| if on { 1.0 } else { 0.0 };
+        scalar(
+            "regeneration",
+            flag(self.regeneration),
+            flag(other.regeneration),
+        );
         out
     }
 }
@@ -417,6 +430,9 @@ pub struct RobotInput {
     /// Longest stance, s, in (0, 10].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub t_max: Option<f64>,
+    /// The amplifier regenerates: braking power returns to the battery (default false).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub regeneration: Option<bool>,
 }
 
 /// Bounds of the integration step, s.
@@ -612,6 +628,7 @@ impl RobotInput {
                 Rule::Within(0.0, MAX_T_MAX, false, true),
                 "s",
             )?,
+            regeneration: self.regeneration.unwrap_or(base.regeneration),
         };
         if robot.t_max < robot.dt {
             return Err(GenomeError::new(
