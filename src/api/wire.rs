@@ -41,6 +41,161 @@ pub struct JobRequestDoc {
     /// The robot (any subset of its fields, the rest from the prototype). Stored specs write
     /// every field.
     pub robot: Option<super::robot::RobotWire>,
+    /// The optimiser and its settings (default: the GA; its settings may instead be given as
+    /// `ga`, not both).
+    pub optimiser: Option<OptimiserDoc>,
+    /// What the search optimises (default `{"kind": "height"}`).
+    pub objective: Option<ObjectiveDoc>,
+}
+
+/// The optimiser of a job: `kind` and that kind's settings (a setting of another kind is
+/// refused).
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = Optimiser)]
+pub struct OptimiserDoc {
+    /// `ga` (the paper's adaptive GA), `de` (differential evolution) or `cmaes`.
+    pub kind: OptimiserKindName,
+    /// Individuals per generation (GA 2–10 000, DE and CMA-ES 4–10 000; default 150).
+    #[schema(minimum = 2, maximum = 10000)]
+    pub population: Option<u32>,
+    /// Generations per trial (default 200).
+    #[schema(minimum = 1, maximum = 10000)]
+    pub generations: Option<u32>,
+    /// GA: elite count χ (default 2).
+    #[schema(minimum = 0, maximum = 9999)]
+    pub elite: Option<u32>,
+    /// GA: crossover fraction in exploration (default 0.5).
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub p_c1: Option<f64>,
+    /// GA: crossover fraction in exploitation (default 0.8).
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub p_c2: Option<f64>,
+    /// GA: per-gene rate of uniform mutation in exploration (default 0.6).
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub p_m1: Option<f64>,
+    /// GA: per-gene rate of Gaussian mutation in exploitation (default 0.5).
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub p_m2: Option<f64>,
+    /// GA: diversity threshold γ_min (default 0.05·√d).
+    #[schema(minimum = 0.0)]
+    pub gamma_min: Option<f64>,
+    /// GA: initial Gaussian σ as a fraction of each range (default 0.08).
+    #[schema(exclusive_minimum = 0.0, maximum = 10.0)]
+    pub sigma_scale: Option<f64>,
+    /// GA: linear shrink of σ to k = N (default 1).
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub sigma_shrink: Option<f64>,
+    /// DE: differential weight F (default 0.5).
+    #[schema(exclusive_minimum = 0.0, maximum = 2.0)]
+    pub f: Option<f64>,
+    /// DE: crossover probability CR (default 0.9).
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub cr: Option<f64>,
+    /// DE: `rand1bin` (default), `best1bin` or `currenttobest1bin`.
+    pub strategy: Option<DeStrategyName>,
+    /// CMA-ES: initial step size σ₀ as a fraction of each range (default 0.3).
+    #[schema(exclusive_minimum = 0.0, maximum = 1.0)]
+    pub sigma0: Option<f64>,
+    /// CMA-ES: `ipop` (default) or `none`.
+    pub restarts: Option<RestartsName>,
+}
+
+/// The optimisers.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum OptimiserKindName {
+    /// The paper's adaptive GA.
+    Ga,
+    /// Differential evolution.
+    De,
+    /// CMA-ES.
+    Cmaes,
+}
+
+/// DE's mutation strategies.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum DeStrategyName {
+    /// DE/rand/1/bin.
+    Rand1bin,
+    /// DE/best/1/bin.
+    Best1bin,
+    /// DE/current-to-best/1/bin.
+    Currenttobest1bin,
+}
+
+/// CMA-ES restarts.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum RestartsName {
+    /// No restarts.
+    None,
+    /// IPOP: restart with twice the population when a run stalls.
+    Ipop,
+}
+
+/// A job's objective (`docs/model.md` §12.1): `height`, `penalised` (with `energy` and
+/// `weight`) or `pareto` (with `objectives` and `reference`); a setting of another kind is
+/// refused.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+#[schema(as = Objective)]
+pub struct ObjectiveDoc {
+    /// `height` (the fitness of Eq. 11–12, the default), `penalised` (F − w·E) or `pareto`
+    /// (maximise F and minimise an energy or the peak power at once; GA only).
+    pub kind: ObjectiveKindName,
+    /// penalised: `elec` (electrical energy drawn, J; default) or `mech` (mechanical work at
+    /// the gear outputs, J).
+    pub energy: Option<EnergyName>,
+    /// penalised: the weight w, m/J (default 0.001).
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub weight: Option<f64>,
+    /// pareto: `["height", X]`, X one of `energy_elec` (J, default), `energy_mech` (J),
+    /// `power_peak` (W).
+    #[schema(min_items = 2, max_items = 2)]
+    pub objectives: Option<Vec<ObjectiveName>>,
+    /// pareto: the hypervolume's reference point [fitness in m, in [−10, 100); cost in J or
+    /// W, in (0, 1e9]]. Default [0, V_max·(I_max,hip + I_max,knee)·t_max for energies, or
+    /// without t_max for power] (1728 J, 1152 W on the prototype).
+    #[schema(min_items = 2, max_items = 2)]
+    pub reference: Option<Vec<f64>>,
+}
+
+/// The kinds of objective.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum ObjectiveKindName {
+    /// The fitness of Eq. 11–12.
+    Height,
+    /// F − w·E.
+    Penalised,
+    /// Fitness and a cost at once.
+    Pareto,
+}
+
+/// The energy a penalised objective charges.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum EnergyName {
+    /// Electrical energy drawn from the supply.
+    Elec,
+    /// Mechanical work at the gear outputs.
+    Mech,
+}
+
+/// An objective of a Pareto search: `height` first, then one cost.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ObjectiveName {
+    /// The fitness of Eq. 11–12 (maximised).
+    Height,
+    /// Electrical energy, J (minimised).
+    EnergyElec,
+    /// Mechanical energy, J (minimised).
+    EnergyMech,
+    /// Peak electrical power, W (minimised).
+    PowerPeak,
 }
 
 /// A preset: a filled-in problem reproducing a table of the paper.
