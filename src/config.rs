@@ -110,6 +110,20 @@ pub struct DatabaseArgs {
     /// process exits non-zero (so a supervisor restarts it); e.g. 60s, 5m.
     #[arg(long, env = "EVOJUMP_STORE_DEADLINE", default_value = "60s", value_parser = humantime::parse_duration)]
     pub store_deadline: std::time::Duration,
+    /// Group commit: most generations of a trial written in one transaction (K), 1–1000;
+    /// 1 writes each generation on its own. A group is written at K generations or
+    /// `--commit-interval` of computing, whichever comes first, and at a trial's end.
+    /// Default 32: on PostgreSQL, 16 workers on the same 2 cores wrote 7–8 generations per
+    /// commit under load against one at K = 1 (README, "Running on many machines").
+    #[arg(long, env = "EVOJUMP_COMMIT_GENERATIONS", default_value_t = crate::worker::DEFAULT_COMMIT_GENERATIONS, value_parser = parse_commit_generations)]
+    pub commit_generations: u32,
+    /// Group commit: most computing one group of generations holds (T), 0s–60s (e.g. 500ms,
+    /// 2s); `/best` and the trial histories lag the computation by about this much at most,
+    /// plus the write, and a worker killed loses at most about 4 × T of computing (the
+    /// group being written, 2 waiting and the one being gathered). 0s writes each
+    /// generation on its own.
+    #[arg(long, env = "EVOJUMP_COMMIT_INTERVAL", default_value = "500ms", value_parser = parse_commit_interval)]
+    pub commit_interval: std::time::Duration,
 }
 
 impl DatabaseArgs {
@@ -120,6 +134,21 @@ impl DatabaseArgs {
             store_deadline: self.store_deadline,
             ..Default::default()
         }
+    }
+
+    /// The workers' group commit these settings ask for.
+    pub fn commit_policy(&self) -> crate::worker::CommitPolicy {
+        crate::worker::CommitPolicy {
+            generations: self.commit_generations,
+            interval: self.commit_interval,
+        }
+    }
+
+    /// The config of this process's worker `index`.
+    pub fn worker_config(&self, index: usize) -> crate::worker::WorkerConfig {
+        crate::worker::WorkerConfig::new(index, self.lease)
+            .with_policy(self.failure_policy())
+            .with_commit(self.commit_policy())
     }
 }
 
@@ -232,6 +261,21 @@ fn parse_lease(text: &str) -> Result<std::time::Duration, String> {
         return Err(format!("the lease must be from 1s to 24h, got {text}"));
     }
     Ok(lease)
+}
+
+fn parse_commit_generations(text: &str) -> Result<u32, String> {
+    let max = crate::worker::MAX_COMMIT_GENERATIONS;
+    parse_count(text, 1, max as usize).map(|n| n as u32)
+}
+
+fn parse_commit_interval(text: &str) -> Result<std::time::Duration, String> {
+    let interval = humantime::parse_duration(text).map_err(|e| e.to_string())?;
+    if interval > crate::worker::MAX_COMMIT_INTERVAL {
+        return Err(format!(
+            "the commit interval must be from 0s to 60s, got {text}"
+        ));
+    }
+    Ok(interval)
 }
 
 fn parse_request_timeout(text: &str) -> Result<std::time::Duration, String> {

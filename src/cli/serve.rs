@@ -135,6 +135,11 @@ fn write_worker_metrics(stats: &WorkerStats, out: &mut String) {
             stats.generations.load(Relaxed),
         ),
         (
+            "evojump_worker_generation_commits_total",
+            "Transactions in which this process's workers wrote generations (group commit).",
+            stats.generation_commits.load(Relaxed),
+        ),
+        (
             "evojump_worker_evaluations_total",
             "Simulations run by this process's workers.",
             stats.evaluations.load(Relaxed),
@@ -229,8 +234,7 @@ pub async fn serve(args: &ServeArgs) -> anyhow::Result<()> {
     let handles = worker::spawn_pool(
         store,
         workers,
-        args.db.lease,
-        args.db.failure_policy(),
+        |index| args.db.worker_config(index),
         stopped,
         state.submitted.clone(),
         worker_stats,
@@ -286,14 +290,14 @@ pub async fn worker(args: &WorkerArgs) -> anyhow::Result<()> {
         .with_context(|| format!("opening {}", args.db.database))?;
     let (stop, stopped) = watch::channel(false);
     let stop = Arc::new(stop);
+    let stats = Arc::new(WorkerStats::default());
     let handles = worker::spawn_pool(
         store,
         args.workers.max(1),
-        args.db.lease,
-        args.db.failure_policy(),
+        |index| args.db.worker_config(index),
         stopped,
         Arc::new(Notify::new()),
-        Arc::new(WorkerStats::default()),
+        stats.clone(),
     );
     let supervisor = supervise(handles, stop.clone(), Arc::new(Notify::new()));
     tokio::spawn(async move {
@@ -301,6 +305,11 @@ pub async fn worker(args: &WorkerArgs) -> anyhow::Result<()> {
         let _ = stop.send(true);
     });
     join_workers(supervisor).await?;
-    info!("stopped");
+    // What this process wrote (`scripts/bench-scale` counts SQLite's commits from it).
+    info!(
+        generations = stats.generations.load(Relaxed),
+        generation_commits = stats.generation_commits.load(Relaxed),
+        "stopped"
+    );
     Ok(())
 }

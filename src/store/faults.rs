@@ -74,7 +74,7 @@ impl Faults {
         Ok(())
     }
 
-    fn check_write(&self, claim: &Claim, write: &GenerationWrite) -> Result<(), StoreError> {
+    fn check_write(&self, claim: &Claim, writes: &[GenerationWrite]) -> Result<(), StoreError> {
         let tried = self.writes_tried.fetch_add(1, Ordering::Relaxed) + 1;
         let turn_unreachable = self
             .unreachable_after_writes
@@ -88,12 +88,17 @@ impl Faults {
         let panic_here = self
             .panic_at
             .lock()
-            .map(|at| at.contains(&(claim.trial, write.record.generation)))
-            .unwrap_or(false);
-        if panic_here {
+            .map(|at| {
+                writes
+                    .iter()
+                    .find(|write| at.contains(&(claim.trial, write.record.generation)))
+                    .map(|write| write.record.generation)
+            })
+            .unwrap_or(None);
+        if let Some(generation) = panic_here {
             panic!(
-                "injected panic at trial {} generation {}",
-                claim.trial, write.record.generation
+                "injected panic at trial {} generation {generation}",
+                claim.trial
             );
         }
         let failing = self
@@ -135,20 +140,20 @@ struct FaultyInline {
 }
 
 impl InlineWriter for FaultyInline {
-    fn write_generation(
+    fn write_generations(
         &self,
         claim: &Claim,
-        write: &GenerationWrite,
+        writes: &[GenerationWrite],
         lease: Duration,
     ) -> Result<WriteOutcome, StoreError> {
-        self.faults.check_write(claim, write)?;
-        self.inner.write_generation(claim, write, lease)
+        self.faults.check_write(claim, writes)?;
+        self.inner.write_generations(claim, writes, lease)
     }
 
-    fn try_write_generation(
+    fn try_write_generations(
         &self,
         claim: &Claim,
-        write: &GenerationWrite,
+        writes: &[GenerationWrite],
         lease: Duration,
     ) -> Result<Option<WriteOutcome>, StoreError> {
         if self.faults.busy_tries.load(Ordering::SeqCst) {
@@ -158,8 +163,8 @@ impl InlineWriter for FaultyInline {
                 return Ok(None);
             }
         }
-        self.faults.check_write(claim, write)?;
-        self.inner.try_write_generation(claim, write, lease)
+        self.faults.check_write(claim, writes)?;
+        self.inner.try_write_generations(claim, writes, lease)
     }
 }
 
@@ -223,14 +228,14 @@ impl Store for FaultyStore {
         self.faults.check()?;
         self.inner.checkpoint(job_id, trial).await
     }
-    async fn write_generation(
+    async fn write_generations(
         &self,
         claim: &Claim,
-        write: &GenerationWrite,
+        writes: &[GenerationWrite],
         lease: Duration,
     ) -> Result<WriteOutcome, StoreError> {
-        self.faults.check_write(claim, write)?;
-        self.inner.write_generation(claim, write, lease).await
+        self.faults.check_write(claim, writes)?;
+        self.inner.write_generations(claim, writes, lease).await
     }
     fn inline_writer(&self) -> Option<Arc<dyn InlineWriter>> {
         if self.faults.pipelined.load(Ordering::SeqCst) {

@@ -8,9 +8,10 @@
 //!   increments `attempt` (the fence) and sets owner and expiry;
 //! - every write of a worker is fenced by (job, trial, attempt, status = running): a worker
 //!   that lost its lease gets [`WriteOutcome::LeaseLost`] and changes nothing;
-//! - a generation's row, the checkpoint and the trial's best are one transaction, and a
-//!   generation can only be written right after the previous one, so no row is ever written
-//!   twice or skipped.
+//! - a group of consecutive generations (one or more: group commit) is one transaction —
+//!   their rows, the trial's best, the last one's checkpoint — fenced as a whole, and a
+//!   group can only start right after the last generation written, so no row is ever
+//!   written twice or skipped, and a refused group writes none of its generations.
 
 pub mod faults;
 pub mod postgres;
@@ -398,13 +399,6 @@ pub struct GenerationWrite {
     pub evaluations: Option<Vec<(Vec<f64>, f64)>>,
 }
 
-impl GenerationWrite {
-    /// The best genome as JSON, when there is one.
-    pub(crate) fn best_genome_json(&self) -> Option<String> {
-        self.best.as_ref().map(|best| genome_json(&best.1))
-    }
-}
-
 /// What a fenced write did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WriteOutcome {
@@ -564,13 +558,27 @@ pub trait Store: Send + Sync + std::fmt::Debug {
         job_id: i64,
         trial: u32,
     ) -> Result<Option<StoredCheckpoint>, StoreError>;
-    /// Write one generation (row, checkpoint, best, evaluations), fenced.
+    /// Write a group of consecutive generations in one fenced transaction (group commit):
+    /// every row and recorded evaluation, the trial's best and evaluation count after the
+    /// last, and the last one's checkpoint. The first must be the trial's next generation
+    /// (its `generations_done`); a refusal or an error writes none of the group. Generations
+    /// that are not consecutive are an error ([`group_span`]).
+    async fn write_generations(
+        &self,
+        claim: &Claim,
+        writes: &[GenerationWrite],
+        lease: Duration,
+    ) -> Result<WriteOutcome, StoreError>;
+    /// Write one generation (row, checkpoint, best, evaluations), fenced: a group of one.
     async fn write_generation(
         &self,
         claim: &Claim,
         write: &GenerationWrite,
         lease: Duration,
-    ) -> Result<WriteOutcome, StoreError>;
+    ) -> Result<WriteOutcome, StoreError> {
+        self.write_generations(claim, std::slice::from_ref(write), lease)
+            .await
+    }
     /// The store's synchronous write path, when it has one worth using from a worker's
     /// simulation thread (an embedded database, where a write is a little CPU work on this
     /// host and handing it to another thread costs more than it saves). None (the default):
@@ -639,21 +647,66 @@ pub trait Store: Send + Sync + std::fmt::Debug {
 /// simulation thread; never call them from async code. Same guarantees as
 /// [`Store::write_generation`].
 pub trait InlineWriter: Send + Sync + std::fmt::Debug {
-    /// Write one generation, waiting for the store's writer.
+    /// Write a group of consecutive generations ([`Store::write_generations`]), waiting for
+    /// the store's writer.
+    fn write_generations(
+        &self,
+        claim: &Claim,
+        writes: &[GenerationWrite],
+        lease: Duration,
+    ) -> Result<WriteOutcome, StoreError>;
+    /// The same unless the store's writer is busy with another write: then `None`, nothing
+    /// is written, and the caller may compute on and try again.
+    fn try_write_generations(
+        &self,
+        claim: &Claim,
+        writes: &[GenerationWrite],
+        lease: Duration,
+    ) -> Result<Option<WriteOutcome>, StoreError>;
+    /// [`InlineWriter::write_generations`] of one generation.
     fn write_generation(
         &self,
         claim: &Claim,
         write: &GenerationWrite,
         lease: Duration,
-    ) -> Result<WriteOutcome, StoreError>;
-    /// The same unless the store's writer is busy with another write: then `None`, nothing
-    /// is written, and the caller may compute on and try again.
+    ) -> Result<WriteOutcome, StoreError> {
+        self.write_generations(claim, std::slice::from_ref(write), lease)
+    }
+    /// [`InlineWriter::try_write_generations`] of one generation.
     fn try_write_generation(
         &self,
         claim: &Claim,
         write: &GenerationWrite,
         lease: Duration,
-    ) -> Result<Option<WriteOutcome>, StoreError>;
+    ) -> Result<Option<WriteOutcome>, StoreError> {
+        self.try_write_generations(claim, std::slice::from_ref(write), lease)
+    }
+}
+
+/// The first and last generation of a group of writes, which must be consecutive (a
+/// writer's bug otherwise: refused before anything is written); `None` for no writes.
+pub fn group_span(writes: &[GenerationWrite]) -> Result<Option<(u32, u32)>, StoreError> {
+    let (Some(first), Some(last)) = (writes.first(), writes.last()) else {
+        return Ok(None);
+    };
+    let first = first.record.generation;
+    let consecutive = writes
+        .iter()
+        .zip(first..)
+        .all(|(write, expected)| write.record.generation == expected);
+    if !consecutive {
+        return Err(StoreError::Corrupt(format!(
+            "a group of generation writes must be consecutive, got {:?}",
+            writes.iter().map(|w| w.record.generation).collect::<Vec<_>>()
+        )));
+    }
+    Ok(Some((first, last.record.generation)))
+}
+
+/// The trial's best after a group: the newest any of its writes carries (each carries the
+/// best so far), as writing them one by one would leave it.
+pub(crate) fn group_best(writes: &[GenerationWrite]) -> Option<&(f64, Vec<f64>, u32)> {
+    writes.iter().rev().find_map(|write| write.best.as_ref())
 }
 
 /// Open the store a URL names, running migrations: `sqlite://PATH` (created if missing) or

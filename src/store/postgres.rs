@@ -366,21 +366,26 @@ impl Store for PostgresStore {
         .transpose()
     }
 
-    async fn write_generation(
+    async fn write_generations(
         &self,
         claim: &Claim,
-        write: &GenerationWrite,
+        writes: &[GenerationWrite],
         lease: Duration,
     ) -> Result<WriteOutcome, StoreError> {
-        let record = &write.record;
+        let (Some((first, last)), Some(newest)) = (super::group_span(writes)?, writes.last())
+        else {
+            return Ok(WriteOutcome::Written);
+        };
+        let best = super::group_best(writes);
         let mut tx = self.pool.begin().await?;
         let fence = Self::fence(&mut tx, claim).await?;
         if fence != WriteOutcome::Written {
             tx.rollback().await?;
             return Ok(fence);
         }
+        // The group starts at the next generation ($4) and ends before $10.
         let progressed = sqlx::query(&format!(
-            "UPDATE trials SET generations_done = $4 + 1, evaluations = $5, \
+            "UPDATE trials SET generations_done = $10, evaluations = $5, \
              lease_expires_at = {NOW} + $6, \
              best_fitness = COALESCE($7, best_fitness), best_genome = COALESCE($8, best_genome), \
              best_generation = COALESCE($9, best_generation) \
@@ -389,38 +394,44 @@ impl Store for PostgresStore {
         .bind(claim.job_id)
         .bind(i64::from(claim.trial))
         .bind(i64::from(claim.attempt))
-        .bind(i64::from(record.generation))
-        .bind(record.evaluations as i64)
+        .bind(i64::from(first))
+        .bind(newest.record.evaluations as i64)
         .bind(lease_ms(lease))
-        .bind(write.best.as_ref().map(|b| b.0))
-        .bind(write.best_genome_json())
-        .bind(write.best.as_ref().map(|b| i64::from(b.2)))
+        .bind(best.map(|b| b.0))
+        .bind(best.map(|b| genome_json(&b.1)))
+        .bind(best.map(|b| i64::from(b.2)))
+        .bind(i64::from(last) + 1)
         .execute(&mut *tx)
         .await?;
         if progressed.rows_affected() != 1 {
             tx.rollback().await?;
             return Ok(WriteOutcome::LeaseLost);
         }
-        sqlx::query(&format!(
+        // Every row of the group in one statement: one round trip, and less work for the
+        // server per generation than a statement each. 14 binds per row; a group is at most
+        // `MAX_COMMIT_GENERATIONS` rows, far below PostgreSQL's 65 535 binds.
+        let mut rows = QueryBuilder::new(
             "INSERT INTO generations (job_id, trial, generation, best_fitness, mean_fitness, \
-             worst_fitness, diversity, mode, p_c, p_m, sigma, best_genome, evaluations, created_at) \
-             VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $13, {NOW})"
-        ))
-        .bind(claim.job_id)
-        .bind(i64::from(claim.trial))
-        .bind(i64::from(record.generation))
-        .bind(record.best_fitness)
-        .bind(record.mean_fitness)
-        .bind(record.worst_fitness)
-        .bind(record.diversity)
-        .bind(record.mode.as_str())
-        .bind(record.p_c)
-        .bind(record.p_m)
-        .bind(record.sigma)
-        .bind(genome_json(&record.best_genome))
-        .bind(record.evaluations as i64)
-        .execute(&mut *tx)
-        .await?;
+             worst_fitness, diversity, mode, p_c, p_m, sigma, best_genome, evaluations, created_at) ",
+        );
+        rows.push_values(writes, |mut row, write| {
+            let record = &write.record;
+            row.push_bind(claim.job_id)
+                .push_bind(i64::from(claim.trial))
+                .push_bind(i64::from(record.generation))
+                .push_bind(record.best_fitness)
+                .push_bind(record.mean_fitness)
+                .push_bind(record.worst_fitness)
+                .push_bind(record.diversity)
+                .push_bind(record.mode.as_str())
+                .push_bind(record.p_c)
+                .push_bind(record.p_m)
+                .push_bind(record.sigma)
+                .push_bind(genome_json(&record.best_genome))
+                .push_bind(record.evaluations as i64)
+                .push(NOW);
+        });
+        rows.build().execute(&mut *tx).await?;
         sqlx::query(
             "INSERT INTO checkpoints (job_id, trial, generation, state, format) \
              VALUES ($1, $2, $3, $4, $5) ON CONFLICT (job_id, trial) DO UPDATE SET \
@@ -428,12 +439,16 @@ impl Store for PostgresStore {
         )
         .bind(claim.job_id)
         .bind(i64::from(claim.trial))
-        .bind(i64::from(record.generation) + 1)
-        .bind(&write.checkpoint_json)
-        .bind(i64::from(write.checkpoint_format))
+        .bind(i64::from(last) + 1)
+        .bind(&newest.checkpoint_json)
+        .bind(i64::from(newest.checkpoint_format))
         .execute(&mut *tx)
         .await?;
-        if let Some(evaluations) = &write.evaluations {
+        for write in writes {
+            let Some(evaluations) = &write.evaluations else {
+                continue;
+            };
+            let generation = i64::from(write.record.generation);
             // 6 binds per row; PostgreSQL allows 65 535 per statement.
             for (chunk_index, chunk) in evaluations.chunks(1000).enumerate() {
                 let mut insert = QueryBuilder::new(
@@ -444,7 +459,7 @@ impl Store for PostgresStore {
                     |mut row, (i, (genome, fitness))| {
                         row.push_bind(claim.job_id)
                             .push_bind(i64::from(claim.trial))
-                            .push_bind(i64::from(record.generation))
+                            .push_bind(generation)
                             .push_bind((chunk_index * 1000 + i) as i64)
                             .push_bind(genome_json(genome))
                             .push_bind(*fitness);

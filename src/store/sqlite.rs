@@ -165,11 +165,11 @@ fn open_writer(
 /// How long a write waits for another process's write transaction.
 const BUSY_TIMEOUT: Duration = Duration::from_secs(10);
 
-/// A generation's fenced progress: runs only for the lease's attempt, a running trial whose
-/// job is neither cancelled nor failed, and only as the next generation (?3 = generations
-/// done), so no generation is written twice or skipped. Extends the lease and records the
-/// trial's best.
-const PROGRESS_TRIAL: &str = "UPDATE trials SET generations_done = ?3 + 1, evaluations = ?5, \
+/// A group's fenced progress: runs only for the lease's attempt, a running trial whose job
+/// is neither cancelled nor failed, and only when the group starts at the next generation
+/// (?3 = generations done; ?10 = the generation after the group's last), so no generation
+/// is written twice or skipped. Extends the lease and records the trial's best.
+const PROGRESS_TRIAL: &str = "UPDATE trials SET generations_done = ?10, evaluations = ?5, \
     lease_expires_at = ?6, best_fitness = COALESCE(?7, best_fitness), \
     best_genome = COALESCE(?8, best_genome), best_generation = COALESCE(?9, best_generation) \
     WHERE job_id = ?1 AND trial = ?2 AND attempt = ?4 AND generations_done = ?3 \
@@ -238,28 +238,33 @@ fn begin_immediate(
     Ok(conn.transaction_with_behavior(TransactionBehavior::Immediate)?)
 }
 
-/// One generation's transaction on the writer connection: the fenced progress, then the
-/// generation row, the checkpoint and any recorded evaluations, committed together.
-fn write_generation_on(
+/// A group's transaction on the writer connection: the fenced progress (from the group's
+/// first generation to past its last), then each generation's row and recorded
+/// evaluations, and the last one's checkpoint, committed together.
+fn write_generations_on(
     conn: &mut rusqlite::Connection,
     claim: &Claim,
-    write: &GenerationWrite,
+    writes: &[GenerationWrite],
     lease: Duration,
     now: i64,
 ) -> Result<WriteOutcome, StoreError> {
-    let record = &write.record;
+    let (Some((first, last)), Some(newest)) = (super::group_span(writes)?, writes.last()) else {
+        return Ok(WriteOutcome::Written);
+    };
+    let best = super::group_best(writes);
     // Dropped without commit (any early return or error), the transaction rolls back.
     let tx = begin_immediate(conn)?;
     let progressed = tx.prepare_cached(PROGRESS_TRIAL)?.execute(params![
         claim.job_id,
         claim.trial,
-        record.generation,
+        first,
         claim.attempt,
-        record.evaluations as i64,
+        newest.record.evaluations as i64,
         now + lease_ms(lease),
-        write.best.as_ref().map(|b| b.0),
-        write.best_genome_json(),
-        write.best.as_ref().map(|b| b.2),
+        best.map(|b| b.0),
+        best.map(|b| genome_json(&b.1)),
+        best.map(|b| b.2),
+        last + 1,
     ])?;
     if progressed != 1 {
         // Fenced off; nothing is written. Say why: a live lease whose generation count
@@ -269,42 +274,45 @@ fn write_generation_on(
             outcome => outcome,
         });
     }
-    tx.prepare_cached(INSERT_GENERATION)?.execute(params![
-        claim.job_id,
-        claim.trial,
-        record.generation,
-        record.best_fitness,
-        record.mean_fitness,
-        record.worst_fitness,
-        record.diversity,
-        record.mode.as_str(),
-        record.p_c,
-        record.p_m,
-        record.sigma,
-        genome_json(&record.best_genome),
-        record.evaluations as i64,
-        now,
-    ])?;
+    for write in writes {
+        let record = &write.record;
+        tx.prepare_cached(INSERT_GENERATION)?.execute(params![
+            claim.job_id,
+            claim.trial,
+            record.generation,
+            record.best_fitness,
+            record.mean_fitness,
+            record.worst_fitness,
+            record.diversity,
+            record.mode.as_str(),
+            record.p_c,
+            record.p_m,
+            record.sigma,
+            genome_json(&record.best_genome),
+            record.evaluations as i64,
+            now,
+        ])?;
+        if let Some(evaluations) = &write.evaluations {
+            let mut insert = tx.prepare_cached(INSERT_EVALUATION)?;
+            for (individual, (genome, fitness)) in evaluations.iter().enumerate() {
+                insert.execute(params![
+                    claim.job_id,
+                    claim.trial,
+                    record.generation,
+                    individual as i64,
+                    genome_json(genome),
+                    fitness,
+                ])?;
+            }
+        }
+    }
     tx.prepare_cached(UPSERT_CHECKPOINT)?.execute(params![
         claim.job_id,
         claim.trial,
-        record.generation + 1,
-        write.checkpoint_json,
-        write.checkpoint_format,
+        last + 1,
+        newest.checkpoint_json,
+        newest.checkpoint_format,
     ])?;
-    if let Some(evaluations) = &write.evaluations {
-        let mut insert = tx.prepare_cached(INSERT_EVALUATION)?;
-        for (individual, (genome, fitness)) in evaluations.iter().enumerate() {
-            insert.execute(params![
-                claim.job_id,
-                claim.trial,
-                record.generation,
-                individual as i64,
-                genome_json(genome),
-                fitness,
-            ])?;
-        }
-    }
     tx.commit()?;
     Ok(WriteOutcome::Written)
 }
@@ -691,15 +699,15 @@ impl Store for SqliteStore {
         .transpose()
     }
 
-    async fn write_generation(
+    async fn write_generations(
         &self,
         claim: &Claim,
-        write: &GenerationWrite,
+        writes: &[GenerationWrite],
         lease: Duration,
     ) -> Result<WriteOutcome, StoreError> {
-        let (claim, write, now) = (claim.clone(), write.clone(), now_ms());
+        let (claim, writes, now) = (claim.clone(), writes.to_vec(), now_ms());
         on_writer(&self.write_lock, move |writer| {
-            write_generation_on(writer, &claim, &write, lease, now)
+            write_generations_on(writer, &claim, &writes, lease, now)
         })
         .await
     }
@@ -845,33 +853,33 @@ struct SqliteWriter {
 }
 
 impl InlineWriter for SqliteWriter {
-    fn write_generation(
+    fn write_generations(
         &self,
         claim: &Claim,
-        write: &GenerationWrite,
+        writes: &[GenerationWrite],
         lease: Duration,
     ) -> Result<WriteOutcome, StoreError> {
         let now = now_ms();
-        write_generation_on(
+        write_generations_on(
             &mut self.write_lock.blocking_lock(),
             claim,
-            write,
+            writes,
             lease,
             now,
         )
     }
 
-    fn try_write_generation(
+    fn try_write_generations(
         &self,
         claim: &Claim,
-        write: &GenerationWrite,
+        writes: &[GenerationWrite],
         lease: Duration,
     ) -> Result<Option<WriteOutcome>, StoreError> {
         let Ok(mut writer) = self.write_lock.try_lock() else {
             return Ok(None);
         };
         let now = now_ms();
-        write_generation_on(&mut writer, claim, write, lease, now).map(Some)
+        write_generations_on(&mut writer, claim, writes, lease, now).map(Some)
     }
 }
 

@@ -36,6 +36,45 @@ use crate::store::{
 /// larger number, and this binary leaves such trials alone.
 pub const CHECKPOINT_FORMAT: u32 = 1;
 
+/// Most generations one transaction may hold (`--commit-generations`).
+pub const MAX_COMMIT_GENERATIONS: u32 = 1000;
+/// Longest commit interval (`--commit-interval`).
+pub const MAX_COMMIT_INTERVAL: Duration = Duration::from_secs(60);
+/// The default K of `serve` and `worker` (`--commit-generations`; measured: README,
+/// "Running on many machines").
+pub const DEFAULT_COMMIT_GENERATIONS: u32 = 32;
+/// The default T of `serve` and `worker` (`--commit-interval`).
+pub const DEFAULT_COMMIT_INTERVAL: Duration = Duration::from_millis(500);
+
+/// Group commit: how many computed generations a worker writes in one transaction. A
+/// group is closed at `generations` (K) generations or `interval` (T) of computing,
+/// whichever comes first, and at the end of a run (a trial's last generation is never
+/// held back); see `sink`'s module docs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CommitPolicy {
+    /// K, 1 to [`MAX_COMMIT_GENERATIONS`]: 1 writes every generation in its own
+    /// transaction as soon as it is computed.
+    pub generations: u32,
+    /// T, at most [`MAX_COMMIT_INTERVAL`]: how much computing one group may hold; readers
+    /// (`/best`, a trial's history) see a generation about this long after it was
+    /// computed at most, plus the write. Zero: every generation on its own.
+    pub interval: Duration,
+}
+
+impl CommitPolicy {
+    /// One transaction per generation (K = 1).
+    pub const EVERY_GENERATION: CommitPolicy = CommitPolicy {
+        generations: 1,
+        interval: Duration::ZERO,
+    };
+
+    /// The defaults of `serve` and `worker`.
+    pub const DEFAULT: CommitPolicy = CommitPolicy {
+        generations: DEFAULT_COMMIT_GENERATIONS,
+        interval: DEFAULT_COMMIT_INTERVAL,
+    };
+}
+
 /// How a worker behaves.
 #[derive(Debug, Clone)]
 pub struct WorkerConfig {
@@ -49,10 +88,13 @@ pub struct WorkerConfig {
     pub poll: Duration,
     /// What to do when things fail.
     pub policy: FailurePolicy,
+    /// How generations are grouped into transactions.
+    pub commit: CommitPolicy,
 }
 
 impl WorkerConfig {
-    /// A config for worker `index` of this process with the given lease.
+    /// A config for worker `index` of this process with the given lease, writing every
+    /// generation in its own transaction ([`CommitPolicy::EVERY_GENERATION`]).
     pub fn new(index: usize, lease: Duration) -> WorkerConfig {
         WorkerConfig {
             owner: format!("{}:{}:{index}", hostname(), std::process::id()),
@@ -60,12 +102,19 @@ impl WorkerConfig {
             heartbeat: lease / 3,
             poll: Duration::from_millis(500),
             policy: FailurePolicy::default(),
+            commit: CommitPolicy::EVERY_GENERATION,
         }
     }
 
     /// The same config with `policy`.
     pub fn with_policy(mut self, policy: FailurePolicy) -> WorkerConfig {
         self.policy = policy;
+        self
+    }
+
+    /// The same config with `commit`.
+    pub fn with_commit(mut self, commit: CommitPolicy) -> WorkerConfig {
+        self.commit = commit;
         self
     }
 }
@@ -84,6 +133,8 @@ fn hostname() -> String {
 pub struct WorkerStats {
     /// Generations written.
     pub generations: AtomicU64,
+    /// Transactions that wrote generations (one per group).
+    pub generation_commits: AtomicU64,
     /// Simulations run.
     pub evaluations: AtomicU64,
     /// Trials completed.
@@ -117,9 +168,11 @@ pub struct WorkerStats {
 }
 
 impl WorkerStats {
-    /// Count one written generation of `evaluations` simulations.
-    fn generation_written(&self, evaluations: u64) {
-        self.generations.fetch_add(1, Ordering::Relaxed);
+    /// Count one written group of `generations` generations and `evaluations` simulations.
+    fn group_written(&self, generations: u32, evaluations: u64) {
+        self.generations
+            .fetch_add(u64::from(generations), Ordering::Relaxed);
+        self.generation_commits.fetch_add(1, Ordering::Relaxed);
         self.evaluations.fetch_add(evaluations, Ordering::Relaxed);
     }
 
@@ -521,6 +574,7 @@ impl Worker {
             claim: claim.clone(),
             lease: self.config.lease,
             policy: self.config.policy,
+            commit: self.config.commit,
             stats: self.stats.clone(),
             shutdown: shutdown.clone(),
         };
@@ -701,7 +755,7 @@ pub fn compute(
 }
 
 /// Compute one generation of `state` and write it (row, checkpoint, best) in one fenced
-/// transaction: the single-step form, for tests and tools. Returns the state after the
+/// transaction of its own: the single-step form, for tests and tools. Returns the state after the
 /// generation; on anything but `Written` the caller must stop, as that state has moved past
 /// what the database holds.
 pub async fn run_one_generation(
@@ -754,22 +808,21 @@ pub fn lower_thread_priority() {
     }
 }
 
-/// Start `count` workers on `store` in this process; they stop when `shutdown` turns true.
-/// With at least one worker per simulation thread, each worker evaluates its populations on
-/// its own thread; threads no worker uses help the running trials ([`spread`]).
+/// Start `count` workers on `store` in this process, worker `index` with `config(index)`;
+/// they stop when `shutdown` turns true. With at least one worker per simulation thread,
+/// each worker evaluates its populations on its own thread; threads no worker uses help
+/// the running trials ([`spread`]).
 pub fn spawn_pool(
     store: Arc<dyn Store>,
     count: usize,
-    lease: Duration,
-    policy: FailurePolicy,
+    config: impl Fn(usize) -> WorkerConfig,
     shutdown: watch::Receiver<bool>,
     wake: Arc<Notify>,
     stats: Arc<WorkerStats>,
 ) -> Vec<tokio::task::JoinHandle<Result<(), WorkerError>>> {
     (0..count)
         .map(|index| {
-            let config = WorkerConfig::new(index, lease).with_policy(policy);
-            let worker = Worker::new(store.clone(), config, stats.clone());
+            let worker = Worker::new(store.clone(), config(index), stats.clone());
             tokio::spawn(worker.run(shutdown.clone(), wake.clone()))
         })
         .collect()

@@ -88,6 +88,7 @@ impl TrialRunner {
                 let pending = Pending {
                     write: computed,
                     evaluations: state.evaluations - before,
+                    computing: computed_at - started,
                 };
                 let going = sink.push(pending);
                 writing += computed_at.elapsed();

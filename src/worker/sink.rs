@@ -1,32 +1,38 @@
 //! Generation sinks: where a trial runner's computed generations go, one per kind of
-//! backend behind one small interface ([`GenerationSink`]). A sink writes generation k + 1
-//! only after k was written, retries a transient failure of the same write under the
-//! [`FailurePolicy`], and stops at the first refusal (lease lost, job cancelled): what
-//! was computed past it is dropped (a resume recomputes it bit for bit).
+//! backend behind one small interface ([`GenerationSink`]). A sink gathers the generations
+//! into *groups* under the worker's [`CommitPolicy`] (group commit: up to K generations or
+//! T of computing, whichever comes first; the run's end closes the last group at once) and
+//! writes each group in one fenced transaction ([`Store::write_generations`]). It writes a
+//! group only after the one before it was written, retries a transient failure of the same
+//! write under the [`FailurePolicy`], and stops at the first refusal (lease lost, job
+//! cancelled): nothing of the refused group, nor what was computed past it, is written (a
+//! resume recomputes it bit for bit).
 //!
 //! - [`InlineSink`] (an embedded database, [`Store::inline_writer`]): writes from the
-//!   simulation thread itself. A generation that finds the store's writer busy (another
-//!   worker's write holds it) waits while the thread computes the next one, at most
-//!   [`WAITING`] of them; then the thread waits for the writer.
+//!   simulation thread itself. A group that finds the store's writer busy (another
+//!   worker's write holds it) waits while the thread computes on, at most [`WAITING`]
+//!   groups; then the thread waits for the writer.
 //! - [`PipelinedSink`] (a database server): a writer task writes while the thread
-//!   computes on, at most [`WAITING`] generations queued behind the one being written.
+//!   computes on, at most [`WAITING`] groups queued behind the one being written.
 //!
-//! Both take generations one at a time and decide themselves when to write them, so a sink
-//! that writes several generations per transaction (group commit) fits the same interface.
+//! With K = 1 every generation is a group of its own, written as soon as it is computed,
+//! as before group commit. Held in memory per trial, at most: the group being written,
+//! [`WAITING`] closed groups and the one being gathered — (2 + [`WAITING`]) · K
+//! generations, each with its row and checkpoint — and the generation being computed.
 
 use std::collections::VecDeque;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use super::WorkerStats;
 use super::policy::{FailurePolicy, GaveUp, retry, retry_blocking};
+use super::{CommitPolicy, WorkerStats};
 use crate::store::{Claim, GenerationWrite, InlineWriter, Store, WriteOutcome};
 
-/// Computed generations that may wait for a writer. Small on purpose: a worker killed
-/// mid-trial loses the work of these, the one being written and the one being computed
-/// (nothing of the results: a resume recomputes them from the last checkpoint, bit for
-/// bit).
+/// Closed groups that may wait for a writer. Small on purpose: a worker killed mid-trial
+/// loses the work of these, the group being written, the one being gathered and the
+/// generation being computed (nothing of the results: a resume recomputes them from the
+/// last checkpoint, bit for bit). With K = 1, 2 generations, as before group commit.
 pub(crate) const WAITING: usize = 2;
 
 /// One computed generation, ready to write.
@@ -35,6 +41,77 @@ pub(crate) struct Pending {
     pub(crate) write: GenerationWrite,
     /// Simulations it ran (for the counters once written).
     pub(crate) evaluations: u64,
+    /// The time computing it took (a group holds at most the commit interval of it).
+    pub(crate) computing: Duration,
+}
+
+/// Consecutive generations written in one transaction.
+pub(crate) struct Group {
+    writes: Vec<GenerationWrite>,
+    /// Simulations they ran.
+    evaluations: u64,
+}
+
+impl Group {
+    fn generations(&self) -> u32 {
+        self.writes.len() as u32
+    }
+}
+
+/// Gathers generations into groups under a [`CommitPolicy`]: a group is closed when it
+/// holds K generations, or when one more generation, taking as long to compute as the
+/// last, would make it hold the commit interval T of computing or more — so its oldest
+/// generation waits at most about T for the group's write (its own computing is not
+/// counted). The time counted is computing only, not waiting for the writer: when the
+/// database falls behind, groups stay as large as its policy allows instead of shrinking
+/// to single generations. T = 0 closes every group at its first generation.
+pub(crate) struct Gatherer {
+    commit: CommitPolicy,
+    writes: Vec<GenerationWrite>,
+    evaluations: u64,
+    /// Computing held in the group, after its first generation.
+    held: Duration,
+}
+
+impl Gatherer {
+    pub(crate) fn new(commit: CommitPolicy) -> Gatherer {
+        Gatherer {
+            commit,
+            writes: Vec::new(),
+            evaluations: 0,
+            held: Duration::ZERO,
+        }
+    }
+
+    /// Add the next generation; the group, if that closed it.
+    pub(crate) fn add(&mut self, pending: Pending) -> Option<Group> {
+        if !self.writes.is_empty() {
+            self.held += pending.computing;
+        }
+        self.writes.push(pending.write);
+        self.evaluations += pending.evaluations;
+        let full = self.writes.len() >= self.commit.generations.max(1) as usize;
+        let due = self.held + pending.computing >= self.commit.interval;
+        if full || due { self.close() } else { None }
+    }
+
+    /// Close the group gathered so far, if it holds anything (the run's end).
+    pub(crate) fn close(&mut self) -> Option<Group> {
+        self.held = Duration::ZERO;
+        if self.writes.is_empty() {
+            return None;
+        }
+        Some(Group {
+            writes: std::mem::take(&mut self.writes),
+            evaluations: std::mem::take(&mut self.evaluations),
+        })
+    }
+
+    fn clear(&mut self) {
+        self.writes.clear();
+        self.evaluations = 0;
+        self.held = Duration::ZERO;
+    }
 }
 
 /// How a sink's writing ended.
@@ -58,12 +135,13 @@ pub(crate) trait GenerationSink: Send {
     fn finish(self: Box<Self>) -> (SinkEnd, u32);
 }
 
-/// What every sink shares: the claim its writes are fenced by, and the policy.
+/// What every sink shares: the claim its writes are fenced by, and the policies.
 #[derive(Clone)]
 pub(crate) struct SinkContext {
     pub(crate) claim: Claim,
     pub(crate) lease: Duration,
     pub(crate) policy: FailurePolicy,
+    pub(crate) commit: CommitPolicy,
     pub(crate) stats: Arc<WorkerStats>,
     /// Set on shutdown: a write waiting to be retried gives up.
     pub(crate) shutdown: tokio::sync::watch::Receiver<bool>,
@@ -73,7 +151,8 @@ pub(crate) struct SinkContext {
 pub(crate) struct InlineSink {
     writer: Arc<dyn InlineWriter>,
     context: SinkContext,
-    waiting: VecDeque<Pending>,
+    gathering: Gatherer,
+    waiting: VecDeque<Group>,
     written: u32,
     stopped: Option<SinkEnd>,
 }
@@ -82,6 +161,7 @@ impl InlineSink {
     pub(crate) fn new(writer: Arc<dyn InlineWriter>, context: SinkContext) -> InlineSink {
         InlineSink {
             writer,
+            gathering: Gatherer::new(context.commit),
             context,
             waiting: VecDeque::with_capacity(WAITING + 1),
             written: 0,
@@ -89,8 +169,8 @@ impl InlineSink {
         }
     }
 
-    /// Write the waiting generations in order, the oldest first; without `wait`, stop at
-    /// the first that finds the store's writer busy.
+    /// Write the waiting groups in order, the oldest first; without `wait`, stop at the
+    /// first that finds the store's writer busy.
     fn write_waiting(&mut self, wait: bool) {
         while self.stopped.is_none() {
             let Some(front) = self.waiting.front() else {
@@ -102,25 +182,26 @@ impl InlineSink {
                 policy,
                 stats,
                 shutdown,
+                ..
             } = &self.context;
             let mut first_try = !wait;
             let stop = || *shutdown.borrow();
-            let outcome = retry_blocking("writing a generation", *policy, stats, &stop, || {
+            let outcome = retry_blocking("writing generations", *policy, stats, &stop, || {
                 if std::mem::take(&mut first_try) {
                     self.writer
-                        .try_write_generation(claim, &front.write, *lease)
+                        .try_write_generations(claim, &front.writes, *lease)
                 } else {
                     // A retry waits for the writer: the back-off already kept the core idle.
                     self.writer
-                        .write_generation(claim, &front.write, *lease)
+                        .write_generations(claim, &front.writes, *lease)
                         .map(Some)
                 }
             });
             match outcome {
                 Ok(None) => return,
                 Ok(Some(WriteOutcome::Written)) => {
-                    stats.generation_written(front.evaluations);
-                    self.written += 1;
+                    stats.group_written(front.generations(), front.evaluations);
+                    self.written += front.generations();
                     self.waiting.pop_front();
                 }
                 Ok(Some(refused)) => self.stop(SinkEnd::Refused(refused)),
@@ -131,6 +212,7 @@ impl InlineSink {
 
     fn stop(&mut self, end: SinkEnd) {
         self.waiting.clear();
+        self.gathering.clear();
         self.stopped = Some(end);
     }
 }
@@ -140,13 +222,18 @@ impl GenerationSink for InlineSink {
         if self.stopped.is_some() {
             return false;
         }
-        self.waiting.push_back(pending);
+        if let Some(group) = self.gathering.add(pending) {
+            self.waiting.push_back(group);
+        }
         let wait = self.waiting.len() > WAITING;
         self.write_waiting(wait);
         self.stopped.is_none()
     }
 
     fn finish(mut self: Box<Self>) -> (SinkEnd, u32) {
+        if let Some(group) = self.gathering.close() {
+            self.waiting.push_back(group);
+        }
         self.write_waiting(true);
         (
             self.stopped.take().unwrap_or(SinkEnd::Written),
@@ -158,7 +245,8 @@ impl GenerationSink for InlineSink {
 /// Writes from a writer task on the runtime while the simulation thread computes on (see
 /// the module docs).
 pub(crate) struct PipelinedSink {
-    queue: Option<tokio::sync::mpsc::Sender<Pending>>,
+    gathering: Gatherer,
+    queue: Option<tokio::sync::mpsc::Sender<Group>>,
     task: tokio::task::JoinHandle<(SinkEnd, u32)>,
     stopped: Arc<AtomicBool>,
     runtime: tokio::runtime::Handle,
@@ -171,15 +259,26 @@ impl PipelinedSink {
         context: SinkContext,
         runtime: tokio::runtime::Handle,
     ) -> PipelinedSink {
-        // The channel holds what waits; the writer task holds the one being written.
+        // The channel holds what waits; the writer task holds the group being written.
         let (queue, pending) = tokio::sync::mpsc::channel(WAITING);
         let stopped = Arc::new(AtomicBool::new(false));
+        let gathering = Gatherer::new(context.commit);
         let task = runtime.spawn(write_queue(store, context, pending, stopped.clone()));
         PipelinedSink {
+            gathering,
             queue: Some(queue),
             task,
             stopped,
             runtime,
+        }
+    }
+
+    /// Hand a closed group to the writer task; waits while the queue is full (the writer
+    /// is behind, or retrying). `false` once the writer has stopped.
+    fn send(&self, group: Group) -> bool {
+        match &self.queue {
+            Some(queue) => queue.blocking_send(group).is_ok(),
+            None => false,
         }
     }
 }
@@ -189,14 +288,19 @@ impl GenerationSink for PipelinedSink {
         if self.stopped.load(Ordering::Relaxed) {
             return false;
         }
-        match &self.queue {
-            // Waits while the queue is full: the writer is behind (or retrying).
-            Some(queue) => queue.blocking_send(pending).is_ok(),
-            None => false,
+        match self.gathering.add(pending) {
+            Some(group) => self.send(group),
+            None => true,
         }
     }
 
     fn finish(mut self: Box<Self>) -> (SinkEnd, u32) {
+        if !self.stopped.load(Ordering::Relaxed)
+            && let Some(group) = self.gathering.close()
+        {
+            // A refusal meanwhile drops it: the writer's end says why.
+            self.send(group);
+        }
         self.queue = None;
         match self.runtime.block_on(&mut self.task) {
             Ok(end) => end,
@@ -212,12 +316,12 @@ impl GenerationSink for PipelinedSink {
     }
 }
 
-/// The writer task of a [`PipelinedSink`]: writes the queued generations in order; stops
-/// (and sets `stopped`) at the first refusal or failure.
+/// The writer task of a [`PipelinedSink`]: writes the queued groups in order; stops (and
+/// sets `stopped`) at the first refusal or failure.
 async fn write_queue(
     store: Arc<dyn Store>,
     context: SinkContext,
-    mut pending: tokio::sync::mpsc::Receiver<Pending>,
+    mut pending: tokio::sync::mpsc::Receiver<Group>,
     stopped: Arc<AtomicBool>,
 ) -> (SinkEnd, u32) {
     let SinkContext {
@@ -226,21 +330,22 @@ async fn write_queue(
         policy,
         stats,
         shutdown,
+        ..
     } = context;
     let mut written = 0;
     while let Some(next) = pending.recv().await {
         let outcome = retry(
-            "writing a generation",
+            "writing generations",
             policy,
             &stats,
             Some(&shutdown),
-            || store.write_generation(&claim, &next.write, lease),
+            || store.write_generations(&claim, &next.writes, lease),
         )
         .await;
         let end = match outcome {
             Ok(WriteOutcome::Written) => {
-                written += 1;
-                stats.generation_written(next.evaluations);
+                written += next.generations();
+                stats.group_written(next.generations(), next.evaluations);
                 continue;
             }
             Ok(refused) => SinkEnd::Refused(refused),
