@@ -66,6 +66,20 @@ pub enum PresetName {
     Actuator,
 }
 
+/// What a problem's fitness is.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, ToSchema)]
+#[schema(as = ProblemKind)]
+pub enum ProblemKindName {
+    /// The leg: every genome simulated and scored by Eq. 11–12 (every paper problem).
+    #[serde(rename = "leg")]
+    Leg,
+    /// NOT A LEG MODEL, NOT A PAPER PROBLEM: the genome's distance from the middle of its
+    /// ranges, almost free to compute, so that a job measures the service's writes
+    /// (`scripts/bench-scale`); everything else is any job's path.
+    #[serde(rename = "synthetic-write-bench")]
+    SyntheticWriteBench,
+}
+
 /// The model variant (`docs/model.md` §9).
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
@@ -82,6 +96,9 @@ pub enum VariantName {
 #[serde(deny_unknown_fields)]
 #[schema(as = ProblemRequest)]
 pub struct ProblemRequestDoc {
+    /// `leg` (the default), or `synthetic-write-bench`: a benchmark of the write path, not a
+    /// leg model and not a paper problem.
+    pub kind: Option<ProblemKindName>,
     /// Current steps on the hip motor (0 when `full_current`).
     #[schema(minimum = 0, maximum = 8)]
     pub hip_steps: Option<u8>,

@@ -7,7 +7,7 @@ mod space;
 pub mod spec;
 
 pub use mode::JumpMode;
-pub use space::{Evaluation, Gene, GeneValue, Param, PenaltyReport, Problem, Setting};
+pub use space::{Evaluation, Gene, GeneValue, Param, PenaltyReport, Problem, ProblemKind, Setting};
 pub use spec::{
     GaRequest, GeneRequest, JobRequest, JobSpec, OptimiserKind, OptimiserRequest, Preset,
     ProblemRequest, SpecError,

@@ -121,10 +121,40 @@ pub struct Gene {
     pub setting: Setting,
 }
 
+/// What a problem's fitness is.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
+pub enum ProblemKind {
+    /// The leg: every genome is simulated and scored by Eq. 11–12 (every paper problem).
+    #[default]
+    #[serde(rename = "leg")]
+    Leg,
+    /// NOT A LEG MODEL, NOT A PAPER PROBLEM: a synthetic benchmark of the write path. The
+    /// fitness costs almost nothing (a few operations per gene: how close the genome is to
+    /// the middle of its ranges), so a job of it measures what the service spends storing
+    /// generations (`scripts/bench-scale`). Everything else is the normal path: the search
+    /// space, the optimiser, the generation rows, checkpoints and bests are those of any
+    /// job. Its genomes still decode into the problem's leg genes (`/best` shows the jump
+    /// one would make), but their fitness says nothing about jumping.
+    #[serde(rename = "synthetic-write-bench")]
+    SyntheticWriteBench,
+}
+
+impl ProblemKind {
+    /// The name in specs.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ProblemKind::Leg => "leg",
+            ProblemKind::SyntheticWriteBench => "synthetic-write-bench",
+        }
+    }
+}
+
 /// A search problem: the search space, the fixed model parameters and the fitness rules.
 /// Built only by [`super::spec`] validation, so it is always consistent.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Problem {
+    /// The leg (the default), or the synthetic write benchmark.
+    pub kind: ProblemKind,
     /// Current steps per motor on the hip (0–8).
     pub hip_steps: u8,
     /// Current steps per motor on the knee (0–8).
@@ -256,6 +286,9 @@ impl Evaluation {
 /// same bits as [`Problem::fitness`] alone.
 impl Fitness for Problem {
     fn fitness_batch(&self, genomes: &[&[f64]]) -> Vec<f64> {
+        if self.kind == ProblemKind::SyntheticWriteBench {
+            return genomes.iter().map(|g| self.synthetic_fitness(g)).collect();
+        }
         let mut scores = vec![0.0; genomes.len()];
         let mut legs = Vec::with_capacity(genomes.len());
         let mut simulated = Vec::with_capacity(genomes.len());
@@ -298,6 +331,19 @@ impl Problem {
             Setting::Free { lo, hi } => Some((gene, lo, hi)),
             Setting::Fixed(_) => None,
         })
+    }
+
+    /// The fitness of [`ProblemKind::SyntheticWriteBench`]: 1 minus the mean squared
+    /// distance of the free genes from the middle of their ranges (as fractions of the
+    /// range), in [0.75, 1]; summed in gene order, so the same bits everywhere.
+    fn synthetic_fitness(&self, genome: &[f64]) -> f64 {
+        let (mut sum, mut genes) = (0.0, 0.0);
+        for ((_, lo, hi), value) in self.free_genes().zip(genome) {
+            let offset = (value - lo) / (hi - lo) - 0.5;
+            sum += offset * offset;
+            genes += 1.0;
+        }
+        if genes > 0.0 { 1.0 - sum / genes } else { 0.0 }
     }
 
     /// Every parameter's value for a GA genome (free values in order, fixed ones inserted).

@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use super::space::{Gene, Param, Problem, Setting};
+use super::space::{Gene, Param, Problem, ProblemKind, Setting};
 use crate::ga::{CmaesSettings, DeSettings, DeStrategy, GaSettings, OptimiserSettings, Restarts};
 use crate::model::{self, Robot, RobotInput, Variant, params};
 
@@ -111,6 +111,7 @@ impl Preset {
             ),
         };
         ProblemRequest {
+            kind: None,
             hip_steps: Some(steps),
             knee_steps: Some(steps),
             full_current: Some(full_current),
@@ -139,6 +140,11 @@ pub enum GeneRequest {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ProblemRequest {
+    /// `leg` (the default: simulate every genome), or `synthetic-write-bench`: not a leg
+    /// model and not a paper problem, a benchmark of the write path whose fitness costs
+    /// almost nothing ([`ProblemKind`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kind: Option<ProblemKind>,
     /// Current steps on the hip motor (0–8).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hip_steps: Option<u8>,
@@ -759,6 +765,7 @@ fn resolve_problem(
         ));
     }
     Ok(Problem {
+        kind: user.kind.or(base.kind).unwrap_or_default(),
         hip_steps,
         knee_steps,
         full_current,
@@ -1016,6 +1023,8 @@ impl JobSpec {
             name: Some(self.name.clone()),
             preset: self.preset.map(|p| p.name().to_string()),
             problem: Some(ProblemRequest {
+                // Written only when not the leg, so leg jobs are stored as before.
+                kind: (self.problem.kind != ProblemKind::Leg).then_some(self.problem.kind),
                 hip_steps: Some(self.problem.hip_steps),
                 knee_steps: Some(self.problem.knee_steps),
                 full_current: Some(self.problem.full_current),
@@ -1060,8 +1069,14 @@ impl JobSpec {
                 format!("; CMA-ES, restarts {}", cmaes.restarts.as_str())
             }
         };
+        let synthetic = match self.problem.kind {
+            ProblemKind::Leg => "",
+            ProblemKind::SyntheticWriteBench => {
+                "SYNTHETIC WRITE BENCHMARK (not a leg model, not a paper problem): "
+            }
+        };
         format!(
-            "{shape}; slip {}; model {}{robot}{optimiser}; {} trials × {} generations × {}",
+            "{synthetic}{shape}; slip {}; model {}{robot}{optimiser}; {} trials × {} generations × {}",
             if self.problem.enforce_slip {
                 "enforced"
             } else {

@@ -697,7 +697,10 @@ pub fn group_span(writes: &[GenerationWrite]) -> Result<Option<(u32, u32)>, Stor
     if !consecutive {
         return Err(StoreError::Corrupt(format!(
             "a group of generation writes must be consecutive, got {:?}",
-            writes.iter().map(|w| w.record.generation).collect::<Vec<_>>()
+            writes
+                .iter()
+                .map(|w| w.record.generation)
+                .collect::<Vec<_>>()
         )));
     }
     Ok(Some((first, last.record.generation)))
