@@ -439,3 +439,21 @@ pub struct RunArgs {
     #[arg(long)]
     pub quiet: bool,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The flags' defaults are the worker's documented constants.
+    #[test]
+    fn group_commit_defaults_are_the_documented_ones() {
+        let cli = Cli::try_parse_from(["evojump", "worker"]).expect("parses");
+        let Command::Worker(args) = cli.command else {
+            panic!("not the worker command");
+        };
+        assert_eq!(
+            args.db.commit_policy(),
+            crate::worker::CommitPolicy::DEFAULT
+        );
+    }
+}

@@ -65,6 +65,27 @@ fn bad_flag_values_exit_2_naming_the_flag() {
         ),
         (&["--request-timeout", "0s"][..], "--request-timeout", "1s"),
         (
+            &["--commit-generations", "0"][..],
+            "--commit-generations",
+            "1 to 1000",
+        ),
+        (
+            &["--commit-generations", "1001"][..],
+            "--commit-generations",
+            "1 to 1000",
+        ),
+        (
+            &["--commit-generations", "many"][..],
+            "--commit-generations",
+            "1 to 1000",
+        ),
+        (
+            &["--commit-interval", "61s"][..],
+            "--commit-interval",
+            "0s to 60s",
+        ),
+        (&["--commit-interval", "soon"][..], "--commit-interval", ""),
+        (
             &["--max-evaluations-per-job", "0"][..],
             "--max-evaluations-per-job",
             "0",
@@ -91,6 +112,48 @@ fn bad_flag_values_exit_2_naming_the_flag() {
         "placeholder",
     );
     refused(&run(&[], &[("EVOJUMP_LEASE", "0s")]), "--lease", "1s");
+    refused(
+        &run(&[], &[("EVOJUMP_COMMIT_GENERATIONS", "0")]),
+        "--commit-generations",
+        "1 to 1000",
+    );
+    refused(
+        &run(&[], &[("EVOJUMP_COMMIT_INTERVAL", "2m")]),
+        "--commit-interval",
+        "0s to 60s",
+    );
+}
+
+/// `evojump worker` shares the database flags, group commit included, and their rules.
+#[test]
+fn worker_group_commit_flags_are_validated_too() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    for (args, flag, why) in [
+        (
+            &["--commit-generations", "0"][..],
+            "--commit-generations",
+            "1 to 1000",
+        ),
+        (
+            &["--commit-interval", "1h"][..],
+            "--commit-interval",
+            "0s to 60s",
+        ),
+    ] {
+        let output = Command::new(BIN)
+            .arg("worker")
+            .args(args)
+            .env(
+                "EVOJUMP_DATABASE",
+                format!("sqlite://{}", dir.path().join("db").display()),
+            )
+            .env_remove("EVOJUMP_COMMIT_GENERATIONS")
+            .env_remove("EVOJUMP_COMMIT_INTERVAL")
+            .stdin(Stdio::null())
+            .output()
+            .expect("the binary runs");
+        refused(&output, flag, why);
+    }
 }
 
 #[test]

@@ -85,8 +85,19 @@ fn databases() -> Vec<Database> {
     std::iter::once(sqlite()).chain(postgres()).collect()
 }
 
-/// Start `evojump serve` on a free port; returns the process and its base URL.
+/// Group commit flags: one transaction per generation (the reference runs), and groups of
+/// 16 generations with an interval no test job reaches, so a kill lands inside a group.
+const EVERY_GENERATION: &[&str] = &["--commit-generations", "1"];
+const GROUPS_OF_16: &[&str] = &["--commit-generations", "16", "--commit-interval", "60s"];
+
+/// Start `evojump serve` on a free port (with the default group commit); returns the
+/// process and its base URL.
 fn serve(db: &str, workers: usize, lease: &str) -> (Process, String) {
+    serve_with(db, workers, lease, &[])
+}
+
+/// [`serve`] with more flags.
+fn serve_with(db: &str, workers: usize, lease: &str, flags: &[&str]) -> (Process, String) {
     let mut child = Command::new(BIN)
         .args([
             "serve",
@@ -98,6 +109,7 @@ fn serve(db: &str, workers: usize, lease: &str) -> (Process, String) {
             lease,
         ])
         .args(["--workers", &workers.to_string(), "--threads", "1"])
+        .args(flags)
         .env("RUST_LOG", "warn")
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -117,6 +129,11 @@ fn serve(db: &str, workers: usize, lease: &str) -> (Process, String) {
 }
 
 fn worker(db: &str, lease: &str) -> Process {
+    worker_with(db, lease, &[])
+}
+
+/// [`worker`] with more flags.
+fn worker_with(db: &str, lease: &str, flags: &[&str]) -> Process {
     let child = Command::new(BIN)
         .args([
             "worker",
@@ -127,6 +144,7 @@ fn worker(db: &str, lease: &str) -> Process {
             "--threads",
             "1",
         ])
+        .args(flags)
         .env("RUST_LOG", "warn")
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -245,10 +263,11 @@ fn assert_every_row_once(csv: &str, trials: u64, generations: u64) {
     assert_eq!(seen, expected, "missing or extra generation rows");
 }
 
-/// The reference: one uninterrupted run with in-process workers.
+/// The reference: one uninterrupted run with in-process workers, one transaction per
+/// generation (every other run, grouped or not, must give its bits).
 fn reference() -> (String, Vec<Value>) {
     let db = sqlite();
-    let (_server, url) = serve(&db.url, 2, "30s");
+    let (_server, url) = serve_with(&db.url, 2, "30s", EVERY_GENERATION);
     let id = submit(&url, &job_spec());
     wait_done(&url, id, Duration::from_secs(120));
     results(&url, id)
@@ -291,21 +310,25 @@ fn workers_run_a_job(db: &str, expected: &(String, Vec<Value>)) {
     );
 }
 
+/// With one transaction per generation, and with groups of 16 (killed inside one: what
+/// it gathered and what waited is lost, and recomputed bit for bit).
 #[test]
 fn a_worker_killed_mid_trial_loses_nothing_and_changes_no_bit() {
     let expected = reference();
     for database in databases() {
-        worker_killed(&database.url, &expected);
+        for commit in [EVERY_GENERATION, GROUPS_OF_16] {
+            worker_killed(&database.url, commit, &expected);
+        }
     }
 }
 
-fn worker_killed(db: &str, expected: &(String, Vec<Value>)) {
+fn worker_killed(db: &str, commit: &[&str], expected: &(String, Vec<Value>)) {
     let (_server, url) = serve(db, 0, "1s");
-    let mut doomed = worker(db, "1s");
+    let mut doomed = worker_with(db, "1s", commit);
     let id = submit(&url, &job_spec());
     wait_generations(&url, id, 20);
     doomed.kill();
-    let _survivor = worker(db, "1s");
+    let _survivor = worker_with(db, "1s", commit);
     wait_done(&url, id, Duration::from_secs(120));
     let got = results(&url, id);
     assert_every_row_once(&got.0, 3, 120);
@@ -320,7 +343,7 @@ fn worker_killed(db: &str, expected: &(String, Vec<Value>)) {
     );
     assert_eq!(
         &got, expected,
-        "resuming after kill -9 changed the results ({db})"
+        "resuming after kill -9 changed the results ({db}, {commit:?})"
     );
 }
 
@@ -328,25 +351,27 @@ fn worker_killed(db: &str, expected: &(String, Vec<Value>)) {
 fn a_server_killed_mid_job_resumes_on_restart_with_the_same_bits() {
     let expected = reference();
     for database in databases() {
-        server_killed(&database.url, &expected);
+        for commit in [EVERY_GENERATION, GROUPS_OF_16] {
+            server_killed(&database.url, commit, &expected);
+        }
     }
 }
 
-fn server_killed(db: &str, expected: &(String, Vec<Value>)) {
+fn server_killed(db: &str, commit: &[&str], expected: &(String, Vec<Value>)) {
     let id;
     {
-        let (mut server, url) = serve(db, 1, "1s");
+        let (mut server, url) = serve_with(db, 1, "1s", commit);
         id = submit(&url, &job_spec());
         wait_generations(&url, id, 20);
         server.kill();
     }
-    let (_server, url) = serve(db, 2, "1s");
+    let (_server, url) = serve_with(db, 2, "1s", commit);
     wait_done(&url, id, Duration::from_secs(120));
     let got = results(&url, id);
     assert_every_row_once(&got.0, 3, 120);
     assert_eq!(
         &got, expected,
-        "restarting the server changed the results ({db})"
+        "restarting the server changed the results ({db}, {commit:?})"
     );
 }
 
@@ -390,7 +415,8 @@ fn sigterm(db: &str) {
 }
 
 /// DE and CMA-ES through the real service: a worker killed mid-trial (kill -9) and resumed
-/// by another gives the rows and bests of an uninterrupted run with two in-process workers,
+/// by another (both with the default group commit) gives the rows and bests of an
+/// uninterrupted run with two in-process workers and one transaction per generation,
 /// every row once. CMA-ES runs with IPOP and a small population, so its iterations span
 /// several generations and some checkpoints fall inside one.
 #[test]
@@ -403,7 +429,7 @@ fn de_and_cmaes_jobs_resume_after_kill_9_with_the_same_bits() {
                           "optimiser": optimiser});
         let expected = {
             let db = sqlite();
-            let (_server, url) = serve(&db.url, 2, "30s");
+            let (_server, url) = serve_with(&db.url, 2, "30s", EVERY_GENERATION);
             let id = submit(&url, &spec);
             wait_done(&url, id, Duration::from_secs(120));
             results(&url, id)

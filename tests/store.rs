@@ -91,21 +91,26 @@ fn record(generation: u32) -> GenerationRecord {
     }
 }
 
+/// What a worker writes for `generation`: its row, a checkpoint naming it, the best so far.
+fn generation_write(generation: u32) -> GenerationWrite {
+    let record = record(generation);
+    let genome = record.best_genome.clone();
+    GenerationWrite {
+        checkpoint_json: format!("{{\"generation\": {}}}", generation + 1),
+        checkpoint_format: 1,
+        best: Some((record.best_fitness, genome, generation)),
+        evaluations: Some(vec![(vec![f64::from(generation)], 0.5)]),
+        record,
+    }
+}
+
 /// Write one generation through one of the store's paths, by generation modulo 3:
 /// `write_generation`; where the store has an inline writer, its `write_generation` on a
 /// blocking thread (as workers do), and its `try_write_generation`, retried while the
 /// writer is busy (as workers do when another worker is writing). Every contract below
 /// holds for all of them.
 async fn write(store: &Arc<dyn Store>, claim: &Claim, generation: u32) -> WriteOutcome {
-    let record = record(generation);
-    let genome = record.best_genome.clone();
-    let write = GenerationWrite {
-        checkpoint_json: format!("{{\"generation\": {}}}", generation + 1),
-        checkpoint_format: 1,
-        best: Some((record.best_fitness, genome, generation)),
-        evaluations: None,
-        record,
-    };
+    let write = generation_write(generation);
     let lease = Duration::from_secs(30);
     let (store, claim) = (store.clone(), claim.clone());
     let outcome = match (generation % 3, store.inline_writer()) {
@@ -723,4 +728,168 @@ fn both_sqlite_drivers_link_one_sqlite_library() {
         copies, 1,
         "Cargo.lock holds {copies} versions of libsqlite3-sys"
     );
+}
+
+/// Generations `range` as one group, through the store's async path or, where it has
+/// one, its inline writer on a blocking thread (as workers write them).
+async fn write_group(
+    store: &Arc<dyn Store>,
+    claim: &Claim,
+    generations: std::ops::Range<u32>,
+    inline: bool,
+) -> Result<WriteOutcome, evojump::store::StoreError> {
+    let writes: Vec<GenerationWrite> = generations.map(generation_write).collect();
+    match store.inline_writer().filter(|_| inline) {
+        Some(writer) => {
+            let claim = claim.clone();
+            tokio::task::spawn_blocking(move || writer.write_generations(&claim, &writes, LONG))
+                .await
+                .expect("blocking write task")
+        }
+        None => store.write_generations(claim, &writes, LONG).await,
+    }
+}
+
+/// What a trial's writes left: its rows, its row in `trials` (best, progress, count) and
+/// its checkpoint.
+async fn written(
+    store: &Arc<dyn Store>,
+    job_id: i64,
+) -> (
+    Vec<GenerationRecord>,
+    (u32, u64, Option<f64>, Option<u32>),
+    Option<(u32, String)>,
+) {
+    let rows = store.generations(job_id, None, None).await.expect("rows");
+    let trials = store.trials(job_id).await.expect("trials");
+    let trial = &trials[0];
+    let checkpoint = store.checkpoint(job_id, 0).await.expect("checkpoint");
+    (
+        rows.into_iter().map(|row| row.record).collect(),
+        (
+            trial.generations_done,
+            trial.evaluations,
+            trial.best_fitness,
+            trial.best_generation,
+        ),
+        checkpoint.map(|c| (c.generation, c.state)),
+    )
+}
+
+/// Group commit: consecutive generations written as one group leave exactly what writing
+/// them one by one leaves (rows, the trial's best and progress, the last checkpoint, the
+/// recorded evaluations), and a refused group — a lost lease, a cancelled job, a group
+/// that does not start at the next generation or is not consecutive — writes none of its
+/// generations.
+#[tokio::test]
+async fn a_group_of_generations_writes_what_one_by_one_writes_and_a_refused_group_nothing() {
+    for backend in backends().await {
+        let (store, name) = (&backend.store, backend.name);
+        let single = store.create_job(&job(1)).await.expect("create");
+        let claim = store
+            .claim_trial("one", LONG)
+            .await
+            .expect("claim")
+            .expect("a trial");
+        for generation in 0..5 {
+            assert_eq!(
+                write(store, &claim, generation).await,
+                WriteOutcome::Written
+            );
+        }
+        let grouped = store.create_job(&job(1)).await.expect("create");
+        let claim = store
+            .claim_trial("group", LONG)
+            .await
+            .expect("claim")
+            .expect("a trial");
+        assert_eq!(claim.job_id, grouped.id, "{name}");
+        let group = write_group(store, &claim, 0..2, false)
+            .await
+            .expect("write");
+        assert_eq!(group, WriteOutcome::Written, "{name}");
+        let group = write_group(store, &claim, 2..5, true).await.expect("write");
+        assert_eq!(group, WriteOutcome::Written, "{name}");
+        let expected = written(store, single.id).await;
+        assert_eq!(
+            written(store, grouped.id).await,
+            expected,
+            "{name}: one by one"
+        );
+        let evaluations = count_evaluations(&backend.url, grouped.id).await;
+        assert_eq!(evaluations, 5, "{name}: every generation's evaluations");
+
+        // Refused groups change nothing.
+        for (range, what) in [
+            (4..6, "a group overlapping the written rows"),
+            (6..8, "a group skipping one"),
+        ] {
+            let outcome = write_group(store, &claim, range, true)
+                .await
+                .expect("write");
+            assert_eq!(outcome, WriteOutcome::LeaseLost, "{name}: {what}");
+            assert_eq!(written(store, grouped.id).await, expected, "{name}: {what}");
+        }
+        let gappy: Vec<GenerationWrite> = [5, 7].into_iter().map(generation_write).collect();
+        assert!(
+            store.write_generations(&claim, &gappy, LONG).await.is_err(),
+            "{name}: a group that is not consecutive is an error"
+        );
+        assert_eq!(
+            written(store, grouped.id).await,
+            expected,
+            "{name}: not consecutive"
+        );
+        // The lease handed back and taken again: the old claim's group is fenced out whole.
+        store.release_trial(&claim).await.expect("release");
+        let taken = store
+            .claim_trial("other", LONG)
+            .await
+            .expect("claim")
+            .expect("a trial");
+        assert_eq!(taken.job_id, grouped.id, "{name}");
+        let outcome = write_group(store, &claim, 5..8, false)
+            .await
+            .expect("write");
+        assert_eq!(outcome, WriteOutcome::LeaseLost, "{name}: the old claim");
+        assert_eq!(
+            written(store, grouped.id).await,
+            expected,
+            "{name}: the old claim"
+        );
+        let evaluations = count_evaluations(&backend.url, grouped.id).await;
+        assert_eq!(evaluations, 5, "{name}: no evaluations of a refused group");
+        // A cancelled job refuses the live claim's group, whole.
+        assert_eq!(
+            store.cancel_job(grouped.id).await.expect("cancel"),
+            CancelOutcome::Cancelled
+        );
+        let outcome = write_group(store, &taken, 5..8, true).await.expect("write");
+        assert_eq!(outcome, WriteOutcome::Cancelled, "{name}: a cancelled job");
+        let rows = store
+            .generations(grouped.id, None, None)
+            .await
+            .expect("rows");
+        assert_eq!(rows.len(), 5, "{name}: nothing of the cancelled group");
+    }
+}
+
+/// Rows of the `evaluations` table of a job, read over a connection of the test's own.
+async fn count_evaluations(url: &str, job_id: i64) -> i64 {
+    use sqlx::Connection;
+    if url.starts_with("sqlite:") {
+        let mut connection = sqlx::SqliteConnection::connect(url).await.expect("connect");
+        sqlx::query_scalar("SELECT COUNT(*) FROM evaluations WHERE job_id = ?1")
+            .bind(job_id)
+            .fetch_one(&mut connection)
+            .await
+            .expect("count")
+    } else {
+        let mut connection = sqlx::PgConnection::connect(url).await.expect("connect");
+        sqlx::query_scalar("SELECT COUNT(*) FROM evaluations WHERE job_id = $1")
+            .bind(job_id)
+            .fetch_one(&mut connection)
+            .await
+            .expect("count")
+    }
 }

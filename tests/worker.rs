@@ -14,7 +14,9 @@ use evojump::store::sqlite::SqliteStore;
 use evojump::store::{
     Fault, GenerationRow, JobRow, JobStatus, NewJob, Store, TrialRow, TrialStatus,
 };
-use evojump::worker::{FailurePolicy, TrialEnd, Worker, WorkerConfig, WorkerError, WorkerStats};
+use evojump::worker::{
+    CommitPolicy, FailurePolicy, TrialEnd, Worker, WorkerConfig, WorkerError, WorkerStats,
+};
 
 const SPEC: &str = r#"{"preset": "profile1", "trials": 2, "seed": 11, "ga": {"generations": 15, "population": 24}}"#;
 
@@ -77,7 +79,18 @@ async fn drain(store: &Arc<dyn Store>, worker: &mut Worker, owner: &str) -> Vec<
 }
 
 fn worker(store: &Arc<dyn Store>, policy: FailurePolicy) -> (Worker, Arc<WorkerStats>, String) {
-    let config = WorkerConfig::new(0, Duration::from_secs(30)).with_policy(policy);
+    grouping_worker(store, policy, CommitPolicy::EVERY_GENERATION)
+}
+
+/// A worker that writes its generations in groups under `commit`.
+fn grouping_worker(
+    store: &Arc<dyn Store>,
+    policy: FailurePolicy,
+    commit: CommitPolicy,
+) -> (Worker, Arc<WorkerStats>, String) {
+    let config = WorkerConfig::new(0, Duration::from_secs(30))
+        .with_policy(policy)
+        .with_commit(commit);
     let owner = config.owner.clone();
     let stats = Arc::new(WorkerStats::default());
     (
@@ -204,6 +217,61 @@ async fn transient_write_failures_are_retried_and_change_no_bit() {
         assert_eq!(stats.generations.load(Ordering::Relaxed), 30, "{what}");
         assert_eq!(stats.degraded(), None, "{what}: healthy again");
     }
+}
+
+/// Group commit through either sink, also with the writer often busy and with transient
+/// failures: the rows and bests of one transaction per generation, bit for bit, in one
+/// commit per K generations (the interval is never reached here), and a trial's last,
+/// short group is written at its end, not held back.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn group_commit_changes_no_bit_through_either_sink() {
+    let clean = clean_run(SPEC).await;
+    for (pipelined, busy, failing, k, commits) in [
+        (false, false, 0, 4, 2 * 4),
+        (true, false, 0, 4, 2 * 4),
+        (false, true, 0, 4, 2 * 4),
+        (false, false, 3, 4, 2 * 4),
+        (true, false, 3, 4, 2 * 4),
+        (false, false, 0, 1000, 2),
+        (true, false, 0, 1000, 2),
+    ] {
+        let what = format!("pipelined {pipelined}, busy {busy}, failing {failing}, K = {k}");
+        let db = db("grouped.db");
+        let (store, faults) = faulty(&db).await;
+        faults.pipelined.store(pipelined, Ordering::SeqCst);
+        faults.busy_tries.store(busy, Ordering::SeqCst);
+        faults.fail_writes(failing, Fault::Busy);
+        let job = store.create_job(&new_job(SPEC)).await.expect("job");
+        let commit = CommitPolicy {
+            generations: k,
+            interval: Duration::from_secs(60),
+        };
+        let (mut worker, stats, owner) = grouping_worker(&store, quick_policy(), commit);
+        let ends = drain(&store, &mut worker, &owner).await;
+        assert_eq!(ends, [TrialEnd::Completed, TrialEnd::Completed], "{what}");
+        assert_same_results(&outcome(&store, job.id).await, &clean, &what);
+        assert_eq!(stats.generations.load(Ordering::Relaxed), 30, "{what}");
+        assert_eq!(
+            stats.generation_commits.load(Ordering::Relaxed),
+            commits,
+            "{what}: 15 generations per trial in groups of up to {k}"
+        );
+    }
+}
+
+/// A commit interval of zero writes every generation on its own, whatever K.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_zero_commit_interval_writes_every_generation_on_its_own() {
+    let db = db("zero.db");
+    let (store, _faults) = faulty(&db).await;
+    store.create_job(&new_job(SPEC)).await.expect("job");
+    let commit = CommitPolicy {
+        generations: 1000,
+        interval: Duration::ZERO,
+    };
+    let (mut worker, stats, owner) = grouping_worker(&store, quick_policy(), commit);
+    drain(&store, &mut worker, &owner).await;
+    assert_eq!(stats.generation_commits.load(Ordering::Relaxed), 30);
 }
 
 /// A worker whose writer is often busy (another worker writing) computes on while at most
