@@ -20,6 +20,17 @@
   }
   EJ.smart = smart;
 
+  /**
+   * What a running job's page shows, and how fresh it is: the page reads every `seconds` s;
+   * workers write their generations in groups (group commit), so what the database holds
+   * lags the computation by up to their commit interval plus the write.
+   */
+  function refreshNote(seconds) {
+    return h("p", { class: "muted small", "data-refresh-note": "" },
+      `Refreshed every ${seconds} s while the job runs. Workers write generations in groups, so the progress, best and histories shown ` +
+      "lag the computation by at most the workers' commit interval (--commit-interval, 500 ms by default) plus the write.");
+  }
+
   /** The best genome: every parameter with its unit, range and where it sits in the range. */
   EJ.genomeTable = function genomeTable(genes) {
     const position = (gene) => {
@@ -241,6 +252,7 @@
         h("p", { class: "summary" }, job.preset ? h("span", { class: "preset" }, job.preset) : null, " ", job.summary),
         job.error ? h("div", { class: "error-box" }, job.error) : null,
         EJ.progressBar(p.fraction, progressLabel),
+        EJ.isFinished(job.status) ? null : refreshNote(2),
         keyValues([
           ["trials × generations × population", `${job.trials} × ${job.generations} × ${job.population}`],
           ["seed", String(job.seed)],
@@ -411,6 +423,7 @@
           breadcrumb(["Jobs", "#/"], [job.name, `#/jobs/${id}`], [`trial ${trial}`, null]),
           h("div", { class: "title-row" }, h("h1", {}, `Trial ${trial}`), EJ.badge(t.status), h("span", { class: "muted" }, `of job #${id} `, h("a", { href: `#/jobs/${id}` }, job.name)),
             h("span", { class: "spacer" }), previous, next, h("a", { class: "button", href: `#/jobs/${id}/best` }, "Job's best ▸")),
+          EJ.isFinished(job.status) ? null : refreshNote(2),
           keyValues([
             ["best height", detail.best ? `${EJ.num(detail.best.height, 4)} m` : "—"],
             ["best fitness", EJ.num(t.best_fitness, 4)],
