@@ -356,3 +356,71 @@ async fn write_queue(
     }
     (SinkEnd::Written, written)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ga::{GenerationRecord, Mode};
+
+    fn pending(generation: u32, computing_ms: u64) -> Pending {
+        Pending {
+            write: GenerationWrite {
+                record: GenerationRecord {
+                    generation,
+                    best_fitness: 1.0,
+                    mean_fitness: 0.5,
+                    worst_fitness: 0.0,
+                    diversity: 0.1,
+                    mode: Mode::Explore,
+                    p_c: 0.8,
+                    p_m: 0.5,
+                    sigma: 0.1,
+                    best_genome: vec![1.0],
+                    evaluations: u64::from(generation + 1),
+                },
+                checkpoint_json: "{}".into(),
+                checkpoint_format: 1,
+                best: None,
+                evaluations: None,
+            },
+            evaluations: 1,
+            computing: Duration::from_millis(computing_ms),
+        }
+    }
+
+    /// The sizes of the groups `computing` (ms per generation) is gathered into, the last
+    /// closed by the run's end.
+    fn groups(generations: u32, interval_ms: u64, computing: &[u64]) -> Vec<usize> {
+        let mut gatherer = Gatherer::new(CommitPolicy {
+            generations,
+            interval: Duration::from_millis(interval_ms),
+        });
+        let mut sizes: Vec<usize> = computing
+            .iter()
+            .zip(0..)
+            .filter_map(|(&ms, k)| gatherer.add(pending(k, ms)))
+            .map(|group| group.writes.len())
+            .collect();
+        sizes.extend(gatherer.close().map(|group| group.writes.len()));
+        sizes
+    }
+
+    /// K closes a group; so does T of computing, counted before the next generation would
+    /// pass it (the oldest waits for the others' computing only); K = 1 or T = 0 writes every
+    /// generation on its own; the run's end closes what was gathered.
+    #[test]
+    fn groups_close_at_k_generations_or_t_of_computing_whichever_comes_first() {
+        assert_eq!(groups(1, 60_000, &[1; 5]), [1, 1, 1, 1, 1]);
+        assert_eq!(groups(1000, 0, &[1; 5]), [1, 1, 1, 1, 1]);
+        assert_eq!(groups(2, 60_000, &[1; 5]), [2, 2, 1]);
+        // 100 ms each, T = 250 ms: after three, the oldest has waited 200 ms, and a fourth
+        // would make it 300.
+        assert_eq!(groups(1000, 250, &[100; 7]), [3, 3, 1]);
+        // Generations slower than T are written on their own, at once; one much slower than
+        // the one before closes its group as soon as it is computed (the oldest then
+        // waited longer than T: the bound holds for generations of steady length).
+        assert_eq!(groups(1000, 250, &[400, 400]), [1, 1]);
+        assert_eq!(groups(1000, 250, &[10, 10, 400, 10]), [3, 1]);
+        assert_eq!(groups(1000, 250, &[]), Vec::<usize>::new());
+    }
+}
