@@ -1,7 +1,7 @@
 //! `evojump run`: every trial of a search, locally, with a progress bar and a result table.
 
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
@@ -18,6 +18,7 @@ use crate::problem::{
     ObjectiveRequest, OptimiserKind, OptimiserRequest, Preset, ProblemRequest,
 };
 use crate::stats;
+use crate::worker::Spread;
 
 /// One trial's outcome.
 #[derive(Debug, Clone, Serialize)]
@@ -226,26 +227,45 @@ pub fn fix_rigid_hip_n_h(request: &mut JobRequest, n_h: f64) {
 }
 
 /// Run every trial of `spec` on the current rayon pool, calling `progress(evaluations, best)`
-/// after each generation. Trials run in parallel, and each population in parallel inside.
+/// after each generation. Trials run in parallel, one per thread, each evaluating its
+/// population on its own thread; once fewer trials than threads are left (the tail of a
+/// search, or fewer trials than threads), each spreads its populations over the idle threads
+/// as the workers do (`worker::Spread`). The bits are those of one batch on one thread.
 pub fn run_trials(
     spec: &JobSpec,
     progress: &(dyn Fn(u64, f64) + Sync),
 ) -> anyhow::Result<Vec<TrialResult>> {
     let problem = &spec.problem;
-    let ga = spec.optimiser().context("building the optimiser")?;
+    let ga = spec
+        .optimiser()
+        .context("building the optimiser")?
+        .sequential();
+    let shared_spec = std::sync::Arc::new(spec.clone());
+    let threads = rayon::current_num_threads();
+    let running = AtomicUsize::new(0);
     let results = (0..spec.trials)
         .into_par_iter()
+        .with_max_len(1)
         .map(|trial| {
+            running.fetch_add(1, Ordering::AcqRel);
+            let mut evaluator = Spread::new(shared_spec.clone());
             let mut records = Vec::with_capacity(spec.optimiser.generations() as usize);
-            let mut evaluations_before = 0;
-            let state = ga.run_trial(spec.seed, trial, problem, |output, _| {
+            let mut state = ga.start(spec.seed, trial);
+            while !ga.is_finished(&state) {
+                let active = running.load(Ordering::Acquire).max(1);
+                evaluator.set_helpers(threads.saturating_sub(active) / active);
+                let output = ga.step(&mut state, &evaluator);
                 progress(
-                    output.record.evaluations - evaluations_before,
+                    output.record.evaluations
+                        - records
+                            .last()
+                            .map_or(0, |r: &GenerationRecord| r.evaluations),
                     output.record.best_fitness,
                 );
-                evaluations_before = output.record.evaluations;
-                records.push(output.record.clone());
-            });
+                records.push(output.record);
+            }
+            drop(evaluator);
+            running.fetch_sub(1, Ordering::AcqRel);
             let best = state.best.expect("a finished trial has a best genome");
             TrialResult {
                 trial,

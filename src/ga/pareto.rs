@@ -165,8 +165,8 @@ fn crowding(points: &[(f64, f64)]) -> Vec<f64> {
     if n <= 2 {
         return vec![f64::INFINITY; n];
     }
-    let objectives: [fn(&(f64, f64)) -> f64; 2] = [|p| p.0, |p| p.1];
-    for objective in objectives {
+    for k in 0..2 {
+        let objective = |p: &(f64, f64)| if k == 0 { p.0 } else { p.1 };
         let mut sorted: Vec<usize> = (0..n).collect();
         sorted.sort_by(|&a, &b| {
             objective(&points[a])

@@ -19,6 +19,8 @@ mod runner;
 mod sink;
 mod spread;
 
+pub use spread::Spread;
+
 pub use policy::FailurePolicy;
 use policy::{GaveUp, retry};
 use runner::{RunEnd, Start, TrialRunner};

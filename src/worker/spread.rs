@@ -35,7 +35,7 @@ const SPINS: u32 = 64;
 
 /// The evaluator of one spreading trial: [`Fitness`] over the job's problem, with up to
 /// `helpers` helpers.
-pub(super) struct Spread {
+pub struct Spread {
     shared: Arc<Shared>,
     helpers: usize,
 }
@@ -88,7 +88,7 @@ impl Round {
 
 impl Spread {
     /// An evaluator for `spec`'s trial; helpers are started as generations need them.
-    pub(super) fn new(spec: Arc<JobSpec>) -> Spread {
+    pub fn new(spec: Arc<JobSpec>) -> Spread {
         Spread {
             shared: Arc::new(Shared {
                 spec,
@@ -104,13 +104,13 @@ impl Spread {
 
     /// Use up to `helpers` helpers from now on (0: evaluate on the calling thread alone);
     /// helpers beyond that end themselves.
-    pub(super) fn set_helpers(&mut self, helpers: usize) {
+    pub fn set_helpers(&mut self, helpers: usize) {
         self.helpers = helpers;
         self.shared.wanted.store(helpers, Ordering::Release);
     }
 
     /// Shares helpers have computed so far.
-    pub(super) fn helped(&self) -> u64 {
+    pub fn helped(&self) -> u64 {
         self.shared.helped.load(Ordering::Acquire)
     }
 
