@@ -753,7 +753,7 @@ async fn healthz_answers_ok_and_metrics_count_jobs_by_status() {
 
 #[tokio::test]
 async fn served_openapi_equals_the_checked_in_file_byte_for_byte() {
-    let api = Api::new(None).await;
+    let api = Api::new(Some("a-token-of-sixteen-bytes-or-more")).await;
     let reply = api.get("/openapi.json").await;
     assert_eq!(reply.status, StatusCode::OK);
     assert!(
@@ -786,6 +786,39 @@ async fn served_openapi_equals_the_checked_in_file_byte_for_byte() {
     }
     let document: Value = serde_json::from_str(&served).expect("OpenAPI is JSON");
     assert!(document["paths"]["/jobs"].is_object());
+    assert_eq!(
+        document["paths"]["/jobs"]["post"]["security"],
+        json!([{"bearer": []}])
+    );
+}
+
+/// A server without a write token serves a document in which no operation requires the
+/// bearer scheme or answers 401 (what it enforces); everything else is the same.
+#[tokio::test]
+async fn a_token_less_server_documents_writes_without_auth() {
+    let served = Api::new(None).await.get("/openapi.json").await.text();
+    let document: Value = serde_json::from_str(&served).expect("OpenAPI is JSON");
+    let mut full: Value =
+        serde_json::from_str(include_str!("../openapi/openapi.json")).expect("OpenAPI is JSON");
+    let mut writes = 0;
+    for item in full["paths"].as_object_mut().expect("paths").values_mut() {
+        for operation in item.as_object_mut().expect("a path item").values_mut() {
+            let operation = operation.as_object_mut().expect("an operation");
+            writes += usize::from(operation.remove("security").is_some());
+            operation["responses"]
+                .as_object_mut()
+                .expect("responses")
+                .remove("401");
+        }
+    }
+    assert_eq!(
+        writes, 3,
+        "POST /jobs, /jobs/{{id}}/cancel and /simulate need the token"
+    );
+    let note = "\n\nThis server has no write token: writes need no Authorization header.";
+    let description = full["info"]["description"].as_str().expect("a description");
+    full["info"]["description"] = json!(format!("{description}{note}"));
+    assert_eq!(document, full);
 }
 
 // ---------------------------------------------------------------------------------------

@@ -962,7 +962,7 @@ const CONVERGENCE_POINTS: u32 = 100;
 /// the best trial best over the compared jobs. Both come from at most CONVERGENCE_POINTS + 1
 /// sampled generations of each trial (best so far over the samples), never every row.
 #[utoipa::path(get, path = "/compare", params(("jobs" = String, Query, description = "comma-separated job ids, at most max_compare_jobs (20 by default) distinct ones", pattern = "^[0-9]{1,18}(,[0-9]{1,18}){0,19}$"),
-    ("fraction" = Option<f64>, Query, description = "reach counts evaluations to this fraction of the best trial best over the jobs (0 < fraction ≤ 1; default 0.99)")),
+    ("fraction" = Option<f64>, Query, description = "reach counts evaluations to this fraction of the best trial best over the jobs (0 < fraction ≤ 1; default 0.99)", exclusive_minimum = 0, maximum = 1)),
     responses((status = 200, body = CompareView), (status = 404, body = super::error::ErrorBody), (status = 422, body = super::error::ErrorBody)))]
 pub async fn compare(
     State(state): State<AppState>,
@@ -1274,13 +1274,16 @@ pub async fn metrics(State(state): State<AppState>) -> Result<Response, ApiError
         .into_response())
 }
 
-/// The OpenAPI 3.1 document.
-pub async fn openapi() -> Response {
-    (
-        [(header::CONTENT_TYPE, "application/json")],
-        super::openapi_json(),
-    )
-        .into_response()
+/// The OpenAPI 3.1 document, as this server enforces it (with or without a write token).
+pub async fn openapi(State(state): State<AppState>) -> Response {
+    static WITH_TOKEN: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    static WITHOUT_TOKEN: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    let text = if state.token.is_some() {
+        WITH_TOKEN.get_or_init(|| super::openapi_json_for(true))
+    } else {
+        WITHOUT_TOKEN.get_or_init(|| super::openapi_json_for(false))
+    };
+    ([(header::CONTENT_TYPE, "application/json")], text.clone()).into_response()
 }
 
 /// Fallback: one error shape for a known path with the wrong method too.

@@ -521,9 +521,31 @@ impl utoipa::Modify for BearerAuth {
     }
 }
 
-/// The OpenAPI document as pretty JSON (what `openapi/openapi.json` holds).
+/// The OpenAPI document as pretty JSON, as a server with a write token serves it (what
+/// `openapi/openapi.json` holds): every write names the bearer scheme.
 pub fn openapi_json() -> String {
-    let mut text = ApiDoc::openapi()
+    openapi_json_for(true)
+}
+
+/// The OpenAPI document a server serves: with a write token, every write requires the
+/// bearer scheme; without one (a loopback server, or `--allow-anonymous-writes`), no
+/// operation requires it, so the document states what the server enforces.
+pub fn openapi_json_for(token_required: bool) -> String {
+    let mut doc = ApiDoc::openapi();
+    if !token_required {
+        for item in doc.paths.paths.values_mut() {
+            for operation in [&mut item.get, &mut item.post].into_iter().flatten() {
+                operation.security = None;
+                operation.responses.responses.remove("401");
+            }
+        }
+        if let Some(description) = doc.info.description.as_mut() {
+            description.push_str(
+                "\n\nThis server has no write token: writes need no Authorization header.",
+            );
+        }
+    }
+    let mut text = doc
         .to_pretty_json()
         .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
     text.push('\n');
