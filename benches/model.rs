@@ -5,7 +5,8 @@
 //! `jump/<preset>` reports the time of one `model::simulate` (validation + stance: one jump on
 //! its own, scalar) and, as its throughput, integration steps per second; `lanes/<preset>/<w>`
 //! the same for 64 copies through `simulate_batch` at lane width `auto` (AVX-512: 8, AVX2: 4),
-//! `four` and `scalar`; `batch/threads/<n>` reports jumps per second of GA-like chunks of 64
+//! `four` and `scalar`, and `lanes/<preset>/mechanical` at width `auto` without the electrical
+//! totals (what a height-only search simulates; `auto` over it is their cost); `batch/threads/<n>` reports jumps per second of GA-like chunks of 64
 //! mixed genomes through `simulate_batch` on n threads.
 
 use std::hint::black_box;
@@ -14,7 +15,10 @@ use criterion::{
     BenchmarkId, Criterion, SamplingMode, Throughput, criterion_group, criterion_main,
 };
 use evojump::model::params::DT;
-use evojump::model::{Genome, Lanes, Leg, Variant, simulate, simulate_batch, simulate_batch_with};
+use evojump::model::{
+    Genome, Lanes, Leg, Variant, simulate, simulate_batch, simulate_batch_mechanical_with,
+    simulate_batch_with,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -103,6 +107,11 @@ fn bench_lanes(c: &mut Criterion) {
                 b.iter(|| simulate_batch_with(black_box(&legs), lanes))
             });
         }
+        // The same without the electrical totals (a height-only search): their cost is the
+        // ratio of `auto` to this, in one run.
+        group.bench_function(format!("{name}/mechanical"), |b| {
+            b.iter(|| simulate_batch_mechanical_with(black_box(&legs), Lanes::Auto))
+        });
     }
     group.finish();
 }

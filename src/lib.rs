@@ -14,6 +14,9 @@ pub mod problem;
 /// Summary statistics over trials (quantiles, Mann–Whitney).
 pub mod stats;
 
+/// Scheduling priority of CPU work (simulations below the request threads).
+pub mod priority;
+
 /// JSON input that names the failing field.
 pub mod json;
 

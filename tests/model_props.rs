@@ -3,7 +3,8 @@
 
 use evojump::model::params::{C_COLLAPSE, C_EXTENDED, DT, G, L, M_B, T_MAX};
 use evojump::model::{
-    EndReason, Genome, Jump, Lanes, Leg, Sample, Trajectory, Variant, simulate_batch_with,
+    EndReason, Genome, Jump, Lanes, Leg, Sample, Trajectory, Variant,
+    simulate_batch_mechanical_with, simulate_batch_with,
 };
 use proptest::collection::vec;
 use proptest::prelude::*;
@@ -219,6 +220,32 @@ proptest! {
                 .map(|jump| format!("{jump:?}"))
                 .collect();
             prop_assert_eq!(&batch, &single, "lanes {:?}", lanes);
+        }
+    }
+
+    /// Without the electrical totals (a search that reads none of them), every other field
+    /// of every jump is the same bits, at every lane width, and those three are NaN.
+    #[test]
+    fn mechanical_batches_differ_only_in_the_electrical_totals(
+        genomes in vec((search_space_genome(), variant()), 1..40),
+    ) {
+        let legs: Vec<Leg> = genomes
+            .iter()
+            .filter_map(|(genome, variant)| Leg::new(genome, *variant).ok())
+            .collect();
+        let full = simulate_batch_with(&legs, Lanes::Scalar);
+        for lanes in [Lanes::Auto, Lanes::Four, Lanes::Scalar] {
+            for (jump, full) in simulate_batch_mechanical_with(&legs, lanes).iter().zip(&full) {
+                prop_assert!(jump.energy_elec_j.is_nan() && jump.energy_copper_j.is_nan());
+                prop_assert!(jump.power_peak_w.is_nan());
+                let restored = Jump {
+                    energy_elec_j: full.energy_elec_j,
+                    energy_copper_j: full.energy_copper_j,
+                    power_peak_w: full.power_peak_w,
+                    ..*jump
+                };
+                prop_assert_eq!(format!("{restored:?}"), format!("{full:?}"), "lanes {:?}", lanes);
+            }
         }
     }
 }

@@ -99,7 +99,7 @@ impl Slots {
     }
 }
 
-/// Run CPU work on the blocking pool while holding a slot of `slots`; shed with 503 when
+/// Run CPU work on the blocking pool, at nice 10 (`priority`), while holding a slot of `slots`; shed with 503 when
 /// every slot is taken.
 pub(crate) async fn on_blocking_pool<T, F>(slots: &Slots, work: F) -> Result<T, ApiError>
 where
@@ -109,6 +109,8 @@ where
     let permit = slots.take()?;
     let outcome = tokio::task::spawn_blocking(move || {
         let _permit = permit;
+        // Below the runtime's threads: a simulation never delays a read or `/healthz`.
+        crate::priority::lower_thread_priority();
         work()
     })
     .await;

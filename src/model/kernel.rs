@@ -262,7 +262,16 @@ impl State<f64> {
 
 /// The jump of a lane that ended: the scalar epilogue of the loop.
 /// `dt` and `leg_length` are the lane's robot's Δt and l_t + l_s.
-fn finish(reason: EndReason, t: f64, s: &State<f64>, y_min: f64, dt: f64, leg_length: f64) -> Jump {
+/// Without `energy` the electrical totals were not accumulated: they are NaN.
+fn finish(
+    reason: EndReason,
+    t: f64,
+    s: &State<f64>,
+    y_min: f64,
+    dt: f64,
+    leg_length: f64,
+    energy: bool,
+) -> Jump {
     let totals = [
         s.slip, s.stop, s.thigh, s.shank, s.energy, s.elec, s.copper, s.peak,
     ];
@@ -283,6 +292,7 @@ fn finish(reason: EndReason, t: f64, s: &State<f64>, y_min: f64, dt: f64, leg_le
         EndReason::Collapse | EndReason::Timeout => (reason, 0.0),
     };
     let totals = totals.map(finite);
+    let electrical = |x: f64| if energy { x } else { f64::NAN };
     Jump {
         end_reason: reason,
         height_m: height,
@@ -295,9 +305,9 @@ fn finish(reason: EndReason, t: f64, s: &State<f64>, y_min: f64, dt: f64, leg_le
         thigh_max_time_s: totals[2],
         shank_min_time_s: totals[3],
         energy_j: totals[4],
-        energy_elec_j: totals[5] * dt,
-        energy_copper_j: totals[6] * dt,
-        power_peak_w: totals[7],
+        energy_elec_j: electrical(totals[5] * dt),
+        energy_copper_j: electrical(totals[6] * dt),
+        power_peak_w: electrical(totals[7]),
         dt_s: dt,
         leg_length_m: leg_length,
     }
@@ -389,8 +399,18 @@ fn gather<V: Real>(lanes: &Lanes) -> (Consts<V>, Drive<V>, Drive<V>) {
 
 /// Simulate `legs` (all of one kind: equal links with the foot centred or not, hip SEA or
 /// rigid, variant printed or not) into `out`, `V::LANES` at a time. `recorder` sees lane 0 (use it with one leg).
+/// `ENERGY` accumulates the electrical energy, copper loss and peak power; without it (a
+/// search whose objective needs none of them) those are NaN and every other result is the
+/// same bits.
 #[inline(always)]
-pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: bool, R>(
+pub(super) fn run<
+    V: Real,
+    const ENERGY: bool,
+    const CENTRED: bool,
+    const SEA: bool,
+    const PRINTED: bool,
+    R,
+>(
     legs: &[&Leg],
     out: &mut [Jump],
     recorder: &mut R,
@@ -564,7 +584,7 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
                 };
                 if lanes.active[i] {
                     let leg_length = consts.l_t.lane(i) + consts.l_s.lane(i);
-                    out[lanes.slot[i]] = finish(reason, t, &lane, y_min, dt, leg_length);
+                    out[lanes.slot[i]] = finish(reason, t, &lane, y_min, dt, leg_length, ENERGY);
                 }
                 if let Some(next) = lanes.refill(i) {
                     state.set_lane(i, &next.initial);
@@ -592,15 +612,17 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
         state.thigh = s.thigh + V::select(pose.theta_t.gt(consts.theta_max), dt, zero);
         state.shank = s.shank + V::select(pose.theta_s.lt(consts.theta_min), dt, zero);
         state.energy = s.energy + dt * (tau_t * hip_rate + tau_s * s.omega_k);
-        // Armature power of each motor, P = i·(R·i + K·w): what the amplifier draws.
-        let w_h = hip.ratio * hip_rate;
-        let (copper_h, copper_k) = (hip.resistance * i_h * i_h, knee.resistance * i_k * i_k);
-        let p_h = copper_h + i_h * hip.torque_constant * w_h;
-        let p_k = copper_k + i_k * knee.torque_constant * w_k;
-        let drawn = V::select(p_h.gt(zero), p_h, zero) + V::select(p_k.gt(zero), p_k, zero);
-        state.elec = s.elec + V::select(consts.regen.gt(zero), p_h + p_k, drawn);
-        state.copper = s.copper + (copper_h + copper_k);
-        state.peak = V::select(drawn.gt(s.peak), drawn, s.peak);
+        if ENERGY {
+            // Armature power of each motor, P = i·(R·i + K·w): what the amplifier draws.
+            let w_h = hip.ratio * hip_rate;
+            let (copper_h, copper_k) = (hip.resistance * i_h * i_h, knee.resistance * i_k * i_k);
+            let p_h = copper_h + i_h * hip.torque_constant * w_h;
+            let p_k = copper_k + i_k * knee.torque_constant * w_k;
+            let drawn = V::select(p_h.gt(zero), p_h, zero) + V::select(p_k.gt(zero), p_k, zero);
+            state.elec = s.elec + V::select(consts.regen.gt(zero), p_h + p_k, drawn);
+            state.copper = s.copper + (copper_h + copper_k);
+            state.peak = V::select(drawn.gt(s.peak), drawn, s.peak);
+        }
 
         // 5. Explicit Euler.
         state.y = s.y + dt * s.y_dot;
@@ -621,11 +643,16 @@ pub(super) fn run<V: Real, const CENTRED: bool, const SEA: bool, const PRINTED: 
 /// The CPU must support AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-pub(super) unsafe fn run_avx2<const CENTRED: bool, const SEA: bool, const PRINTED: bool>(
+pub(super) unsafe fn run_avx2<
+    const ENERGY: bool,
+    const CENTRED: bool,
+    const SEA: bool,
+    const PRINTED: bool,
+>(
     legs: &[&Leg],
     out: &mut [Jump],
 ) {
-    run::<super::lanes::avx2::F64x4, CENTRED, SEA, PRINTED, ()>(legs, out, &mut ());
+    run::<super::lanes::avx2::F64x4, ENERGY, CENTRED, SEA, PRINTED, ()>(legs, out, &mut ());
 }
 
 /// [`run`] on eight AVX-512 lanes.
@@ -634,9 +661,14 @@ pub(super) unsafe fn run_avx2<const CENTRED: bool, const SEA: bool, const PRINTE
 /// The CPU must support AVX-512F.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-pub(super) unsafe fn run_avx512<const CENTRED: bool, const SEA: bool, const PRINTED: bool>(
+pub(super) unsafe fn run_avx512<
+    const ENERGY: bool,
+    const CENTRED: bool,
+    const SEA: bool,
+    const PRINTED: bool,
+>(
     legs: &[&Leg],
     out: &mut [Jump],
 ) {
-    run::<super::lanes::avx512::F64x8, CENTRED, SEA, PRINTED, ()>(legs, out, &mut ());
+    run::<super::lanes::avx512::F64x8, ENERGY, CENTRED, SEA, PRINTED, ()>(legs, out, &mut ());
 }

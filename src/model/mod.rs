@@ -22,7 +22,7 @@ pub use robot::{
 };
 pub use sim::{
     EndReason, Jump, Lanes, Leg, Penalties, Recorder, Sample, Trajectory, simulate_batch,
-    simulate_batch_with,
+    simulate_batch_mechanical, simulate_batch_mechanical_with, simulate_batch_with,
 };
 
 /// Validate and simulate one genome: the convenience form of [`Leg::new`] + [`Leg::simulate`].

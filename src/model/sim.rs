@@ -7,9 +7,10 @@ use super::params::G;
 use super::robot::Robot;
 
 /// `f::<pre…, CENTRED, SEA, PRINTED, post…>(args)` for a kind index of [`Leg::kind`]: the
-/// one place that maps a leg's kind onto the kernel's monomorphised instances.
+/// one place that maps a leg's kind onto the kernel's monomorphised instances. `pre` holds
+/// types and the `ENERGY` constant, each one token tree.
 macro_rules! by_kind {
-    ($kind:expr, $($f:ident)::+, [$($pre:ty),*], [$($post:ty),*], ($($arg:expr),*)) => {
+    ($kind:expr, $($f:ident)::+, [$($pre:tt),*], [$($post:ty),*], ($($arg:expr),*)) => {
         match $kind {
             0 => $($f)::+::<$($pre,)* false, false, false $(, $post)*>($($arg),*),
             1 => $($f)::+::<$($pre,)* true, false, false $(, $post)*>($($arg),*),
@@ -341,7 +342,7 @@ impl Leg {
         by_kind!(
             self.kind(),
             kernel::run,
-            [f64],
+            [f64, true],
             [R],
             (&legs, &mut out, recorder)
         );
@@ -404,11 +405,28 @@ impl Lanes {
 /// Simulate many legs, results in order: [`Leg::simulate`] of each, the same bits, faster —
 /// legs of one kind run several at a time in vector lanes where the CPU has them.
 pub fn simulate_batch(legs: &[Leg]) -> Vec<Jump> {
-    simulate_batch_with(legs, Lanes::Auto)
+    batch(legs, Lanes::Auto, true)
 }
 
 /// [`simulate_batch`] with a choice of lane width (for tests and benchmarks).
 pub fn simulate_batch_with(legs: &[Leg], lanes: Lanes) -> Vec<Jump> {
+    batch(legs, lanes, true)
+}
+
+/// [`simulate_batch`] without the electrical totals — `energy_elec_j`, `energy_copper_j` and
+/// `power_peak_w` are NaN — for a search whose objective needs none of them: the kernel
+/// then does the work it did before it measured them. Every other field is the same bits
+/// as [`simulate_batch`]'s.
+pub fn simulate_batch_mechanical(legs: &[Leg]) -> Vec<Jump> {
+    batch(legs, Lanes::Auto, false)
+}
+
+/// [`simulate_batch_mechanical`] with a choice of lane width (for tests and benchmarks).
+pub fn simulate_batch_mechanical_with(legs: &[Leg], lanes: Lanes) -> Vec<Jump> {
+    batch(legs, lanes, false)
+}
+
+fn batch(legs: &[Leg], lanes: Lanes, energy: bool) -> Vec<Jump> {
     let mut out = vec![Jump::UNSET; legs.len()];
     let width = if legs.len() > 1 {
         lanes.width()
@@ -417,7 +435,24 @@ pub fn simulate_batch_with(legs: &[Leg], lanes: Lanes) -> Vec<Jump> {
     };
     if width == Width::One {
         for (leg, out) in legs.iter().zip(&mut out) {
-            *out = leg.simulate();
+            let (legs, out) = ([leg], std::slice::from_mut(out));
+            if energy {
+                by_kind!(
+                    leg.kind(),
+                    kernel::run,
+                    [f64, true],
+                    [()],
+                    (&legs, out, &mut ())
+                );
+            } else {
+                by_kind!(
+                    leg.kind(),
+                    kernel::run,
+                    [f64, false],
+                    [()],
+                    (&legs, out, &mut ())
+                );
+            }
         }
         return out;
     }
@@ -429,7 +464,7 @@ pub fn simulate_batch_with(legs: &[Leg], lanes: Lanes) -> Vec<Jump> {
     for (kind, indices) in groups.iter().enumerate().filter(|(_, g)| !g.is_empty()) {
         let group: Vec<&Leg> = indices.iter().map(|&i| &legs[i]).collect();
         let mut jumps = vec![Jump::UNSET; group.len()];
-        run_vector(kind, width, &group, &mut jumps);
+        run_vector(kind, width, energy, &group, &mut jumps);
         for (&index, jump) in indices.iter().zip(jumps) {
             out[index] = jump;
         }
@@ -440,21 +475,42 @@ pub fn simulate_batch_with(legs: &[Leg], lanes: Lanes) -> Vec<Jump> {
 /// The vector kernel of kind `kind` ([`Leg::kind`]) at a width
 /// that [`Lanes::width`] found the CPU to support.
 #[cfg(target_arch = "x86_64")]
-fn run_vector(kind: usize, width: Width, legs: &[&Leg], out: &mut [Jump]) {
+fn run_vector(kind: usize, width: Width, energy: bool, legs: &[&Leg], out: &mut [Jump]) {
     use kernel::{run_avx2, run_avx512};
     // SAFETY: `width` comes from `Lanes::width`, which checked the CPU's features.
     unsafe {
-        match width {
-            Width::Eight => by_kind!(kind, run_avx512, [], [], (legs, out)),
-            Width::Four => by_kind!(kind, run_avx2, [], [], (legs, out)),
-            Width::One => unreachable!("the scalar width never reaches the vector kernels"),
+        match (width, energy) {
+            (Width::Eight, true) => by_kind!(kind, run_avx512, [true], [], (legs, out)),
+            (Width::Eight, false) => by_kind!(kind, run_avx512, [false], [], (legs, out)),
+            (Width::Four, true) => by_kind!(kind, run_avx2, [true], [], (legs, out)),
+            (Width::Four, false) => by_kind!(kind, run_avx2, [false], [], (legs, out)),
+            (Width::One, _) => {
+                unreachable!("the scalar width never reaches the vector kernels")
+            }
         }
     }
 }
 
 #[cfg(not(target_arch = "x86_64"))]
-fn run_vector(_: usize, _: Width, legs: &[&Leg], out: &mut [Jump]) {
+fn run_vector(_: usize, _: Width, energy: bool, legs: &[&Leg], out: &mut [Jump]) {
     for (leg, out) in legs.iter().zip(out) {
-        *out = leg.simulate();
+        let (legs, out) = ([*leg], std::slice::from_mut(out));
+        if energy {
+            by_kind!(
+                leg.kind(),
+                kernel::run,
+                [f64, true],
+                [()],
+                (&legs, out, &mut ())
+            );
+        } else {
+            by_kind!(
+                leg.kind(),
+                kernel::run,
+                [f64, false],
+                [()],
+                (&legs, out, &mut ())
+            );
+        }
     }
 }

@@ -149,6 +149,16 @@ impl Objective {
         }
     }
 
+    /// Whether the objective reads a jump's electrical totals (electrical energy, peak
+    /// power); a search that does not simulates without them (`model::simulate_batch_mechanical`).
+    pub fn needs_electrical(&self) -> bool {
+        match *self {
+            Objective::Height => false,
+            Objective::Penalised { energy, .. } => energy == Energy::Elec,
+            Objective::Pareto { cost, .. } => cost != Cost::EnergyMech,
+        }
+    }
+
     /// The Pareto search's cost, if any.
     pub fn pareto_cost(&self) -> Option<Cost> {
         match *self {

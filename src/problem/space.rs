@@ -320,7 +320,13 @@ impl Fitness for Problem {
                 simulated.push(index);
             }
         }
-        for (index, jump) in simulated.into_iter().zip(model::simulate_batch(&legs)) {
+        // The electrical totals cost kernel time: measured only when the objective reads them.
+        let jumps = if self.objective.needs_electrical() {
+            model::simulate_batch(&legs)
+        } else {
+            model::simulate_batch_mechanical(&legs)
+        };
+        for (index, jump) in simulated.into_iter().zip(jumps) {
             scores[index] = Score {
                 fitness: self
                     .objective

@@ -802,15 +802,7 @@ async fn heartbeat(
     }
 }
 
-/// Run simulations at a lower scheduling priority (nice 10) than the API on the same host,
-/// so reads stay fast while jobs run. Linux nice values are per thread; elsewhere a no-op.
-pub fn lower_thread_priority() {
-    #[cfg(target_os = "linux")]
-    // SAFETY: setpriority only reads its integer arguments; who = 0 is the calling thread.
-    unsafe {
-        libc::setpriority(libc::PRIO_PROCESS, 0, 10);
-    }
-}
+pub use crate::priority::lower_thread_priority;
 
 /// Start `count` workers on `store` in this process, worker `index` with `config(index)`;
 /// they stop when `shutdown` turns true. With at least one worker per simulation thread,
