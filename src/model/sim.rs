@@ -435,24 +435,7 @@ fn batch(legs: &[Leg], lanes: Lanes, energy: bool) -> Vec<Jump> {
     };
     if width == Width::One {
         for (leg, out) in legs.iter().zip(&mut out) {
-            let (legs, out) = ([leg], std::slice::from_mut(out));
-            if energy {
-                by_kind!(
-                    leg.kind(),
-                    kernel::run,
-                    [f64, true],
-                    [()],
-                    (&legs, out, &mut ())
-                );
-            } else {
-                by_kind!(
-                    leg.kind(),
-                    kernel::run,
-                    [f64, false],
-                    [()],
-                    (&legs, out, &mut ())
-                );
-            }
+            *out = scalar(leg, energy);
         }
         return out;
     }
@@ -470,6 +453,30 @@ fn batch(legs: &[Leg], lanes: Lanes, energy: bool) -> Vec<Jump> {
         }
     }
     out
+}
+
+/// One leg on the scalar kernel, with or without the electrical totals.
+fn scalar(leg: &Leg, energy: bool) -> Jump {
+    let mut out = [Jump::UNSET];
+    let legs = [leg];
+    if energy {
+        by_kind!(
+            leg.kind(),
+            kernel::run,
+            [f64, true],
+            [()],
+            (&legs, &mut out, &mut ())
+        );
+    } else {
+        by_kind!(
+            leg.kind(),
+            kernel::run,
+            [f64, false],
+            [()],
+            (&legs, &mut out, &mut ())
+        );
+    }
+    out[0]
 }
 
 /// The vector kernel of kind `kind` ([`Leg::kind`]) at a width
@@ -494,23 +501,6 @@ fn run_vector(kind: usize, width: Width, energy: bool, legs: &[&Leg], out: &mut 
 #[cfg(not(target_arch = "x86_64"))]
 fn run_vector(_: usize, _: Width, energy: bool, legs: &[&Leg], out: &mut [Jump]) {
     for (leg, out) in legs.iter().zip(out) {
-        let (legs, out) = ([*leg], std::slice::from_mut(out));
-        if energy {
-            by_kind!(
-                leg.kind(),
-                kernel::run,
-                [f64, true],
-                [()],
-                (&legs, out, &mut ())
-            );
-        } else {
-            by_kind!(
-                leg.kind(),
-                kernel::run,
-                [f64, false],
-                [()],
-                (&legs, out, &mut ())
-            );
-        }
+        *out = scalar(leg, energy);
     }
 }
