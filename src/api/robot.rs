@@ -20,11 +20,11 @@ pub struct RobotWire {
     /// Body mass lumped at the hip, kg (> 0; prototype 4.019).
     #[schema(exclusive_minimum = 0.0)]
     m_b: Option<f64>,
-    /// Thigh length hip–knee, m (> 0; prototype 0.1397).
-    #[schema(exclusive_minimum = 0.0)]
+    /// Thigh length hip–knee, m, in [0.01, 10] (prototype 0.1397).
+    #[schema(minimum = 0.01, maximum = 10.0)]
     l_t: Option<f64>,
-    /// Shank length knee–foot, m (> 0; prototype 0.1397).
-    #[schema(exclusive_minimum = 0.0)]
+    /// Shank length knee–foot, m, in [0.01, 10] (prototype 0.1397).
+    #[schema(minimum = 0.01, maximum = 10.0)]
     l_s: Option<f64>,
     /// Amplifier supply voltage, V (> 0; prototype 48).
     #[serde(rename = "V_max")]
@@ -53,9 +53,9 @@ pub struct RobotWire {
     /// ω·Δt = √(K/(J·n²))·Δt exceeds 0.5 is refused.
     #[schema(minimum = 1.0e-6, maximum = 1.0e-3)]
     dt: Option<f64>,
-    /// Longest simulated stance t_max, s, in (0, 10] and at least Δt (prototype 1.5). Current
-    /// time stamps must lie in [0, t_max].
-    #[schema(exclusive_minimum = 0.0, maximum = 10.0)]
+    /// Longest simulated stance t_max, s, in [0.001, 10] (prototype 1.5): at least the
+    /// longest Δt. Current time stamps must lie in [0, t_max].
+    #[schema(minimum = 0.001, maximum = 10.0)]
     t_max: Option<f64>,
     /// The amplifier regenerates: braking power returns to the battery, so `energy_elec`
     /// sums the armature power P instead of max(P, 0) (default false).

@@ -394,10 +394,10 @@ pub struct RobotInput {
     /// Body mass, kg (> 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub m_b: Option<f64>,
-    /// Thigh length, m (> 0).
+    /// Thigh length, m, in [0.01, 10].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub l_t: Option<f64>,
-    /// Shank length, m (> 0).
+    /// Shank length, m, in [0.01, 10].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub l_s: Option<f64>,
     /// Supply voltage, V (> 0).
@@ -427,7 +427,7 @@ pub struct RobotInput {
     /// Integration step, s, in [1e-6, 1e-3].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dt: Option<f64>,
-    /// Longest stance, s, in (0, 10].
+    /// Longest stance, s, in [10⁻³, 10] (at least the longest Δt).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub t_max: Option<f64>,
     /// The amplifier regenerates: braking power returns to the battery (default false).
@@ -439,6 +439,12 @@ pub struct RobotInput {
 pub const DT_RANGE: [f64; 2] = [1.0e-6, 1.0e-3];
 /// Longest t_max a robot may ask for, s.
 pub const MAX_T_MAX: f64 = 10.0;
+/// Shortest t_max, s: the longest Δt, so that a stance always has a step whatever Δt is.
+pub const MIN_T_MAX: f64 = DT_RANGE[1];
+/// Bounds of a link length (l_t, l_s), m. Within them a leg can always stand somewhere: its
+/// shorter link is at least 1/1000 of the longer, so the default y_b0 range
+/// (|l_t − l_s| + 10⁻³·(l_t + l_s), (1 − 10⁻⁴)·(l_t + l_s)) is never empty.
+pub const LINK_RANGE: [f64; 2] = [0.01, 10.0];
 
 /// How a number must lie; the message says it with the value.
 #[derive(Clone, Copy)]
@@ -573,10 +579,11 @@ impl RobotInput {
         use std::f64::consts::PI;
         let base = Robot::PROTOTYPE;
         let p = prefix;
+        let link = Rule::Within(LINK_RANGE[0], LINK_RANGE[1], true, true);
         let robot = Robot {
             m_b: check(p, "m_b", self.m_b.unwrap_or(base.m_b), Rule::Positive, "kg")?,
-            l_t: check(p, "l_t", self.l_t.unwrap_or(base.l_t), Rule::Positive, "m")?,
-            l_s: check(p, "l_s", self.l_s.unwrap_or(base.l_s), Rule::Positive, "m")?,
+            l_t: check(p, "l_t", self.l_t.unwrap_or(base.l_t), link, "m")?,
+            l_s: check(p, "l_s", self.l_s.unwrap_or(base.l_s), link, "m")?,
             v_max: check(
                 p,
                 "V_max",
@@ -625,20 +632,12 @@ impl RobotInput {
                 p,
                 "t_max",
                 self.t_max.unwrap_or(base.t_max),
-                Rule::Within(0.0, MAX_T_MAX, false, true),
+                Rule::Within(MIN_T_MAX, MAX_T_MAX, true, true),
                 "s",
             )?,
             regeneration: self.regeneration.unwrap_or(base.regeneration),
         };
-        if robot.t_max < robot.dt {
-            return Err(GenomeError::new(
-                format!("{p}t_max"),
-                format!(
-                    "must be at least one step dt = {} s, got {} s",
-                    robot.dt, robot.t_max
-                ),
-            ));
-        }
+        // t_max ≥ MIN_T_MAX ≥ dt: every stance has a step.
         Ok(robot)
     }
 }
