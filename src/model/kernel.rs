@@ -432,7 +432,7 @@ pub(super) fn run<
         let s = state;
         let dt = consts.dt;
         let t = s.k * dt;
-        let y_min = V::select(s.y.lt(s.y_min), s.y, s.y_min);
+        let y_min = s.y.min_lt(s.y_min);
         // 1. Kinematics; an invalid state ends the stance (below).
         let pose: PoseV<V> = if CENTRED {
             kinematics::centred(s.y, consts.half_inv_l)
@@ -607,10 +607,10 @@ pub(super) fn run<
 
         // 4. Penalty clocks and energy over [t, t + Δt).
         state.y_min = y_min;
-        state.slip = s.slip + V::select(f_x.abs().gt(consts.mu * f_y), dt, zero);
-        state.stop = s.stop + V::select(pose.psi.lt(consts.psi_min), dt, zero);
-        state.thigh = s.thigh + V::select(pose.theta_t.gt(consts.theta_max), dt, zero);
-        state.shank = s.shank + V::select(pose.theta_s.lt(consts.theta_min), dt, zero);
+        state.slip = s.slip + V::keep(f_x.abs().gt(consts.mu * f_y), dt);
+        state.stop = s.stop + V::keep(pose.psi.lt(consts.psi_min), dt);
+        state.thigh = s.thigh + V::keep(pose.theta_t.gt(consts.theta_max), dt);
+        state.shank = s.shank + V::keep(pose.theta_s.lt(consts.theta_min), dt);
         state.energy = s.energy + dt * (tau_t * hip_rate + tau_s * s.omega_k);
         if ENERGY {
             // Armature power of each motor, P = i·(R·i + K·w): what the amplifier draws.
@@ -618,10 +618,10 @@ pub(super) fn run<
             let (copper_h, copper_k) = (hip.resistance * i_h * i_h, knee.resistance * i_k * i_k);
             let p_h = copper_h + i_h * hip.torque_constant * w_h;
             let p_k = copper_k + i_k * knee.torque_constant * w_k;
-            let drawn = V::select(p_h.gt(zero), p_h, zero) + V::select(p_k.gt(zero), p_k, zero);
+            let drawn = p_h.max_gt(zero) + p_k.max_gt(zero);
             state.elec = s.elec + V::select(consts.regen.gt(zero), p_h + p_k, drawn);
             state.copper = s.copper + (copper_h + copper_k);
-            state.peak = V::select(drawn.gt(s.peak), drawn, s.peak);
+            state.peak = drawn.max_gt(s.peak);
         }
 
         // 5. Explicit Euler.

@@ -52,6 +52,22 @@ pub(crate) trait Real:
     fn select(mask: Self::Mask, yes: Self, no: Self) -> Self;
     /// Bit `i` set where lane `i` of `mask` holds.
     fn bits(mask: Self::Mask) -> u32;
+    /// `self > other ? self : other` (so `other` when either is NaN): x86's `max`, one
+    /// instruction where a compare and a blend would be two.
+    #[inline(always)]
+    fn max_gt(self, other: Self) -> Self {
+        Self::select(self.gt(other), self, other)
+    }
+    /// `self < other ? self : other` (so `other` when either is NaN): x86's `min`.
+    #[inline(always)]
+    fn min_lt(self, other: Self) -> Self {
+        Self::select(self.lt(other), self, other)
+    }
+    /// `x` where `mask` holds, else +0: a bitwise and where lanes are vectors.
+    #[inline(always)]
+    fn keep(mask: Self::Mask, x: Self) -> Self {
+        Self::select(mask, x, Self::splat(0.0))
+    }
 }
 
 impl Real for f64 {
@@ -343,6 +359,21 @@ pub(crate) mod avx2 {
             let bits = unsafe { _mm256_movemask_pd(mask.0) };
             bits.cast_unsigned()
         }
+        #[inline(always)]
+        fn max_gt(self, other: F64x4) -> F64x4 {
+            // SAFETY: see the module documentation. MAXPD is `a > b ? a : b`.
+            F64x4(unsafe { _mm256_max_pd(self.0, other.0) })
+        }
+        #[inline(always)]
+        fn min_lt(self, other: F64x4) -> F64x4 {
+            // SAFETY: see the module documentation. MINPD is `a < b ? a : b`.
+            F64x4(unsafe { _mm256_min_pd(self.0, other.0) })
+        }
+        #[inline(always)]
+        fn keep(mask: M64x4, x: F64x4) -> F64x4 {
+            // SAFETY: see the module documentation. A clear mask gives +0.
+            F64x4(unsafe { _mm256_and_pd(mask.0, x.0) })
+        }
     }
 }
 
@@ -493,6 +524,21 @@ pub(crate) mod avx512 {
         fn bits(mask: M64x8) -> u32 {
             u32::from(mask.0)
         }
+        #[inline(always)]
+        fn max_gt(self, other: F64x8) -> F64x8 {
+            // SAFETY: see the module documentation. VMAXPD is `a > b ? a : b`.
+            F64x8(unsafe { _mm512_max_pd(self.0, other.0) })
+        }
+        #[inline(always)]
+        fn min_lt(self, other: F64x8) -> F64x8 {
+            // SAFETY: see the module documentation. VMINPD is `a < b ? a : b`.
+            F64x8(unsafe { _mm512_min_pd(self.0, other.0) })
+        }
+        #[inline(always)]
+        fn keep(mask: M64x8, x: F64x8) -> F64x8 {
+            // SAFETY: see the module documentation. Zero-masking gives +0.
+            F64x8(unsafe { _mm512_maskz_mov_pd(mask.0, x.0) })
+        }
     }
 }
 
@@ -585,6 +631,97 @@ mod tests {
                     x[i]
                 );
             }
+        }
+    }
+
+    /// `max_gt`, `min_lt` and `keep` give the scalar forms' bits on AVX2 and AVX-512 for
+    /// every pair of special values (NaN, ±0, ±∞, ordinary numbers).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn vector_min_max_keep_equal_scalar_bits() {
+        use super::Real;
+        let special = [
+            f64::NAN,
+            0.0,
+            -0.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1.5,
+            -2.0,
+            1e-310,
+        ];
+        let pairs: Vec<(f64, f64)> = special
+            .iter()
+            .flat_map(|&a| special.iter().map(move |&b| (a, b)))
+            .collect();
+        let scalar = |a: f64, b: f64| {
+            [
+                a.max_gt(b).to_bits(),
+                a.min_lt(b).to_bits(),
+                f64::keep(a > b, a).to_bits(),
+            ]
+        };
+        if std::arch::is_x86_feature_detected!("avx2") {
+            use super::avx2::F64x4;
+            #[target_feature(enable = "avx2")]
+            fn four(a: [f64; 4], b: [f64; 4]) -> [[u64; 3]; 4] {
+                let (x, y) = (F64x4::from_fn(|i| a[i]), F64x4::from_fn(|i| b[i]));
+                let (max, min, keep) = (x.max_gt(y), x.min_lt(y), F64x4::keep(x.gt(y), x));
+                std::array::from_fn(|i| {
+                    [
+                        max.lane(i).to_bits(),
+                        min.lane(i).to_bits(),
+                        keep.lane(i).to_bits(),
+                    ]
+                })
+            }
+            for chunk in pairs.chunks_exact(4) {
+                let (a, b): ([f64; 4], [f64; 4]) = (
+                    std::array::from_fn(|i| chunk[i].0),
+                    std::array::from_fn(|i| chunk[i].1),
+                );
+                // SAFETY: AVX2 was detected above.
+                let got = unsafe { four(a, b) };
+                for i in 0..4 {
+                    assert_eq!(got[i], scalar(a[i], b[i]), "AVX2 at ({}, {})", a[i], b[i]);
+                }
+            }
+        } else {
+            eprintln!("skipped: this CPU has no avx2");
+        }
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            use super::avx512::F64x8;
+            #[target_feature(enable = "avx512f")]
+            fn eight(a: [f64; 8], b: [f64; 8]) -> [[u64; 3]; 8] {
+                let (x, y) = (F64x8::from_fn(|i| a[i]), F64x8::from_fn(|i| b[i]));
+                let (max, min, keep) = (x.max_gt(y), x.min_lt(y), F64x8::keep(x.gt(y), x));
+                std::array::from_fn(|i| {
+                    [
+                        max.lane(i).to_bits(),
+                        min.lane(i).to_bits(),
+                        keep.lane(i).to_bits(),
+                    ]
+                })
+            }
+            for chunk in pairs.chunks_exact(8) {
+                let (a, b) = (
+                    std::array::from_fn(|i| chunk[i].0),
+                    std::array::from_fn(|i| chunk[i].1),
+                );
+                // SAFETY: AVX-512F was detected above.
+                let got = unsafe { eight(a, b) };
+                for i in 0..8 {
+                    assert_eq!(
+                        got[i],
+                        scalar(a[i], b[i]),
+                        "AVX-512 at ({}, {})",
+                        a[i],
+                        b[i]
+                    );
+                }
+            }
+        } else {
+            eprintln!("skipped: this CPU has no avx512f");
         }
     }
 
