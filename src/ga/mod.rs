@@ -498,11 +498,7 @@ impl Ga {
         let mut elites: Vec<Individual> = front
             .thinned(half.max(1))
             .into_iter()
-            .map(|p| Individual {
-                genome: p.genome,
-                fitness: Some(p.fitness),
-                cost: Some(p.cost),
-            })
+            .map(Individual::from)
             .collect();
         let mut taken: std::collections::HashSet<Vec<u64>> =
             elites.iter().map(|e| bits(&e.genome)).collect();

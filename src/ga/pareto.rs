@@ -53,18 +53,21 @@ struct FrontForm {
     generations: Vec<u32>,
 }
 
+/// A front point as an evaluated individual (its generation dropped).
+impl From<FrontPoint> for Individual {
+    fn from(point: FrontPoint) -> Self {
+        Individual {
+            genome: point.genome,
+            fitness: Some(point.fitness),
+            cost: Some(point.cost),
+        }
+    }
+}
+
 impl From<Front> for FrontForm {
     fn from(front: Front) -> Self {
         let generations = front.points.iter().map(|p| p.generation).collect();
-        let points = front
-            .points
-            .into_iter()
-            .map(|p| Individual {
-                genome: p.genome,
-                fitness: Some(p.fitness),
-                cost: Some(p.cost),
-            })
-            .collect();
+        let points = front.points.into_iter().map(Individual::from).collect();
         FrontForm {
             points,
             generations,
