@@ -23,21 +23,7 @@ pub fn parse<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, JsonError> {
     let is_json = serde_json::from_slice::<serde::de::IgnoredAny>(bytes).is_ok();
     let mut deserializer = serde_json::Deserializer::from_slice(bytes);
     let value = serde_path_to_error::deserialize(&mut deserializer)
-        .map_err(|error| {
-            let path = error.path().to_string();
-            let inner = error.into_inner();
-            let text = inner.to_string();
-            let field = field_of(&path, &text);
-            let message = match &field {
-                Some(field) => format!("{field}: {}", text.replace('\n', " ")),
-                None => text.replace('\n', " "),
-            };
-            JsonError {
-                field,
-                message,
-                syntax: !is_json,
-            }
-        })
+        .map_err(|error| shape_error(error, !is_json))
         .map(|Object(value)| value)?;
     deserializer.end().map_err(|error| JsonError {
         field: None,
@@ -45,6 +31,62 @@ pub fn parse<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, JsonError> {
         syntax: true,
     })?;
     Ok(value)
+}
+
+/// [`parse`] as JSON Schema reads numbers: an integer field also takes a number with a zero
+/// fraction (`1.0` is the integer 1 to JSON Schema, so to the OpenAPI document). The API's
+/// bodies go through this; the CLI's genome lines keep the faster [`parse`].
+pub fn parse_schema_numbers<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, JsonError> {
+    // Text a JSON value cannot hold (not JSON, or a number past f64 such as 1e999): the
+    // typed parse names the field where it can.
+    let Ok(mut value) = serde_json::from_slice::<serde_json::Value>(bytes) else {
+        return parse(bytes);
+    };
+    integral_floats_to_integers(&mut value);
+    serde_path_to_error::deserialize(value)
+        .map_err(|error| shape_error(error, false))
+        .map(|Object(value)| value)
+}
+
+/// Every float with a zero fraction and an exact integer form (|x| ≤ 2⁵³, not −0) becomes
+/// that integer; a float field reads it back as the same bits.
+fn integral_floats_to_integers(value: &mut serde_json::Value) {
+    use serde_json::Value;
+    const EXACT: f64 = 9_007_199_254_740_992.0; // 2⁵³
+    match value {
+        Value::Number(number) if !number.is_i64() && !number.is_u64() => {
+            if let Some(x) = number.as_f64()
+                && x.fract() == 0.0
+                && x.abs() <= EXACT
+                && !(x == 0.0 && x.is_sign_negative())
+            {
+                // Exact: |x| ≤ 2⁵³ has no fraction and fits an i64.
+                *number = serde_json::Number::from(x as i64);
+            }
+        }
+        Value::Array(items) => items.iter_mut().for_each(integral_floats_to_integers),
+        Value::Object(fields) => fields.values_mut().for_each(integral_floats_to_integers),
+        _ => {}
+    }
+}
+
+/// A deserialisation error as a [`JsonError`] naming its field.
+fn shape_error<E: std::fmt::Display>(
+    error: serde_path_to_error::Error<E>,
+    syntax: bool,
+) -> JsonError {
+    let path = error.path().to_string();
+    let text = error.into_inner().to_string();
+    let field = field_of(&path, &text);
+    let message = match &field {
+        Some(field) => format!("{field}: {}", text.replace('\n', " ")),
+        None => text.replace('\n', " "),
+    };
+    JsonError {
+        field,
+        message,
+        syntax,
+    }
 }
 
 /// The dotted path of the failing field. The path already ends with an unknown field's name;
@@ -136,6 +178,33 @@ mod tests {
         let error = parse::<Outer>(text.as_bytes()).unwrap_err();
         assert_eq!(error.field.as_deref(), field, "{text}: {error}");
         assert_eq!(error.syntax, syntax, "{text}: {error}");
+    }
+
+    #[derive(Debug, serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Counted {
+        count: u8,
+        x: f64,
+    }
+
+    #[test]
+    fn schema_numbers_read_an_integral_float_as_an_integer_and_nothing_else() {
+        let read = |text: &str| parse_schema_numbers::<Counted>(text.as_bytes());
+        let counted = read(r#"{"count": 1.0, "x": -0.0}"#).expect("1.0 is an integer");
+        assert_eq!(counted.count, 1);
+        assert_eq!(
+            counted.x.to_bits(),
+            (-0.0f64).to_bits(),
+            "−0 keeps its sign"
+        );
+        assert_eq!(read(r#"{"count": 2, "x": 3.0}"#).expect("ints").x, 3.0);
+        let error = read(r#"{"count": 1.5, "x": 0}"#).unwrap_err();
+        assert_eq!(error.field.as_deref(), Some("count"), "{error}");
+        assert!(!error.syntax);
+        let error = read(r#"{"count": 1, "x": 1e999}"#).unwrap_err();
+        assert_eq!(error.field.as_deref(), Some("x"), "{error}");
+        let error = read(r#"{"count": 1, "x": 0} trailing"#).unwrap_err();
+        assert!(error.syntax, "{error}");
     }
 
     #[test]

@@ -1184,6 +1184,68 @@ async fn unknown_ids_and_routes_are_404_in_the_json_error_shape() {
     assert_eq!(api.get_json("/jobs/1").await["status"], "queued");
 }
 
+/// Rules across fields (which no JSON Schema states) are the model's verdict on a
+/// well-formed request: 200 with `rejected` naming the field and the rule, no evaluation.
+#[tokio::test]
+async fn a_well_formed_leg_the_model_rules_out_is_answered_with_rejected() {
+    let api = Api::new(None).await;
+    let cases = [
+        // Beyond the prototype's reach (l_t + l_s = 0.2794 m).
+        (
+            r#"{"genome": {"y_b0": 0.3}}"#,
+            "genome.y_b0",
+            "fully extended",
+        ),
+        // Folded tighter than the links allow.
+        (
+            r#"{"genome": {"y_b0": 1e-300}}"#,
+            "genome.y_b0",
+            "collapsed",
+        ),
+        // A knee SEA whose spring outruns the Euler step at the rotor's inertia.
+        (
+            r#"{"genome": {"y_b0": 0.119, "K_s": 1e9, "n_k": 1}}"#,
+            "genome.K_s",
+            "ω·Δt",
+        ),
+        // Currents and time stamps that do not pair up.
+        (
+            r#"{"genome": {"y_b0": 0.119, "i_h": [1, 2], "t_h": []}}"#,
+            "genome.i_h",
+            "one more entry",
+        ),
+        // A time stamp within the schema's [0, 10] s but past this robot's t_max.
+        (
+            r#"{"genome": {"y_b0": 0.119, "i_h": [1, 2], "t_h": [2.0]}}"#,
+            "genome.t_h[0]",
+            "t_max = 1.5",
+        ),
+        // A hip SEA without a spring.
+        (
+            r#"{"genome": {"y_b0": 0.119, "rho": 1}}"#,
+            "genome.K_t",
+            "rho = 1",
+        ),
+    ];
+    for (body, field, rule) in cases {
+        let reply = api.post("/simulate", body).await;
+        assert_eq!(reply.status, StatusCode::OK, "{body}: {}", reply.text());
+        let answer = reply.json();
+        assert!(answer["evaluation"].is_null(), "{body}: {answer}");
+        assert!(answer["trajectory"].is_null(), "{body}: {answer}");
+        assert_eq!(answer["rejected"]["field"], field, "{body}: {answer}");
+        let message = answer["rejected"]["message"].as_str().expect("message");
+        assert!(message.contains(rule), "{body}: {message}");
+    }
+    // A sound genome has no `rejected`.
+    let answer = api
+        .post("/simulate", r#"{"genome": {"y_b0": 0.119}}"#)
+        .await
+        .json();
+    assert!(answer.get("rejected").is_none(), "{answer}");
+    assert!(answer["evaluation"]["height"].is_f64(), "{answer}");
+}
+
 #[tokio::test]
 async fn bad_query_parameters_and_genomes_name_the_field_and_write_nothing() {
     let api = Api::new(None).await;
@@ -1211,13 +1273,6 @@ async fn bad_query_parameters_and_genomes_name_the_field_and_write_nothing() {
             get("/compare", 422, "invalid_request", Some("jobs")),
             get("/compare?jobs=", 422, "invalid_request", Some("jobs")),
             get("/compare?jobs=1,x", 422, "invalid_request", Some("jobs")),
-            post(
-                "/simulate",
-                r#"{"genome": {"y_b0": 0.3, "i_h": [-7.5], "i_k": [12.0]}}"#,
-                422,
-                "invalid_request",
-                Some("genome.y_b0"),
-            ),
             post(
                 "/simulate",
                 r#"{"genome": {"y_b0": 0.0}}"#,

@@ -166,3 +166,31 @@ async fn bad_robots_are_422_naming_the_field() {
     let (_, list) = send(&router, Method::GET, "/jobs", None).await;
     assert_eq!(list["total"], 0, "{list}");
 }
+
+/// A job whose every genome the model rules out (a rule across the robot and the gene
+/// ranges) is well-formed: accepted, with a warning on its view that says why all score 0.
+#[tokio::test]
+async fn a_job_no_genome_of_which_can_simulate_is_accepted_with_a_warning() {
+    let (router, _dir) = router().await;
+    let body = json!({"preset": "actuator", "trials": 1, "ga": {"generations": 2, "population": 4},
+                      "robot": {"knee_motor": {"J": 1e-18}}});
+    let (status, reply) = send(&router, Method::POST, "/jobs", Some(body)).await;
+    assert_eq!(status, StatusCode::CREATED, "{reply}");
+    let warnings = reply["warnings"].as_array().expect("warnings");
+    assert_eq!(warnings.len(), 1, "{reply}");
+    assert!(
+        warnings[0]
+            .as_str()
+            .is_some_and(|w| w.contains("knee SEA is too stiff") && w.contains("scores 0")),
+        "{reply}"
+    );
+    let (status, sound) = send(
+        &router,
+        Method::POST,
+        "/jobs",
+        Some(json!({"preset": "actuator", "trials": 1})),
+    )
+    .await;
+    assert_eq!(status, StatusCode::CREATED, "{sound}");
+    assert_eq!(sound["warnings"], json!([]), "{sound}");
+}

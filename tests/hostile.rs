@@ -275,7 +275,7 @@ async fn job_size_limits_accept_their_bound_and_refuse_one_past_it_naming_limit_
     let reply = api.post_json("/jobs", &job(2, 5, 101)).await;
     refused(
         &reply,
-        422,
+        403,
         "limit_exceeded",
         &["max_evaluations_per_job", "1000", "1010"],
     );
@@ -291,7 +291,7 @@ async fn job_size_limits_accept_their_bound_and_refuse_one_past_it_naming_limit_
     let reply = api.post_json("/jobs", &recorded).await;
     refused(
         &reply,
-        422,
+        403,
         "limit_exceeded",
         &["max_recorded_evaluations", "200", "220"],
     );
@@ -300,7 +300,7 @@ async fn job_size_limits_accept_their_bound_and_refuse_one_past_it_naming_limit_
     let mut genes = job(1, 2, 4);
     genes["problem"] = json!({"genes": {"x_f0": {"range": [-0.05, 0.05]}}});
     let reply = api.post_json("/jobs", &genes).await;
-    refused(&reply, 422, "limit_exceeded", &["max_genes", "= 3", "4"]);
+    refused(&reply, 403, "limit_exceeded", &["max_genes", "= 3", "4"]);
     assert_eq!(reply.body["error"]["field"], "problem.genes");
     // Steps: one step per motor is the bound, two are past it (the steps' genes fixed, so
     // only the steps count).
@@ -311,7 +311,7 @@ async fn job_size_limits_accept_their_bound_and_refuse_one_past_it_naming_limit_
     assert_eq!(reply.status, StatusCode::CREATED, "{}", reply.body);
     steps["problem"]["hip_steps"] = json!(2);
     let reply = api.post_json("/jobs", &steps).await;
-    refused(&reply, 422, "limit_exceeded", &["max_steps", "= 1", "2"]);
+    refused(&reply, 403, "limit_exceeded", &["max_steps", "= 1", "2"]);
     assert_eq!(reply.body["error"]["field"], "problem.hip_steps");
     assert_eq!(api.job_total().await, 3);
 }
@@ -363,7 +363,7 @@ async fn compare_ids_and_trajectory_samples_are_limited_at_their_bounds() {
     let reply = api.send(Method::GET, "/compare?jobs=1,2,3", &[], "").await;
     refused(
         &reply,
-        422,
+        403,
         "limit_exceeded",
         &["max_compare_jobs", "= 2", "3"],
     );
@@ -380,7 +380,7 @@ async fn compare_ids_and_trajectory_samples_are_limited_at_their_bounds() {
         let reply = api.send(Method::GET, uri, &[], "").await;
         refused(
             &reply,
-            422,
+            403,
             "limit_exceeded",
             &["max_trajectory_samples", "1502", "1668"],
         );
@@ -388,7 +388,7 @@ async fn compare_ids_and_trajectory_samples_are_limited_at_their_bounds() {
     }
     let genome = json!({"genome": {"y_b0": 0.119, "i_h": [-7.5], "i_k": [12.0]}, "trajectory": true, "stride": 9});
     let reply = api.post_json("/simulate", &genome).await;
-    refused(&reply, 422, "limit_exceeded", &["max_trajectory_samples"]);
+    refused(&reply, 403, "limit_exceeded", &["max_trajectory_samples"]);
 }
 
 #[tokio::test]

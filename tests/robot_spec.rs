@@ -154,11 +154,6 @@ fn bad_robots_in_a_spec_name_the_field() {
             "problem.genes.t_h1",
             "t_max = 0.5",
         ),
-        (
-            r#"{"preset": "actuator", "robot": {"dt": 0.001}, "problem": {"genes": {"K_s": {"range": [300, 500]}, "n_k": {"range": [5, 8]}}}}"#,
-            "problem.genes.K_s",
-            "too stiff for robot.dt",
-        ),
     ] {
         let (got, message) = error(json);
         assert_eq!(got, field, "{json}: {message}");
@@ -167,6 +162,23 @@ fn bad_robots_in_a_spec_name_the_field() {
             "{json}: {message:?} should say {words:?}"
         );
     }
+    // An SEA no genome can simulate at Δt is well-formed (the rule is across the robot and
+    // two ranges): the problem parses, and its warnings say why every genome scores 0.
+    let stiff = request(
+        r#"{"preset": "actuator", "robot": {"dt": 0.001}, "problem": {"genes": {"K_s": {"range": [300, 500]}, "n_k": {"range": [5, 8]}}}}"#,
+    )
+    .validate(1)
+    .expect("well-formed");
+    let warnings = stiff.problem.warnings();
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert!(
+        warnings[0].starts_with("problem.genes.K_s: the knee SEA is too stiff for robot.dt"),
+        "{warnings:?}"
+    );
+    let sound = request(r#"{"preset": "actuator"}"#)
+        .validate(1)
+        .expect("sound");
+    assert!(sound.problem.warnings().is_empty());
     // Unknown robot fields and motors are refused at parse time, naming the field.
     for (json, field) in [
         (

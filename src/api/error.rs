@@ -40,7 +40,9 @@ pub enum ApiError {
     /// 415: a body that is not `Content-Type: application/json`.
     #[error("{0}")]
     UnsupportedMediaType(String),
-    /// 422: past one of the server's limits (the message names it and its value).
+    /// 403: past one of the server's limits (the message names it and its value). A policy
+    /// of this server, not a malformed request: the same request is fine on a server with a
+    /// higher limit, which is why it is not a 422.
     #[error("{message}")]
     LimitExceeded {
         /// The limit, its value and what was asked.
@@ -109,7 +111,7 @@ impl ApiError {
             ApiError::Unauthorized(_) => StatusCode::UNAUTHORIZED,
             ApiError::Forbidden(_) => StatusCode::FORBIDDEN,
             ApiError::UnsupportedMediaType(_) => StatusCode::UNSUPPORTED_MEDIA_TYPE,
-            ApiError::LimitExceeded { .. } => StatusCode::UNPROCESSABLE_ENTITY,
+            ApiError::LimitExceeded { .. } => StatusCode::FORBIDDEN,
             ApiError::TooManyJobs(_) => StatusCode::TOO_MANY_REQUESTS,
             ApiError::Overloaded(_) => StatusCode::SERVICE_UNAVAILABLE,
             ApiError::NotFound(_) => StatusCode::NOT_FOUND,
@@ -235,7 +237,7 @@ pub fn is_json(content_type: &str) -> bool {
 
 /// Parse JSON bytes: syntax errors are 400, type and rule errors 422, both naming the field.
 pub fn parse_json<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiError> {
-    crate::json::parse(bytes).map_err(|error| {
+    crate::json::parse_schema_numbers(bytes).map_err(|error| {
         if error.syntax {
             ApiError::InvalidJson {
                 message: error.message,

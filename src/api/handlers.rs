@@ -115,6 +115,7 @@ fn job_view(state: &AppState, job: &JobRow, totals: &TrialTotals) -> Result<JobV
         best_fitness: totals.best_fitness,
         spec: spec.to_request(),
         robot: RobotView::of(&spec.problem.robot),
+        warnings: spec.problem.warnings(),
         links: JobLinks {
             best: format!("{base}/best"),
             trials: format!("{base}/trials"),
@@ -1173,8 +1174,23 @@ pub async fn simulate(
         )
     };
     let robot = request.genome.robot().map_err(invalid)?;
-    let leg = Leg::with_robot(&request.genome, variant, &robot).map_err(invalid)?;
     let stride = check_stride(&state, request.stride.unwrap_or(10), robot.steps())?;
+    let leg = match Leg::with_robot(&request.genome, variant, &robot) {
+        Ok(leg) => leg,
+        // A rule across fields: the model's verdict on a well-formed leg, not a bad request.
+        Err(e) if e.scope == crate::model::Scope::Leg => {
+            return Ok(Json(SimulateResponse {
+                evaluation: None,
+                trajectory: None,
+                rejected: Some(super::views::Rejection {
+                    field: format!("genome.{}", e.field),
+                    message: format!("genome.{}: {}", e.field, e.message),
+                }),
+            })
+            .into_response());
+        }
+        Err(e) => return Err(invalid(e)),
+    };
     // A jump is a pure function of the request: keep the answer.
     let genome = serde_json::to_string(&request.genome)
         .map_err(|e| ApiError::Internal(format!("genome does not serialise: {e}")))?;
@@ -1195,8 +1211,9 @@ pub async fn simulate(
         // The mode from a second, unrecorded run (cheap; keeps the trajectory path as it is).
         let (_, mode) = crate::problem::mode::simulate(&leg);
         to_json_bytes(&SimulateResponse {
-            evaluation: Evaluation::of(&jump, request.enforce_slip).with_mode(mode),
+            evaluation: Some(Evaluation::of(&jump, request.enforce_slip).with_mode(mode)),
             trajectory,
+            rejected: None,
         })
     })
     .await?;

@@ -448,14 +448,14 @@ fn error_description(status: u16) -> &'static str {
         400 => "The body is not JSON.",
         401 => "A write without the right bearer token (when the server has one).",
         403 => {
-            "A cross-site write (Origin or Sec-Fetch-Site), or a Host that is not a loopback name on a loopback server."
+            "A cross-site write (Origin or Sec-Fetch-Site; `forbidden`), a Host that is not a loopback name on a loopback server (`forbidden`), or past one of the server's limits (`limit_exceeded`: `error.field` names the field that asked too much, the message the limit, its value and what was asked)."
         }
         404 => "No such job, trial or result.",
         409 => "The job already ended.",
         413 => "The body is larger than 1 MiB.",
         415 => "The body is not Content-Type: application/json.",
         422 => {
-            "Breaks a rule or a server limit; `error.field` names the field, the message the rule or the limit and its value."
+            "Breaks a rule of the request schema; `error.field` names the field, the message the rule and the value."
         }
         429 => "max_active_jobs jobs are queued or running; retry after Retry-After seconds.",
         500 => "Internal error (the message has a request id; the cause is logged).",

@@ -95,6 +95,9 @@ pub struct JobView {
     pub spec: JobRequest,
     /// The robot the job simulates, with what differs from the prototype.
     pub robot: RobotView,
+    /// What makes the job pointless though well-formed (e.g. an SEA too stiff for Δt in
+    /// every genome, which therefore all score 0); empty for a sound job.
+    pub warnings: Vec<String>,
     /// Links.
     pub links: JobLinks,
 }
@@ -390,13 +393,29 @@ pub struct SimulateRequest {
     pub stride: Option<u32>,
 }
 
-/// `POST /simulate` response.
+/// `POST /simulate` response: the jump, or why the model cannot simulate this leg.
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct SimulateResponse {
-    /// The jump.
-    pub evaluation: Evaluation,
-    /// Its time series, when asked for.
+    /// The jump; null when the genome is `rejected`.
+    pub evaluation: Option<Evaluation>,
+    /// Its time series, when asked for (null when the genome is `rejected`).
     pub trajectory: Option<TrajectoryView>,
+    /// Present when a rule across fields rules the leg out (it cannot stand at its start,
+    /// an SEA is too stiff for Δt, a profile's currents and time stamps do not pair up, a
+    /// time stamp lies beyond t_max, K_t = 0 at a hip SEA): the model's verdict on a
+    /// well-formed request, which a search scores 0. Rules on one field are in the request
+    /// schema and a request that breaks one gets 422.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rejected: Option<Rejection>,
+}
+
+/// Why the model cannot simulate a genome.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct Rejection {
+    /// The field the rule is reported on, as a dotted path (`genome.y_b0`, `genome.K_s`).
+    pub field: String,
+    /// The rule and the values that break it.
+    pub message: String,
 }
 
 /// One point of a median convergence curve.

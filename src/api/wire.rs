@@ -392,10 +392,37 @@ pub struct GaRequestDoc {
     pub sigma_shrink: Option<f64>,
 }
 
+/// A current step's time stamp, s: in [0, 10] (the longest t_max) here, and at most the
+/// robot's t_max for the leg to simulate.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct TimeStampDoc(pub f64);
+
+impl utoipa::PartialSchema for TimeStampDoc {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        use utoipa::openapi::schema::{KnownFormat, ObjectBuilder, SchemaFormat, Type};
+        ObjectBuilder::new()
+            .schema_type(Type::Number)
+            .format(Some(SchemaFormat::KnownFormat(KnownFormat::Double)))
+            .minimum(Some(0.0))
+            .maximum(Some(crate::model::MAX_T_MAX))
+            .into()
+    }
+}
+
+impl ToSchema for TimeStampDoc {
+    fn name() -> std::borrow::Cow<'static, str> {
+        "TimeStamp".into()
+    }
+}
+
 /// One genome of the model (`docs/model.md` §2), SI units. A missing `i_h`/`i_k` is full
-/// extending current from t = 0; `i_h` has one more entry than `t_h` (and `i_k` than
-/// `t_k`). The leg must also be able to stand at y_b0 and the springs must be stable at
-/// Δt (the refusal names the field).
+/// extending current from t = 0. Rules across fields, which this schema cannot state, are
+/// the model's verdict, not a malformed request: `i_h` has one more entry than `t_h` (and
+/// `i_k` than `t_k`), every time stamp is at most the robot's t_max, `K_t` > 0 when
+/// `rho` = 1, the leg can stand at (x_f0, y_b0) and each SEA is stable at Δt.
+/// `POST /simulate` answers such a genome with 200 and `rejected` (the rule and its field);
+/// a search scores it 0.
 #[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 #[schema(as = Genome)]
@@ -414,14 +441,14 @@ pub struct GenomeDoc {
     /// Hip time stamps, s, each in [0, t_max] (1.5 s on the prototype).
     #[serde(default)]
     #[schema(max_items = 8)]
-    pub t_h: Vec<f64>,
+    pub t_h: Vec<TimeStampDoc>,
     /// Knee current profile, A.
     #[schema(min_items = 1, max_items = 9)]
     pub i_k: Option<Vec<f64>>,
     /// Knee time stamps, s, each in [0, t_max].
     #[serde(default)]
     #[schema(max_items = 8)]
-    pub t_k: Vec<f64>,
+    pub t_k: Vec<TimeStampDoc>,
     /// 1 = SEA at the hip (EC 40 motor, 12 A amplifier), 0 = rigid hip (EC 32).
     #[serde(default)]
     #[schema(minimum = 0, maximum = 1)]

@@ -298,6 +298,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<Result<(), UsageError>> {
     let pool = pool.build().context("starting the thread pool")?;
 
     eprintln!("evojump run: {} (seed {})", spec.summary(), spec.seed);
+    for warning in spec.problem.warnings() {
+        eprintln!("warning: {warning}");
+    }
     let total = u64::from(spec.trials) * u64::from(spec.optimiser.generations());
     let bar = if args.quiet {
         ProgressBar::hidden()

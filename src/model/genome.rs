@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::robot::{Motor, Robot, RobotInput};
+use super::robot::{MAX_T_MAX, Motor, Robot, RobotInput};
 
 /// Which reading of the paper's actuator equations to simulate (`docs/model.md`, "Variants").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -82,7 +82,11 @@ pub struct Genome {
     pub k_s: f64,
     /// The robot (any subset of its fields, the rest from the prototype); none = the
     /// prototype.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::json::optional_object"
+    )]
     pub robot: Option<RobotInput>,
 }
 
@@ -132,13 +136,38 @@ pub struct GenomeError {
     pub field: String,
     /// What rule it breaks, with the value.
     pub message: String,
+    /// Whether the rule is on one field or across several.
+    pub scope: Scope,
+}
+
+/// What a broken rule is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scope {
+    /// One field alone (a bound, finiteness, an integer): a request schema can state it, so
+    /// a request that breaks it is malformed.
+    Field,
+    /// Several fields together — the leg cannot stand at its start, an SEA is too stiff for
+    /// Δt, a profile's currents and time stamps do not pair up, a time stamp lies beyond
+    /// t_max. No JSON Schema can state these: they are the model's verdict on a well-formed
+    /// leg (`POST /simulate` reports it as `rejected`, a search scores the genome 0).
+    Leg,
 }
 
 impl GenomeError {
+    /// A broken rule on one field.
     pub(crate) fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
         GenomeError {
             field: field.into(),
             message: message.into(),
+            scope: Scope::Field,
+        }
+    }
+
+    /// A broken rule across fields ([`Scope::Leg`]), named by the field it is reported on.
+    pub(crate) fn across(field: impl Into<String>, message: impl Into<String>) -> Self {
+        GenomeError {
+            scope: Scope::Leg,
+            ..GenomeError::new(field, message)
         }
     }
 }
@@ -195,7 +224,7 @@ fn stable(
     if step <= MAX_OSCILLATION_STEP {
         Ok(())
     } else {
-        Err(GenomeError::new(
+        Err(GenomeError::across(
             field,
             format!(
                 "the {joint} SEA (stiffness {stiffness} N·m/rad, gear ratio {ratio}) oscillates at \
@@ -207,6 +236,38 @@ fn stable(
     }
 }
 
+impl Checked {
+    /// The rules across the scalars ([`Scope::Leg`]): a hip SEA has a spring, and each SEA
+    /// is stable at Δt.
+    pub(crate) fn check_springs(&self, robot: &Robot) -> Result<(), GenomeError> {
+        if self.rho == 1 && self.k_t <= 0.0 {
+            return Err(GenomeError::across(
+                "K_t",
+                format!(
+                    "must be greater than 0 when rho = 1 (hip SEA), got {}",
+                    self.k_t
+                ),
+            ));
+        }
+        stable(
+            "K_s",
+            "knee",
+            self.k_s,
+            self.n_k,
+            robot.knee_motor.inertia,
+            robot.dt,
+        )?;
+        if self.rho == 1 {
+            stable("K_t", "hip", self.k_t, self.n_h, self.hip.inertia, robot.dt)?;
+        }
+        Ok(())
+    }
+}
+
+/// Most current steps per motor (time stamps; one more current): the bound of a problem's
+/// `hip_steps`/`knee_steps` and of a genome's profile.
+pub const MAX_PROFILE_STEPS: usize = 8;
+
 /// A current profile sorted by time stamp, currents clipped to the amplifier limit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Profile {
@@ -217,26 +278,38 @@ pub struct Profile {
 }
 
 impl Profile {
-    /// Validate and sort one motor's profile. `name` is `h` or `k`.
-    pub(crate) fn parse(
+    /// The rules on each field of one motor's profile alone ([`Scope::Field`]): counts,
+    /// finite currents, time stamps in [0, the longest t_max]. A missing `currents` is the
+    /// default single current.
+    pub(crate) fn check_fields(
         name: &str,
         currents: Option<&[f64]>,
         times: &[f64],
-        default_current: f64,
-        i_max: f64,
-        t_max: f64,
-    ) -> Result<Profile, GenomeError> {
-        // Field names are only built for an error: this runs once per GA evaluation.
-        let default = [default_current];
-        let currents = currents.unwrap_or(&default);
-        if currents.len() != times.len() + 1 {
+    ) -> Result<(), GenomeError> {
+        let currents = currents.unwrap_or(&[0.0]);
+        if times.len() > MAX_PROFILE_STEPS {
+            return Err(GenomeError::new(
+                format!("t_{name}"),
+                format!(
+                    "has at most {MAX_PROFILE_STEPS} time stamps, got {}",
+                    times.len()
+                ),
+            ));
+        }
+        if currents.len() > MAX_PROFILE_STEPS + 1 {
             return Err(GenomeError::new(
                 format!("i_{name}"),
                 format!(
-                    "needs exactly one more entry than t_{name}: got {} currents and {} time stamps",
-                    currents.len(),
-                    times.len()
+                    "has at most {} currents, got {}",
+                    MAX_PROFILE_STEPS + 1,
+                    currents.len()
                 ),
+            ));
+        }
+        if currents.is_empty() {
+            return Err(GenomeError::new(
+                format!("i_{name}"),
+                "needs at least one current (from t = 0)",
             ));
         }
         for (j, &current) in currents.iter().enumerate() {
@@ -254,12 +327,44 @@ impl Profile {
                     format!("must be a finite number, got {time}"),
                 ));
             }
-            if !(0.0..=t_max).contains(&time) {
+            if !(0.0..=MAX_T_MAX).contains(&time) {
                 return Err(GenomeError::new(
                     format!("t_{name}[{j}]"),
-                    format!("must lie in [0, t_max = {t_max}] s, got {time}"),
+                    format!("must lie in [0, {MAX_T_MAX}] s (the longest t_max), got {time}"),
                 ));
             }
+        }
+        Ok(())
+    }
+
+    /// Validate and sort one motor's profile. `name` is `h` or `k`.
+    pub(crate) fn parse(
+        name: &str,
+        currents: Option<&[f64]>,
+        times: &[f64],
+        default_current: f64,
+        i_max: f64,
+        t_max: f64,
+    ) -> Result<Profile, GenomeError> {
+        // Field names are only built for an error: this runs once per GA evaluation.
+        let default = [default_current];
+        let currents = currents.unwrap_or(&default);
+        Profile::check_fields(name, Some(currents), times)?;
+        if currents.len() != times.len() + 1 {
+            return Err(GenomeError::across(
+                format!("i_{name}"),
+                format!(
+                    "needs exactly one more entry than t_{name}: got {} currents and {} time stamps",
+                    currents.len(),
+                    times.len()
+                ),
+            ));
+        }
+        if let Some((j, &time)) = times.iter().enumerate().find(|&(_, &time)| time > t_max) {
+            return Err(GenomeError::across(
+                format!("t_{name}[{j}]"),
+                format!("must lie in [0, t_max = {t_max}] s, got {time}"),
+            ));
         }
         // Sort the (stamp, current) pairs by stamp; each current moves with its stamp and
         // the sort is stable, so ties keep their order. i[0] always applies from t = 0.
@@ -294,9 +399,10 @@ pub(crate) struct Checked {
 }
 
 impl Genome {
-    /// Check every scalar field; kinematic validity of `y_b0` is checked by the leg.
+    /// Check every scalar field alone ([`Scope::Field`]); the rules across them are
+    /// [`Checked::check_springs`] and the leg's pose.
     pub(crate) fn check_scalars(&self, robot: &Robot) -> Result<Checked, GenomeError> {
-        let y_b0 = finite("y_b0", self.y_b0)?;
+        let y_b0 = positive("y_b0", self.y_b0)?;
         let x_f0 = finite("x_f0", self.x_f0)?;
         if self.rho > 1 {
             return Err(GenomeError::new(
@@ -308,12 +414,6 @@ impl Genome {
         let n_k = positive("n_k", self.n_k)?;
         let k_s = positive("K_s", self.k_s)?;
         let k_t = finite("K_t", self.k_t)?;
-        if self.rho == 1 && k_t <= 0.0 {
-            return Err(GenomeError::new(
-                "K_t",
-                format!("must be greater than 0 when rho = 1 (hip SEA), got {k_t}"),
-            ));
-        }
         if k_t < 0.0 {
             return Err(GenomeError::new(
                 "K_t",
@@ -333,10 +433,6 @@ impl Genome {
             ));
         }
         let hip = robot.hip(self.rho);
-        stable("K_s", "knee", k_s, n_k, robot.knee_motor.inertia, robot.dt)?;
-        if self.rho == 1 {
-            stable("K_t", "hip", k_t, n_h, hip.inertia, robot.dt)?;
-        }
         Ok(Checked {
             y_b0,
             x_f0,

@@ -14,8 +14,8 @@ mod robot;
 mod sim;
 
 pub use columns::{TRAJECTORY_COLUMNS, trajectory_row};
-pub use genome::{Genome, GenomeError, Profile, Variant};
-pub use genome::{MAX_OSCILLATION_STEP, oscillation_step};
+pub use genome::{Genome, GenomeError, Profile, Scope, Variant};
+pub use genome::{MAX_OSCILLATION_STEP, MAX_PROFILE_STEPS, oscillation_step};
 pub use robot::{
     DT_RANGE, MAX_T_MAX, Motor, MotorFields, MotorInput, NamedRobot, PAPER_FIT_N_H, Robot,
     RobotInput,

@@ -257,7 +257,12 @@ impl Leg {
         variant: Variant,
         robot: &Robot,
     ) -> Result<Leg, GenomeError> {
+        // Every rule on one field first, then the rules across fields (`Scope::Leg`): a
+        // request that breaks both is malformed, not a leg the model rules out.
         let checked: Checked = genome.check_scalars(robot)?;
+        Profile::check_fields("h", genome.i_h.as_deref(), &genome.t_h)?;
+        Profile::check_fields("k", genome.i_k.as_deref(), &genome.t_k)?;
+        checked.check_springs(robot)?;
         let knee_motor = robot.knee_motor;
         let hip_profile = Profile::parse(
             "h",
@@ -283,7 +288,7 @@ impl Leg {
                     Invalid::Extended => "the leg would start fully extended",
                     Invalid::Collapsed => "the leg would start collapsed",
                 };
-                GenomeError::new(
+                GenomeError::across(
                     "y_b0",
                     format!(
                         "{what}: need y_b0 > 0 and |l_t − l_s| + 10⁻³·(l_t + l_s) < \

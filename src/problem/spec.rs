@@ -16,8 +16,8 @@ use crate::model::{self, Robot, RobotInput, Variant, params};
 
 /// Largest seed: 2⁵³ − 1, so that seeds survive JSON numbers in every client.
 pub const MAX_SEED: u64 = (1 << 53) - 1;
-/// Most current steps per motor in a profile.
-pub const MAX_STEPS: u8 = 8;
+/// Most current steps per motor in a profile (the model's bound).
+pub const MAX_STEPS: u8 = model::MAX_PROFILE_STEPS as u8;
 
 /// Table II's y_b0 range ends at 0.28 m, beyond the fully extended leg (2l = 0.2794 m); the
 /// presets stop at 0.2793 m, the highest start at which the leg is not yet fully extended
@@ -779,7 +779,6 @@ fn resolve_problem(
             ));
         }
     }
-    check_springs(&genes, &bounds)?;
     if !genes
         .iter()
         .any(|g| matches!(g.setting, Setting::Free { .. }))
@@ -822,36 +821,44 @@ fn span(genes: &[Gene], param: Param) -> Option<(f64, f64)> {
         })
 }
 
-/// Refuse an SEA that no genome of the problem can simulate: even the softest spring with the
-/// highest gear ratio oscillates too fast for the robot's Δt (`model::MAX_OSCILLATION_STEP`).
-fn check_springs(genes: &[Gene], bounds: &Bounds) -> Result<(), SpecError> {
-    let robot = bounds.robot;
-    let mut joints = vec![(Param::KS, Param::NK, "knee", robot.knee_motor.inertia)];
-    if bounds.rho_may_be_one {
-        joints.push((Param::KT, Param::NH, "hip", robot.hip_sea_motor.inertia));
-    }
-    for (spring, ratio, joint, inertia) in joints {
-        let (Some((softest, _)), Some((_, highest))) = (span(genes, spring), span(genes, ratio))
-        else {
-            continue;
-        };
-        let step = model::oscillation_step(softest, highest, inertia, robot.dt);
-        if step > model::MAX_OSCILLATION_STEP {
-            return Err(SpecError::new(
-                format!("problem.genes.{}", spring.name()),
-                format!(
-                    "the {joint} SEA is too stiff for robot.dt = {} s: even {} = {softest} N·m/rad \
-                     with {} = {highest} gives ω·Δt = {step:.3} > {} (lower the stiffness, raise \
-                     the gear ratio, or a smaller robot.dt)",
+impl Problem {
+    /// What makes this problem pointless though well-formed — rules across the robot and the
+    /// gene ranges (as `model::Scope::Leg` is across a genome's fields): an SEA that no genome
+    /// of the problem can simulate, because even the softest spring with the highest gear
+    /// ratio oscillates too fast for the robot's Δt (`model::MAX_OSCILLATION_STEP`). Every
+    /// such genome scores 0; the job view lists these so that the submitter sees why.
+    pub fn warnings(&self) -> Vec<String> {
+        let robot = &self.robot;
+        let rho_may_be_one = span(&self.genes, Param::Rho).is_some_and(|(_, hi)| hi >= 1.0);
+        let mut joints = vec![(Param::KS, Param::NK, "knee", robot.knee_motor.inertia)];
+        if rho_may_be_one {
+            joints.push((Param::KT, Param::NH, "hip", robot.hip_sea_motor.inertia));
+        }
+        let mut warnings = Vec::new();
+        for (spring, ratio, joint, inertia) in joints {
+            let (Some((softest, _)), Some((_, highest))) =
+                (span(&self.genes, spring), span(&self.genes, ratio))
+            else {
+                continue;
+            };
+            let step = model::oscillation_step(softest, highest, inertia, robot.dt);
+            if step.is_nan() || step > model::MAX_OSCILLATION_STEP {
+                warnings.push(format!(
+                    "problem.genes.{}: the {joint} SEA is too stiff for robot.dt = {} s: even {} = \
+                     {softest} N·m/rad with {} = {highest} gives ω·Δt = {step:.3} > {}, so every \
+                     genome{} scores 0 (lower the stiffness, raise the gear ratio, or a smaller \
+                     robot.dt)",
+                    spring.name(),
                     robot.dt,
                     spring.name(),
                     ratio.name(),
-                    model::MAX_OSCILLATION_STEP
-                ),
-            ));
+                    model::MAX_OSCILLATION_STEP,
+                    if joint == "hip" { " with rho = 1" } else { "" },
+                ));
+            }
         }
+        warnings
     }
-    Ok(())
 }
 
 /// The physical limits of each parameter: (lowest, highest, whether the ends are allowed,
