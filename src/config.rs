@@ -10,9 +10,41 @@ use crate::model::Variant;
 #[derive(Debug, Parser)]
 #[command(name = "evojump", version, about)]
 pub struct Cli {
+    /// The widest vector lanes the simulator may use: `auto` (AVX-512, else AVX2, else
+    /// scalar), `avx2` (at most four lanes: what an AVX2 machine does) or `scalar`. Every
+    /// choice gives the same bits; only the speed differs.
+    #[arg(
+        long,
+        global = true,
+        value_enum,
+        env = "EVOJUMP_LANES",
+        default_value = "auto"
+    )]
+    pub lanes: LanesArg,
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
+}
+
+/// `--lanes`: the cap on [`crate::model::Lanes`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LanesArg {
+    /// The widest the CPU has.
+    Auto,
+    /// At most AVX2's four lanes.
+    Avx2,
+    /// One jump at a time.
+    Scalar,
+}
+
+impl From<LanesArg> for crate::model::Lanes {
+    fn from(arg: LanesArg) -> Self {
+        match arg {
+            LanesArg::Auto => crate::model::Lanes::Auto,
+            LanesArg::Avx2 => crate::model::Lanes::Four,
+            LanesArg::Scalar => crate::model::Lanes::Scalar,
+        }
+    }
 }
 
 /// The subcommands.

@@ -108,6 +108,10 @@ lane_struct! {
         n2_j,
         /// n_h²·B_h.
         n2_b,
+        /// Products of the rigid hip's constants, hoisted out of the loop (each the same
+        /// rounding as in the loop): η_f·n_h²·J_h, η_b·n_h²·J_h, η_f·n_h, η_b·n_h, J_h·n_h,
+        /// −n_h²·J_h.
+        eta_n2_j_forward, eta_n2_j_back, eta_n_forward, eta_n_back, j_n, neg_n2_j,
         /// 1 when the amplifier regenerates (the electrical energy sums P, not max(P, 0)).
         regen,
     }
@@ -126,9 +130,9 @@ lane_struct! {
         /// steps (× Δt at the end: energies), and the peak power ("Energy and power" in
         /// `docs/model.md`).
         elec, copper, peak,
-        /// The commanded currents and the times of each motor's next current step (∞ after
-        /// the last).
-        i_h_cmd, i_k_cmd, next_h, next_k,
+        /// The commanded currents, and the time of the next current step of either motor (∞
+        /// after the last of both).
+        i_h_cmd, i_k_cmd, next,
     }
 }
 
@@ -197,6 +201,7 @@ impl Consts<f64> {
     /// A leg's constants; n_h²·J and n_h²·B come from its hip drive.
     pub(super) fn new(x_f0: f64, k_s: f64, k_t: f64, robot: &Robot, hip: &Drive<f64>) -> Self {
         let links = kinematics::Links::new(robot.l_t, robot.l_s);
+        let n2_j = hip.ratio * hip.ratio * hip.inertia;
         Consts {
             link_k: links.k,
             half_inv_ls: links.half_inv_ls,
@@ -218,8 +223,14 @@ impl Consts<f64> {
             k_t,
             body_mass: robot.m_b,
             weight: robot.m_b * G,
-            n2_j: hip.ratio * hip.ratio * hip.inertia,
+            n2_j,
             n2_b: hip.ratio * hip.ratio * hip.damping,
+            eta_n2_j_forward: hip.eta_forward * n2_j,
+            eta_n2_j_back: hip.eta_back * n2_j,
+            eta_n_forward: hip.eta_forward * hip.ratio,
+            eta_n_back: hip.eta_back * hip.ratio,
+            j_n: hip.inertia * hip.ratio,
+            neg_n2_j: -n2_j,
             regen: if robot.regeneration { 1.0 } else { 0.0 },
         }
     }
@@ -254,8 +265,7 @@ impl State<f64> {
             peak: 0.0,
             i_h_cmd: hip.currents[0],
             i_k_cmd: knee.currents[0],
-            next_h: first(&hip.times),
-            next_k: first(&knee.times),
+            next: first(&hip.times).min(first(&knee.times)),
         }
     }
 }
@@ -370,8 +380,9 @@ impl<'a> Lanes<'a> {
         self.knee_step[i] = self.knee_step[leader];
     }
 
-    /// Advance lane `i`'s profiles to time `t` (`t >= t_j` switches to step j + 1).
-    fn advance(&mut self, i: usize, t: f64, s: &mut State<f64>) {
+    /// Advance lane `i`'s profiles to time `t` (`t >= t_j` switches to step j + 1): the hip's
+    /// and the knee's commanded currents, and the time of either motor's next step.
+    fn advance(&mut self, i: usize, t: f64) -> (f64, f64, f64) {
         let leg = self.legs[self.slot[i]];
         let next = |profile: &Profile, step: &mut usize| {
             while *step < profile.times.len() && t >= profile.times[*step] {
@@ -380,8 +391,9 @@ impl<'a> Lanes<'a> {
             let at = profile.times.get(*step).copied().unwrap_or(f64::INFINITY);
             (profile.currents[*step], at)
         };
-        (s.i_h_cmd, s.next_h) = next(&leg.hip_profile, &mut self.hip_step[i]);
-        (s.i_k_cmd, s.next_k) = next(&leg.knee_profile, &mut self.knee_step[i]);
+        let (i_h, next_h) = next(&leg.hip_profile, &mut self.hip_step[i]);
+        let (i_k, next_k) = next(&leg.knee_profile, &mut self.knee_step[i]);
+        (i_h, i_k, next_h.min(next_k))
     }
 }
 
@@ -397,8 +409,84 @@ fn gather<V: Real>(lanes: &Lanes) -> (Consts<V>, Drive<V>, Drive<V>) {
     )
 }
 
-/// Simulate `legs` (all of one kind: equal links with the foot centred or not, hip SEA or
-/// rigid, variant printed or not) into `out`, `V::LANES` at a time. `recorder` sees lane 0 (use it with one leg).
+/// Which lanes ended at a step, and how (bit i for lane i).
+struct Ended {
+    lanes: u32,
+    valid: u32,
+    extended: u32,
+    timeout: u32,
+}
+
+/// The lanes in `ended` end their jumps at time `t`: write each active lane's [`Jump`], load
+/// the next legs, make every idle lane shadow an active one and gather the constants anew.
+/// False when no lane is active any more (the batch is done).
+///
+/// Out of line and cold: it runs once per jump, and inlined it would make the loop keep the
+/// whole state in memory. (It needs no target feature: it moves lanes, it computes none.)
+#[cold]
+#[inline(never)]
+fn end_lanes<V: Real, const ENERGY: bool>(
+    ended: &Ended,
+    t: &V,
+    y_min: &V,
+    state: &mut State<V>,
+    (consts, hip, knee): (&mut Consts<V>, &mut Drive<V>, &mut Drive<V>),
+    lanes: &mut Lanes,
+    out: &mut [Jump],
+) -> bool {
+    for i in (0..V::LANES).filter(|i| ended.lanes & (1 << i) != 0) {
+        let bit = 1 << i;
+        let lane = state.lane(i);
+        let dt = consts.dt.lane(i);
+        let (reason, t, y_min) = if ended.timeout & bit != 0 {
+            (
+                EndReason::Timeout,
+                consts.last_step.lane(i) * dt,
+                lane.y_min,
+            )
+        } else if ended.valid & bit == 0 {
+            (EndReason::Collapse, t.lane(i), y_min.lane(i))
+        } else if ended.extended & bit != 0 {
+            (EndReason::Extension, t.lane(i), y_min.lane(i))
+        } else {
+            // Liftoff: the only other way a stance ends.
+            (EndReason::Liftoff, t.lane(i), y_min.lane(i))
+        };
+        if lanes.active[i] {
+            let leg_length = consts.l_t.lane(i) + consts.l_s.lane(i);
+            out[lanes.slot[i]] = finish(reason, t, &lane, y_min, dt, leg_length, ENERGY);
+        }
+        if let Some(next) = lanes.refill(i) {
+            state.set_lane(i, &next.initial);
+        }
+    }
+    let Some(leader) = (0..V::LANES).find(|&i| lanes.active[i]) else {
+        return false;
+    };
+    let led = state.lane(leader);
+    for i in 0..V::LANES {
+        if !lanes.active[i] {
+            lanes.shadow(i, leader);
+            state.set_lane(i, &led);
+        }
+    }
+    (*consts, *hip, *knee) = gather::<V>(lanes);
+    true
+}
+
+/// The kinematics a leg's links and foot allow, as the kernel's `LINKS`: 2 for equal links with
+/// the foot under the hip (the trig-free centred form), 1 for equal links with the foot
+/// offset (one `acos` serves the hip and the foot: c_t = c_s), 0 for any other. Every form
+/// gives the bits the more general one gives on the same leg.
+pub(super) fn links(x_f0: f64, l_t: f64, l_s: f64) -> u8 {
+    match (l_t == l_s, x_f0 == 0.0) {
+        (true, true) => 2,
+        (true, false) => 1,
+        (false, _) => 0,
+    }
+}
+
+/// Simulate `legs` (all of one kind: [`links`], hip SEA or rigid, variant printed or not) into `out`, `V::LANES` at a time. `recorder` sees lane 0 (use it with one leg).
 /// `ENERGY` accumulates the electrical energy, copper loss and peak power; without it (a
 /// search whose objective needs none of them) those are NaN and every other result is the
 /// same bits.
@@ -406,7 +494,7 @@ fn gather<V: Real>(lanes: &Lanes) -> (Consts<V>, Drive<V>, Drive<V>) {
 pub(super) fn run<
     V: Real,
     const ENERGY: bool,
-    const CENTRED: bool,
+    const LINKS: u8,
     const SEA: bool,
     const PRINTED: bool,
     R,
@@ -434,7 +522,7 @@ pub(super) fn run<
         let t = s.k * dt;
         let y_min = s.y.min_lt(s.y_min);
         // 1. Kinematics; an invalid state ends the stance (below).
-        let pose: PoseV<V> = if CENTRED {
+        let pose: PoseV<V> = if LINKS == 2 {
             kinematics::centred(s.y, consts.half_inv_l)
         } else {
             let links = kinematics::Links {
@@ -446,19 +534,22 @@ pub(super) fn run<
                 inv_total: consts.inv_total,
                 gap: consts.link_gap,
             };
-            kinematics::offset(consts.x_f0, s.y, &links)
+            kinematics::offset(consts.x_f0, s.y, &links, LINKS == 1)
         };
         // Written so that a NaN state counts as collapsed.
         let valid = s.y.gt(zero) & pose.fold.gt(c_collapse);
         let extended = pose.reach.ge(c_extended);
 
         // 2. Commanded currents (steps, `t >= t_j`), torques and accelerations.
-        let switching = V::bits(t.ge(s.next_h) | t.ge(s.next_k));
+        let switching = V::bits(t.ge(s.next));
         if switching != 0 {
+            // Only the four fields a step changes: reading and writing whole lanes here
+            // would keep the entire state in memory through the loop.
             for i in (0..V::LANES).filter(|i| switching & (1 << i) != 0) {
-                let mut lane = state.lane(i);
-                lanes.advance(i, t.lane(i), &mut lane);
-                state.set_lane(i, &lane);
+                let (i_h, i_k, next) = lanes.advance(i, t.lane(i));
+                state.i_h_cmd = state.i_h_cmd.with_lane(i, i_h);
+                state.i_k_cmd = state.i_k_cmd.with_lane(i, i_k);
+                state.next = state.next.with_lane(i, next);
             }
         }
         let (i_h_cmd, i_k_cmd) = (state.i_h_cmd, state.i_k_cmd);
@@ -489,42 +580,54 @@ pub(super) fn run<
             (i_h, tau_t, y_ddot, omega_h_dot, s.omega_h)
         } else {
             let (alpha, alpha_prime) = (pose.alpha, pose.alpha_prime);
-            let (n_h, j_h, n2_j, n2_b) = (hip.ratio, hip.inertia, consts.n2_j, consts.n2_b);
+            let (n_h, n2_j, n2_b) = (hip.ratio, consts.n2_j, consts.n2_b);
             let y_dot = s.y_dot;
             let w_h = n_h * alpha * y_dot;
-            // Eq. 8–10 with T_m = K·i and C = −n_h²·J·α'.
-            let rigid = |i_h: V, eta: V| {
-                let torque = hip.torque_constant * i_h;
-                let mass = consts.body_mass + eta * n2_j * alpha * alpha;
-                let coriolis = -n2_j * alpha_prime;
-                // 1/M depends only on the pose and η: computed off the ẏ → ÿ chain.
-                let inv_mass = one / mass;
-                let y_ddot = (alpha
-                    * eta
-                    * (n_h * torque + coriolis * y_dot * y_dot - alpha * n2_b * y_dot)
-                    + pose.beta * tau_s
-                    - consts.weight)
-                    * inv_mass;
-                let tau_t = eta
-                    * n_h
-                    * (torque
-                        - j_h * n_h * (alpha * y_ddot + alpha_prime * y_dot * y_dot)
-                        - hip.damping * w_h);
-                (y_ddot, tau_t)
-            };
+            // Eq. 8–10 with T_m = K·i and C = −n_h²·J·α'. (A macro, not a closure: a
+            // closure is compiled without the kernel's target features.)
+            macro_rules! rigid {
+                // η, η·n_h²·J and η·n_h of the gearbox's direction.
+                ($i_h:expr, $eta:expr, $eta_n2_j:expr, $eta_n:expr) => {{
+                    let (i_h, eta, eta_n2_j, eta_n): (V, V, V, V) = ($i_h, $eta, $eta_n2_j, $eta_n);
+                    let torque = hip.torque_constant * i_h;
+                    let mass = consts.body_mass + eta_n2_j * alpha * alpha;
+                    let coriolis = consts.neg_n2_j * alpha_prime;
+                    // 1/M depends only on the pose and η: computed off the ẏ → ÿ chain.
+                    let inv_mass = one / mass;
+                    let y_ddot = (alpha
+                        * eta
+                        * (n_h * torque + coriolis * y_dot * y_dot - alpha * n2_b * y_dot)
+                        + pose.beta * tau_s
+                        - consts.weight)
+                        * inv_mass;
+                    let tau_t = eta_n
+                        * (torque
+                            - consts.j_n * (alpha * y_ddot + alpha_prime * y_dot * y_dot)
+                            - hip.damping * w_h);
+                    (y_ddot, tau_t)
+                }};
+            }
             if PRINTED {
                 // η_f unless that drives the gearbox backwards; then re-evaluate with η_b.
                 let i_h = hip.printed_limit(i_h_cmd, w_h);
-                let (y_ddot_f, tau_t_f) = rigid(i_h, hip.eta_forward);
-                let (y_ddot_b, tau_t_b) = rigid(i_h, hip.eta_back);
+                let (y_ddot_f, tau_t_f) = rigid!(
+                    i_h,
+                    hip.eta_forward,
+                    consts.eta_n2_j_forward,
+                    consts.eta_n_forward
+                );
+                let (y_ddot_b, tau_t_b) =
+                    rigid!(i_h, hip.eta_back, consts.eta_n2_j_back, consts.eta_n_back);
                 let back = (w_h * tau_t_f).lt(zero);
                 let y_ddot = V::select(back, y_ddot_b, y_ddot_f);
                 let tau_t = V::select(back, tau_t_b, tau_t_f);
                 (i_h, tau_t, y_ddot, zero, alpha * y_dot)
             } else {
                 let (i_h, forward_h) = hip.symmetric(i_h_cmd, w_h);
+                // Two products rather than two more selects: a blend costs more than a
+                // multiply.
                 let eta = V::select(forward_h, hip.eta_forward, hip.eta_back);
-                let (y_ddot, tau_t) = rigid(i_h, eta);
+                let (y_ddot, tau_t) = rigid!(i_h, eta, eta * n2_j, eta * n_h);
                 (i_h, tau_t, y_ddot, zero, alpha * y_dot)
             }
         };
@@ -556,51 +659,24 @@ pub(super) fn run<
         }
         let ended = V::bits(invalid | liftoff | timeout);
         if ended != 0 {
-            let (valid, extended, liftoff, timeout) = (
-                V::bits(valid),
-                V::bits(extended),
-                V::bits(liftoff),
-                V::bits(timeout),
-            );
-            for i in (0..V::LANES).filter(|i| ended & (1 << i) != 0) {
-                let bit = 1 << i;
-                let lane = state.lane(i);
-                // Only the constants the epilogue needs: reading the whole lane would keep
-                // every constant live through the loop.
-                let dt = consts.dt.lane(i);
-                let (reason, t, y_min) = if timeout & bit != 0 {
-                    (
-                        EndReason::Timeout,
-                        consts.last_step.lane(i) * dt,
-                        lane.y_min,
-                    )
-                } else if valid & bit == 0 {
-                    (EndReason::Collapse, t.lane(i), y_min.lane(i))
-                } else if extended & bit != 0 {
-                    (EndReason::Extension, t.lane(i), y_min.lane(i))
-                } else {
-                    debug_assert!(liftoff & bit != 0);
-                    (EndReason::Liftoff, t.lane(i), y_min.lane(i))
-                };
-                if lanes.active[i] {
-                    let leg_length = consts.l_t.lane(i) + consts.l_s.lane(i);
-                    out[lanes.slot[i]] = finish(reason, t, &lane, y_min, dt, leg_length, ENERGY);
-                }
-                if let Some(next) = lanes.refill(i) {
-                    state.set_lane(i, &next.initial);
-                }
-            }
-            let Some(leader) = (0..V::LANES).find(|&i| lanes.active[i]) else {
-                return;
+            let masks = Ended {
+                lanes: ended,
+                valid: V::bits(valid),
+                extended: V::bits(extended),
+                timeout: V::bits(timeout),
             };
-            let led = state.lane(leader);
-            for i in 0..V::LANES {
-                if !lanes.active[i] {
-                    lanes.shadow(i, leader);
-                    state.set_lane(i, &led);
-                }
+            let more = end_lanes::<V, ENERGY>(
+                &masks,
+                &t,
+                &y_min,
+                &mut state,
+                (&mut consts, &mut hip, &mut knee),
+                &mut lanes,
+                out,
+            );
+            if !more {
+                return;
             }
-            (consts, hip, knee) = gather::<V>(&lanes);
             // The other lanes repeat this step: same inputs, same bits.
             continue;
         }
@@ -645,14 +721,14 @@ pub(super) fn run<
 #[target_feature(enable = "avx2")]
 pub(super) unsafe fn run_avx2<
     const ENERGY: bool,
-    const CENTRED: bool,
+    const LINKS: u8,
     const SEA: bool,
     const PRINTED: bool,
 >(
     legs: &[&Leg],
     out: &mut [Jump],
 ) {
-    run::<super::lanes::avx2::F64x4, ENERGY, CENTRED, SEA, PRINTED, ()>(legs, out, &mut ());
+    run::<super::lanes::avx2::F64x4, ENERGY, LINKS, SEA, PRINTED, ()>(legs, out, &mut ());
 }
 
 /// [`run`] on eight AVX-512 lanes.
@@ -663,12 +739,12 @@ pub(super) unsafe fn run_avx2<
 #[target_feature(enable = "avx512f")]
 pub(super) unsafe fn run_avx512<
     const ENERGY: bool,
-    const CENTRED: bool,
+    const LINKS: u8,
     const SEA: bool,
     const PRINTED: bool,
 >(
     legs: &[&Leg],
     out: &mut [Jump],
 ) {
-    run::<super::lanes::avx512::F64x8, ENERGY, CENTRED, SEA, PRINTED, ()>(legs, out, &mut ());
+    run::<super::lanes::avx512::F64x8, ENERGY, LINKS, SEA, PRINTED, ()>(legs, out, &mut ());
 }

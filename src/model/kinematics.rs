@@ -166,20 +166,29 @@ impl Links<f64> {
 /// S = sin(θ_t − θ_s) = s_t·c_s + c_t·s_s, C_d = c_t·c_s − s_t·s_s,
 /// α = −cos θ_s/(l_t·S), β = cos θ_t/(l_s·S), α' = (β·sin θ_s/l_t − α·C_d·(α − β))/S and
 /// f_x = −sin θ_s/(l_t·S)·τ_t + sin θ_t/(l_s·S)·τ_s (the rows of J⁻ᵀ).
+///
+/// `equal` (links of equal length, k = 0; a constant where the kernel calls it): c_s = c_t to
+/// the bit, so one `acos` and one square root serve both angles — the same bits as the
+/// general form, fewer operations.
 #[inline(always)]
-pub(crate) fn offset<V: Real>(x_f: V, y: V, links: &Links<V>) -> PoseV<V> {
+pub(crate) fn offset<V: Real>(x_f: V, y: V, links: &Links<V>, equal: bool) -> PoseV<V> {
     let one = V::splat(1.0);
     let d2 = x_f * x_f + y * y;
     let d = d2.sqrt();
     let inv_d = one / d;
     let (cos_phi, sin_phi) = (y * inv_d, -x_f * inv_d);
     let c_t = (d2 + links.k) * inv_d * links.half_inv_lt;
-    let c_s = (d2 - links.k) * inv_d * links.half_inv_ls;
     let s_t = (one - c_t * c_t).sqrt();
-    let s_s = (one - c_s * c_s).sqrt();
+    let gamma_t = lanes::acos(c_t);
+    let (c_s, s_s, gamma_s) = if equal {
+        (c_t, s_t, gamma_t)
+    } else {
+        let c_s = (d2 - links.k) * inv_d * links.half_inv_ls;
+        (c_s, (one - c_s * c_s).sqrt(), lanes::acos(c_s))
+    };
     let phi = lanes::atan2(-x_f, y);
-    let theta_t = phi + lanes::acos(c_t);
-    let theta_s = phi - lanes::acos(c_s);
+    let theta_t = phi + gamma_t;
+    let theta_s = phi - gamma_s;
     let sin_t = sin_phi * c_t + cos_phi * s_t;
     let cos_t = cos_phi * c_t - sin_phi * s_t;
     let sin_s = sin_phi * c_s - cos_phi * s_s;
@@ -255,7 +264,7 @@ pub fn pose_of(l_t: f64, l_s: f64, x_f: f64, y: f64) -> Result<Pose, Invalid> {
 /// centred case (unequal links, or the foot offset): algebraic, with our own `atan2` and
 /// `acos`. Equal to [`pose_of`] to rounding.
 pub fn pose_algebraic(l_t: f64, l_s: f64, x_f: f64, y: f64) -> Result<Pose, Invalid> {
-    offset(x_f, y, &Links::new(l_t, l_s)).classified(y)
+    offset(x_f, y, &Links::new(l_t, l_s), false).classified(y)
 }
 
 /// The prototype's pose with the foot under the hip (x_f = 0): algebraic in c = y/2l, one

@@ -141,37 +141,65 @@ pub(crate) fn acos<V: Real>(d: V) -> V {
     let x4 = x2 * x2;
     let x8 = x4 * x4;
     let x16 = x8 * x8;
-    let c = |k: f64| V::splat(k);
-    let poly2 = |x: V, c1: f64, c0: f64| x * c(c1) + c(c0);
     // POLY4(x, x², c3..c0), POLY8(x, x², x⁴, c7..c0), POLY12(x, x², x⁴, x⁸, cb..c0) of SLEEF,
     // evaluated at x = x2.
-    let p4 = |c3, c2, c1, c0| x4 * poly2(x2, c3, c2) + poly2(x2, c1, c0);
-    let high = p4(
-        0.316_158_765_065_393_462_8e-1,
-        -0.158_191_824_332_999_664_3e-1,
-        0.192_904_547_726_791_067_4e-1,
-        0.660_607_747_627_717_061_0e-2,
+    let high = poly4(
+        x2,
+        x4,
+        [
+            0.316_158_765_065_393_462_8e-1,
+            -0.158_191_824_332_999_664_3e-1,
+            0.192_904_547_726_791_067_4e-1,
+            0.660_607_747_627_717_061_0e-2,
+        ],
     );
-    let mid = p4(
-        0.121_536_052_557_737_733_1e-1,
-        0.138_871_518_450_160_921_8e-1,
-        0.173_595_699_122_361_460_4e-1,
-        0.223_717_618_193_204_834_1e-1,
+    let mid = poly4(
+        x2,
+        x4,
+        [
+            0.121_536_052_557_737_733_1e-1,
+            0.138_871_518_450_160_921_8e-1,
+            0.173_595_699_122_361_460_4e-1,
+            0.223_717_618_193_204_834_1e-1,
+        ],
     );
-    let low = p4(
-        0.303_819_592_803_813_223_7e-1,
-        0.446_428_568_137_710_243_8e-1,
-        0.750_000_000_037_858_161_1e-1,
-        0.166_666_666_666_649_754_3,
+    let low = poly4(
+        x2,
+        x4,
+        [
+            0.303_819_592_803_813_223_7e-1,
+            0.446_428_568_137_710_243_8e-1,
+            0.750_000_000_037_858_161_1e-1,
+            0.166_666_666_666_649_754_3,
+        ],
     );
     let u = x16 * high + (x8 * mid + low);
     let u = u * (x2 * x);
     let negative = d.lt(zero);
-    let signed = |v: V| V::select(negative, -v, v);
-    let near_zero = V::splat(std::f64::consts::FRAC_PI_2) - (signed(x) + signed(u));
+    let near_zero = V::splat(std::f64::consts::FRAC_PI_2)
+        - (V::select(negative, -x, x) + V::select(negative, -u, u));
     let far = (x + u) * V::splat(2.0);
     let r = V::select(small, near_zero, far);
     V::select(!small & negative, V::splat(std::f64::consts::PI) - r, r)
+}
+
+/// x·c₁ + c₀ (separate multiply and add).
+#[inline(always)]
+fn poly2<V: Real>(x: V, c1: f64, c0: f64) -> V {
+    x * V::splat(c1) + V::splat(c0)
+}
+
+/// SLEEF's POLY4: x²·(x·c₃ + c₂) + (x·c₁ + c₀), for x = `x` and x² = `x2`. (Helpers are functions, not closures: a closure is compiled
+/// without the vector kernel's target features, and its intrinsics would become calls.)
+#[inline(always)]
+fn poly4<V: Real>(x: V, x2: V, [c3, c2, c1, c0]: [f64; 4]) -> V {
+    x2 * poly2(x, c3, c2) + poly2(x, c1, c0)
+}
+
+/// c₀ + c₁·t (separate multiply and add).
+#[inline(always)]
+fn pair<V: Real>(t: V, c0: f64, c1: f64) -> V {
+    V::splat(c0) + V::splat(c1) * t
 }
 
 /// arctan(y/x) in the quadrant of (x, y), within a few ulp (SLEEF's `atan2k` reduction and
@@ -185,7 +213,7 @@ pub(crate) fn acos<V: Real>(d: V) -> V {
 #[inline(always)]
 pub(crate) fn atan2<V: Real>(y: V, x: V) -> V {
     let zero = V::splat(0.0);
-    let c = |k: f64| V::splat(k);
+    let c = V::splat;
     let (ay, ax) = (y.abs(), x.abs());
     let negative_x = x.lt(zero);
     let swap = ay.gt(ax);
@@ -194,16 +222,23 @@ pub(crate) fn atan2<V: Real>(y: V, x: V) -> V {
     let (t2, t4) = (t * t, t * t * (t * t));
     let t8 = t4 * t4;
     let t16 = t8 * t8;
-    let pair = |a: f64, b: f64| c(a) + c(b) * t;
-    let p0 = pair(-0.333333333333311110369124, 0.199999999996591265594148);
-    let p1 = pair(-0.14285714266771329383765, 0.111111105648261418443745);
-    let p2 = pair(-0.090908995008245008229153, 0.0769219538311769618355029);
-    let p3 = pair(-0.0666573579361080525984562, 0.0587666392926673580854313);
-    let p4 = pair(-0.0523674852303482457616113, 0.0466667150077840625632675);
-    let p5 = pair(-0.0407629191276836500001934, 0.0337852580001353069993897);
-    let p6 = pair(-0.0254517624932312641616861, 0.016599329773529201970117);
-    let p7 = pair(-0.00889896195887655491740809, 0.00370026744188713119232403);
-    let p8 = pair(-0.00110611831486672482563471, 0.000209850076645816976906797);
+    let p0 = pair(t, -0.333333333333311110369124, 0.199999999996591265594148);
+    let p1 = pair(t, -0.14285714266771329383765, 0.111111105648261418443745);
+    let p2 = pair(t, -0.090908995008245008229153, 0.0769219538311769618355029);
+    let p3 = pair(t, -0.0666573579361080525984562, 0.0587666392926673580854313);
+    let p4 = pair(t, -0.0523674852303482457616113, 0.0466667150077840625632675);
+    let p5 = pair(t, -0.0407629191276836500001934, 0.0337852580001353069993897);
+    let p6 = pair(t, -0.0254517624932312641616861, 0.016599329773529201970117);
+    let p7 = pair(
+        t,
+        -0.00889896195887655491740809,
+        0.00370026744188713119232403,
+    );
+    let p8 = pair(
+        t,
+        -0.00110611831486672482563471,
+        0.000209850076645816976906797,
+    );
     let p9 = c(-1.88796008463073496563746e-05);
     let q0 = p0 + p1 * t2;
     let q1 = p2 + p3 * t2;
@@ -283,15 +318,14 @@ pub(crate) mod avx2 {
     impl F64x4 {
         #[inline(always)]
         fn to_array(self) -> [f64; 4] {
-            let mut out = [0.0; 4];
-            // SAFETY: `out` has room for four f64; AVX is available.
-            unsafe { _mm256_storeu_pd(out.as_mut_ptr(), self.0) };
-            out
+            // SAFETY: a __m256d is four f64. A bit cast, no instruction: the kernel's cold
+            // paths run this outside its target features.
+            unsafe { std::mem::transmute::<__m256d, [f64; 4]>(self.0) }
         }
         #[inline(always)]
         fn from_array(lanes: [f64; 4]) -> F64x4 {
-            // SAFETY: `lanes` holds four f64; AVX is available.
-            F64x4(unsafe { _mm256_loadu_pd(lanes.as_ptr()) })
+            // SAFETY: as in `to_array`.
+            F64x4(unsafe { std::mem::transmute::<[f64; 4], __m256d>(lanes) })
         }
     }
 
@@ -450,15 +484,13 @@ pub(crate) mod avx512 {
     impl F64x8 {
         #[inline(always)]
         fn to_array(self) -> [f64; 8] {
-            let mut out = [0.0; 8];
-            // SAFETY: `out` has room for eight f64; AVX-512F is available.
-            unsafe { _mm512_storeu_pd(out.as_mut_ptr(), self.0) };
-            out
+            // SAFETY: a __m512d is eight f64 (a bit cast, as in `avx2`).
+            unsafe { std::mem::transmute::<__m512d, [f64; 8]>(self.0) }
         }
         #[inline(always)]
         fn from_array(lanes: [f64; 8]) -> F64x8 {
-            // SAFETY: `lanes` holds eight f64; AVX-512F is available.
-            F64x8(unsafe { _mm512_loadu_pd(lanes.as_ptr()) })
+            // SAFETY: as in `to_array`.
+            F64x8(unsafe { std::mem::transmute::<[f64; 8], __m512d>(lanes) })
         }
     }
 

@@ -21,8 +21,8 @@ pub use robot::{
     RobotInput,
 };
 pub use sim::{
-    EndReason, Jump, Lanes, Leg, Penalties, Recorder, Sample, Trajectory, simulate_batch,
-    simulate_batch_mechanical, simulate_batch_mechanical_with, simulate_batch_with,
+    EndReason, Jump, Lanes, Leg, Penalties, Recorder, Sample, Trajectory, set_lanes,
+    simulate_batch, simulate_batch_mechanical, simulate_batch_mechanical_with, simulate_batch_with,
 };
 
 /// Validate and simulate one genome: the convenience form of [`Leg::new`] + [`Leg::simulate`].

@@ -6,20 +6,24 @@ use super::kinematics::{self, Invalid};
 use super::params::G;
 use super::robot::Robot;
 
-/// `f::<pre…, CENTRED, SEA, PRINTED, post…>(args)` for a kind index of [`Leg::kind`]: the
+/// `f::<pre…, LINKS, SEA, PRINTED, post…>(args)` for a kind index of [`Leg::kind`]: the
 /// one place that maps a leg's kind onto the kernel's monomorphised instances. `pre` holds
 /// types and the `ENERGY` constant, each one token tree.
 macro_rules! by_kind {
     ($kind:expr, $($f:ident)::+, [$($pre:tt),*], [$($post:ty),*], ($($arg:expr),*)) => {
         match $kind {
-            0 => $($f)::+::<$($pre,)* false, false, false $(, $post)*>($($arg),*),
-            1 => $($f)::+::<$($pre,)* true, false, false $(, $post)*>($($arg),*),
-            2 => $($f)::+::<$($pre,)* false, true, false $(, $post)*>($($arg),*),
-            3 => $($f)::+::<$($pre,)* true, true, false $(, $post)*>($($arg),*),
-            4 => $($f)::+::<$($pre,)* false, false, true $(, $post)*>($($arg),*),
-            5 => $($f)::+::<$($pre,)* true, false, true $(, $post)*>($($arg),*),
-            6 => $($f)::+::<$($pre,)* false, true, true $(, $post)*>($($arg),*),
-            _ => $($f)::+::<$($pre,)* true, true, true $(, $post)*>($($arg),*),
+            0 => $($f)::+::<$($pre,)* 0, false, false $(, $post)*>($($arg),*),
+            1 => $($f)::+::<$($pre,)* 1, false, false $(, $post)*>($($arg),*),
+            2 => $($f)::+::<$($pre,)* 2, false, false $(, $post)*>($($arg),*),
+            3 => $($f)::+::<$($pre,)* 0, true, false $(, $post)*>($($arg),*),
+            4 => $($f)::+::<$($pre,)* 1, true, false $(, $post)*>($($arg),*),
+            5 => $($f)::+::<$($pre,)* 2, true, false $(, $post)*>($($arg),*),
+            6 => $($f)::+::<$($pre,)* 0, false, true $(, $post)*>($($arg),*),
+            7 => $($f)::+::<$($pre,)* 1, false, true $(, $post)*>($($arg),*),
+            8 => $($f)::+::<$($pre,)* 2, false, true $(, $post)*>($($arg),*),
+            9 => $($f)::+::<$($pre,)* 0, true, true $(, $post)*>($($arg),*),
+            10 => $($f)::+::<$($pre,)* 1, true, true $(, $post)*>($($arg),*),
+            _ => $($f)::+::<$($pre,)* 2, true, true $(, $post)*>($($arg),*),
         }
     };
 }
@@ -354,14 +358,14 @@ impl Leg {
         out[0]
     }
 
-    /// What the kernel is monomorphised over, as an index: bit 0 equal links with the foot
-    /// centred (the trig-free kinematics), bit 1 hip SEA, bit 2 variant `as_printed` (see
-    /// [`by_kind!`]).
+    /// What the kernel is monomorphised over, as an index: [`kernel::links`] of the leg's
+    /// links and foot (0 any, 1 equal links, 2 equal links with the foot centred), + 3 for a
+    /// hip SEA, + 6 for variant `as_printed` (see [`by_kind!`]).
     fn kind(&self) -> usize {
         let consts = &self.prepared.consts;
-        usize::from(consts.x_f0 == 0.0 && consts.l_t == consts.l_s)
-            | usize::from(self.rho == 1) << 1
-            | usize::from(self.variant == Variant::AsPrinted) << 2
+        usize::from(kernel::links(consts.x_f0, consts.l_t, consts.l_s))
+            + 3 * usize::from(self.rho == 1)
+            + 6 * usize::from(self.variant == Variant::AsPrinted)
     }
 }
 
@@ -388,13 +392,38 @@ enum Width {
     Eight,
 }
 
+/// The process-wide cap on [`Lanes::Auto`] ([`set_lanes`]): 0 Auto, 1 Four, 2 Scalar.
+static LANES_CAP: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
+
+/// Cap the lane width every batch of this process may use ([`simulate_batch`] and the
+/// searches' evaluators, which ask for [`Lanes::Auto`]): `Four` keeps an AVX-512 machine to
+/// AVX2's width, to measure or reproduce what an AVX2 machine does. The bits are the same
+/// at every width; only the speed differs. `evojump --lanes` / `EVOJUMP_LANES` set it.
+pub fn set_lanes(cap: Lanes) {
+    let code = match cap {
+        Lanes::Auto => 0,
+        Lanes::Four => 1,
+        Lanes::Scalar => 2,
+    };
+    LANES_CAP.store(code, std::sync::atomic::Ordering::Relaxed);
+}
+
 impl Lanes {
+    /// The narrower of `self` and the process-wide cap.
+    fn capped(self) -> Lanes {
+        match (LANES_CAP.load(std::sync::atomic::Ordering::Relaxed), self) {
+            (2, _) | (_, Lanes::Scalar) => Lanes::Scalar,
+            (1, _) | (_, Lanes::Four) => Lanes::Four,
+            _ => Lanes::Auto,
+        }
+    }
+
     fn width(self) -> Width {
         #[cfg(target_arch = "x86_64")]
         {
             let avx512 = || std::arch::is_x86_feature_detected!("avx512f");
             let avx2 = || std::arch::is_x86_feature_detected!("avx2");
-            match self {
+            match self.capped() {
                 Lanes::Auto if avx512() => Width::Eight,
                 Lanes::Auto | Lanes::Four if avx2() => Width::Four,
                 _ => Width::One,
@@ -445,7 +474,7 @@ fn batch(legs: &[Leg], lanes: Lanes, energy: bool) -> Vec<Jump> {
         return out;
     }
     // Group by kind; each group runs through its own monomorphised kernel.
-    let mut groups: [Vec<usize>; 8] = Default::default();
+    let mut groups: [Vec<usize>; 12] = Default::default();
     for (index, leg) in legs.iter().enumerate() {
         groups[leg.kind()].push(index);
     }
