@@ -133,6 +133,8 @@ lane_struct! {
         /// The commanded currents, and the time of the next current step of either motor (∞
         /// after the last of both).
         i_h_cmd, i_k_cmd, next,
+        /// sign(i_h_cmd), sign(i_k_cmd): 1, −1 or 0 ([`sign`]).
+        sign_h, sign_k,
     }
 }
 
@@ -160,14 +162,15 @@ impl<V: Real> Drive<V> {
     /// Variant `default`: the sign-symmetric voltage limit and the efficiency of the effective
     /// motor torque τ̄ (§5). Returns (realised current, whether the gearbox drives forward).
     #[inline(always)]
-    fn symmetric(&self, i_cmd: V, speed: V) -> (V, V::Mask) {
+    /// `sign` is sign(i_cmd) ([`sign`]), kept beside the command: it changes only when the
+    /// command does.
+    fn symmetric(&self, i_cmd: V, sign: V, speed: V) -> (V, V::Mask) {
         let (zero, one) = (V::splat(0.0), V::splat(1.0));
         let back_emf = self.k_over_r * speed;
         let upper = self.v_over_r - back_emf;
         let lower = -self.v_over_r - back_emf;
         let high = i_cmd.gt(upper);
         let low = i_cmd.lt(lower);
-        let sign = V::select(i_cmd.gt(zero), one, V::select(i_cmd.lt(zero), -one, zero));
         let current = V::select(high, upper, V::select(low, lower, i_cmd));
         let torque_sign = V::select(high, one, V::select(low, -one, sign));
         (current, (speed * torque_sign).ge(zero))
@@ -185,6 +188,18 @@ impl<V: Real> Drive<V> {
     fn sea_acceleration(&self, current: V, speed: V, tau: V, forward: V::Mask) -> V {
         let reflected = tau * V::select(forward, self.inv_eta_forward_n, self.inv_eta_back_n);
         (self.torque_constant * current - self.damping * speed - reflected) * self.inv_j_n
+    }
+}
+
+/// 1, −1 or 0 as `x` is positive, negative or neither: the torque's direction a commanded
+/// current asks for (§5).
+fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
     }
 }
 
@@ -265,6 +280,8 @@ impl State<f64> {
             peak: 0.0,
             i_h_cmd: hip.currents[0],
             i_k_cmd: knee.currents[0],
+            sign_h: sign(hip.currents[0]),
+            sign_k: sign(knee.currents[0]),
             next: first(&hip.times).min(first(&knee.times)),
         }
     }
@@ -548,6 +565,8 @@ pub(super) fn run<
             for i in (0..V::LANES).filter(|i| switching & (1 << i) != 0) {
                 let (i_h, i_k, next) = lanes.advance(i, t.lane(i));
                 state.i_h_cmd = state.i_h_cmd.with_lane(i, i_h);
+                state.sign_h = state.sign_h.with_lane(i, sign(i_h));
+                state.sign_k = state.sign_k.with_lane(i, sign(i_k));
                 state.i_k_cmd = state.i_k_cmd.with_lane(i, i_k);
                 state.next = state.next.with_lane(i, next);
             }
@@ -560,7 +579,7 @@ pub(super) fn run<
         let (i_k, forward_k) = if PRINTED {
             (knee.printed_limit(i_k_cmd, w_k), (w_k * tau_s).ge(zero))
         } else {
-            knee.symmetric(i_k_cmd, w_k)
+            knee.symmetric(i_k_cmd, state.sign_k, w_k)
         };
         let omega_k_dot = knee.sea_acceleration(i_k, w_k, tau_s, forward_k);
 
@@ -572,7 +591,7 @@ pub(super) fn run<
                 // mirrored frame.
                 (-hip.printed_limit(-i_h_cmd, -w_h), (w_h * tau_t).ge(zero))
             } else {
-                hip.symmetric(i_h_cmd, w_h)
+                hip.symmetric(i_h_cmd, state.sign_h, w_h)
             };
             let omega_h_dot = hip.sea_acceleration(i_h, w_h, tau_t, forward_h);
             let y_ddot =
@@ -623,7 +642,7 @@ pub(super) fn run<
                 let tau_t = V::select(back, tau_t_b, tau_t_f);
                 (i_h, tau_t, y_ddot, zero, alpha * y_dot)
             } else {
-                let (i_h, forward_h) = hip.symmetric(i_h_cmd, w_h);
+                let (i_h, forward_h) = hip.symmetric(i_h_cmd, state.sign_h, w_h);
                 // Two products rather than two more selects: a blend costs more than a
                 // multiply.
                 let eta = V::select(forward_h, hip.eta_forward, hip.eta_back);

@@ -179,7 +179,12 @@ pub(crate) fn offset<V: Real>(x_f: V, y: V, links: &Links<V>, equal: bool) -> Po
     let (cos_phi, sin_phi) = (y * inv_d, -x_f * inv_d);
     let c_t = (d2 + links.k) * inv_d * links.half_inv_lt;
     let s_t = (one - c_t * c_t).sqrt();
-    let gamma_t = lanes::acos(c_t);
+    // On equal links c_t = d/2l > 0 wherever the pose is used.
+    let gamma_t = if equal {
+        lanes::acos_positive(c_t)
+    } else {
+        lanes::acos(c_t)
+    };
     let (c_s, s_s, gamma_s) = if equal {
         (c_t, s_t, gamma_t)
     } else {
@@ -220,7 +225,8 @@ pub(crate) fn offset<V: Real>(x_f: V, y: V, links: &Links<V>, equal: bool) -> Po
 pub(crate) fn centred<V: Real>(y: V, half_inv_l: V) -> PoseV<V> {
     let one = V::splat(1.0);
     let c = y * half_inv_l;
-    let gamma = lanes::acos(c);
+    // c = y/2l > 0 in every valid state, and an invalid state's pose is never used.
+    let gamma = lanes::acos_positive(c);
     // θ_s = −θ_t, cos θ_t = c, sin θ_t = s, S = 2cs, C_d = 2c² − 1. One division gives
     // both 1/s and 1/c.
     let s = (one - c * c).sqrt();

@@ -127,14 +127,28 @@ impl Real for f64 {
 /// arccos on [−1, 1], within 3.5 ulp (SLEEF's `xacos` kernel with separate multiply and add):
 /// acos d = π/2 − asin d for |d| < ½, else 2·asin √((1 − |d|)/2), asin by a degree-11
 /// polynomial in x² (Estrin's scheme, short dependency chains). NaN outside [−1, 1].
+#[inline(always)]
+pub(crate) fn acos<V: Real>(d: V) -> V {
+    acos_signed(d, true)
+}
+
+/// [`acos`] of a `d` known to be positive (or NaN): the same bits there, without the work
+/// for negative arguments (what it returns for d ≤ 0 is unspecified). The kernel's equal
+/// links have c = d/2l > 0 in every valid state, and an invalid state's pose is never used.
+#[inline(always)]
+pub(crate) fn acos_positive<V: Real>(d: V) -> V {
+    acos_signed(d, false)
+}
+
+/// [`acos`], or [`acos_positive`] when not `signed` (a constant where it is called).
 #[allow(
     clippy::excessive_precision,
     reason = "SLEEF's coefficients, as published"
 )]
 #[inline(always)]
-pub(crate) fn acos<V: Real>(d: V) -> V {
+fn acos_signed<V: Real>(d: V, signed: bool) -> V {
     let (zero, half, one) = (V::splat(0.0), V::splat(0.5), V::splat(1.0));
-    let a = d.abs();
+    let a = if signed { d.abs() } else { d };
     let small = a.lt(half);
     let x2 = V::select(small, d * d, (one - a) * half);
     let x = V::select(small, a, x2.sqrt());
@@ -175,10 +189,13 @@ pub(crate) fn acos<V: Real>(d: V) -> V {
     );
     let u = x16 * high + (x8 * mid + low);
     let u = u * (x2 * x);
+    let far = (x + u) * V::splat(2.0);
+    if !signed {
+        return V::select(small, V::splat(std::f64::consts::FRAC_PI_2) - (x + u), far);
+    }
     let negative = d.lt(zero);
     let near_zero = V::splat(std::f64::consts::FRAC_PI_2)
         - (V::select(negative, -x, x) + V::select(negative, -u, u));
-    let far = (x + u) * V::splat(2.0);
     let r = V::select(small, near_zero, far);
     V::select(!small & negative, V::splat(std::f64::consts::PI) - r, r)
 }
@@ -598,6 +615,22 @@ mod tests {
         assert_eq!(acos(1.0), 0.0);
         assert_eq!(acos(-1.0), std::f64::consts::PI);
         assert!(acos(1.5).is_nan() && acos(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn acos_positive_is_acos_for_positive_arguments() {
+        let n = 200_000;
+        for k in 1..=n {
+            let d = f64::from(k) / f64::from(n);
+            for d in [d, d.next_down(), d * 1e-7] {
+                assert_eq!(
+                    super::acos_positive(d).to_bits(),
+                    acos(d).to_bits(),
+                    "at {d}"
+                );
+            }
+        }
+        assert!(super::acos_positive(f64::NAN).is_nan());
     }
 
     #[test]
