@@ -161,9 +161,14 @@ impl Drive<f64> {
 impl<V: Real> Drive<V> {
     /// Variant `default`: the sign-symmetric voltage limit and the efficiency of the effective
     /// motor torque τ̄ (§5). Returns (realised current, whether the gearbox drives forward).
-    #[inline(always)]
     /// `sign` is sign(i_cmd) ([`sign`]), kept beside the command: it changes only when the
     /// command does.
+    ///
+    /// The current is clamped to [lower, upper] by a minimum and a maximum (one instruction
+    /// each, where a blend is three): the same value as "upper above it, lower below it, else
+    /// the command" except where a bound is NaN (a runaway state, reported as a collapse) or
+    /// a zero of the other sign.
+    #[inline(always)]
     fn symmetric(&self, i_cmd: V, sign: V, speed: V) -> (V, V::Mask) {
         let (zero, one) = (V::splat(0.0), V::splat(1.0));
         let back_emf = self.k_over_r * speed;
@@ -171,16 +176,17 @@ impl<V: Real> Drive<V> {
         let lower = -self.v_over_r - back_emf;
         let high = i_cmd.gt(upper);
         let low = i_cmd.lt(lower);
-        let current = V::select(high, upper, V::select(low, lower, i_cmd));
+        let current = i_cmd.min_lt(upper).max_gt(lower);
         let torque_sign = V::select(high, one, V::select(low, -one, sign));
         (current, (speed * torque_sign).ge(zero))
     }
 
-    /// Variant `as_printed`: Eq. 1/3/4 literally — the current is limited only above +θ̇*.
+    /// Variant `as_printed`: Eq. 1/3/4 literally — the current is limited only above +θ̇*
+    /// (a minimum, as in [`Drive::symmetric`]).
     #[inline(always)]
     fn printed_limit(&self, i_cmd: V, speed: V) -> V {
         let upper = self.v_over_r - self.k_over_r * speed;
-        V::select(i_cmd.le(upper), i_cmd, upper)
+        i_cmd.min_lt(upper)
     }
 
     /// dω/dt of an SEA's joint-side rest angle (Eq. 2 divided by n).
