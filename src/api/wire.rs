@@ -273,7 +273,143 @@ pub struct ProblemRequestDoc {
     /// within physics: |i_h| ≤ 7.5 A at a rigid hip (12 A when ρ may be 1), |i_k| ≤ 12 A,
     /// 0 < y_b0 < 0.2794 m.
     #[serde(default)]
-    pub genes: BTreeMap<GeneName, GeneRequestDoc>,
+    pub genes: GenesDoc,
+}
+
+/// The `genes` map, typed gene by gene: each name's setting with the bounds that hold for
+/// every robot (the robot's own — its leg length, its motors' I_max, its t_max — and lo < hi
+/// are checked on submission and named in the 422). Written by hand: a derived map type
+/// can give all names only one value schema.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct GenesDoc(pub BTreeMap<GeneName, GeneRequestDoc>);
+
+impl GenesDoc {
+    /// The JSON Schema of one gene's setting: a range of two numbers within `item`, or a
+    /// fixed number within `fixed`.
+    fn setting(
+        item: serde_json::Value,
+        fixed: serde_json::Value,
+        description: &str,
+    ) -> serde_json::Value {
+        serde_json::json!({
+            "description": description,
+            "oneOf": [
+                {
+                    "type": "object",
+                    "description": "Evolve in [lo, hi], lo < hi.",
+                    "required": ["range"],
+                    "additionalProperties": false,
+                    "properties": {"range": {
+                        "type": "array", "minItems": 2, "maxItems": 2, "items": item
+                    }}
+                },
+                {
+                    "type": "object",
+                    "description": "Hold at this value.",
+                    "required": ["fixed"],
+                    "additionalProperties": false,
+                    "properties": {"fixed": fixed}
+                }
+            ]
+        })
+    }
+
+    /// The whole map's schema as JSON.
+    fn json() -> serde_json::Value {
+        use serde_json::json;
+        let longest_leg = 2.0 * crate::model::LINK_RANGE[1];
+        let number = json!({"type": "number", "format": "double"});
+        let height = json!({"type": "number", "format": "double",
+            "exclusiveMinimum": 0.0, "exclusiveMaximum": longest_leg});
+        let offset = json!({"type": "number", "format": "double",
+            "exclusiveMinimum": -longest_leg, "exclusiveMaximum": longest_leg});
+        let time = json!({"type": "number", "format": "double",
+            "minimum": 0.0, "maximum": crate::model::MAX_T_MAX});
+        let gear = json!({"type": "number", "format": "double",
+            "exclusiveMinimum": 0.0, "maximum": crate::problem::spec::MAX_GEAR});
+        let stiff = json!({"type": "number", "format": "double",
+            "exclusiveMinimum": 0.0, "maximum": crate::problem::spec::MAX_STIFFNESS});
+        let stiff_or_none = json!({"type": "number", "format": "double",
+            "minimum": 0.0, "maximum": crate::problem::spec::MAX_STIFFNESS});
+        let rho = Self::setting(
+            json!({"type": "integer"}),
+            json!({"type": "integer", "enum": [0, 1]}),
+            "Hip type, 1: 0 rigid, 1 SEA; free only as the range [0, 1].",
+        );
+        // A free rho is the range [0, 1] exactly.
+        let mut rho = rho;
+        rho["oneOf"][0]["properties"]["range"] = json!({"type": "array", "enum": [[0, 1]]});
+        let mut properties = serde_json::Map::new();
+        for name in GeneName::ALL {
+            let text = name.as_str();
+            let schema = match text {
+                "y_b0" => Self::setting(
+                    height.clone(),
+                    height.clone(),
+                    "Initial hip height, m: above 0 and below the robot's l_t + l_s.",
+                ),
+                "x_f0" => Self::setting(
+                    offset.clone(),
+                    offset.clone(),
+                    "Foot offset, m: within ±(l_t + l_s) of the robot.",
+                ),
+                "rho" => rho.clone(),
+                "n_h" | "n_k" => {
+                    Self::setting(gear.clone(), gear.clone(), "Gear ratio, 1: in (0, 10000].")
+                }
+                "K_t" => Self::setting(
+                    stiff.clone(),
+                    stiff_or_none.clone(),
+                    "Hip spring, N·m/rad: in (0, 100000] when free or when rho may be 1.",
+                ),
+                "K_s" => Self::setting(
+                    stiff.clone(),
+                    stiff.clone(),
+                    "Knee spring, N·m/rad: in (0, 100000].",
+                ),
+                t if t.starts_with("t_") => Self::setting(
+                    time.clone(),
+                    time.clone(),
+                    "Current step time, s: in [0, the robot's t_max], increasing along a motor.",
+                ),
+                _ => Self::setting(
+                    number.clone(),
+                    number.clone(),
+                    "Commanded current, A: |i| at most the motor's I_max.",
+                ),
+            };
+            properties.insert(text.to_string(), schema);
+        }
+        json!({
+            "type": "object",
+            "description": "Parameter settings by gene name; the group keys `i_h`, `t_h`, `i_k`, \
+                `t_k` set every step of a motor at once, a named step overrides its group. A \
+                step gene beyond the problem's steps is refused. Ranges must lie within the \
+                robot's physics: |i_h| ≤ 7.5 A at the prototype's rigid hip (12 A when ρ may \
+                be 1), |i_k| ≤ 12 A, 0 < y_b0 < 0.2794 m.",
+            "additionalProperties": false,
+            "properties": properties,
+        })
+    }
+}
+
+impl utoipa::PartialSchema for GenesDoc {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        // The JSON above is a fixed, well-formed schema (a test reads it back); should it
+        // ever fail to convert, the document says only "an object" rather than panic.
+        serde_json::from_value(Self::json()).unwrap_or_else(|_| {
+            utoipa::openapi::schema::ObjectBuilder::new()
+                .schema_type(utoipa::openapi::schema::Type::Object)
+                .into()
+        })
+    }
+}
+
+impl ToSchema for GenesDoc {
+    fn name() -> std::borrow::Cow<'static, str> {
+        "Genes".into()
+    }
 }
 
 /// A parameter's setting: evolve it in a range, or hold it fixed.
@@ -353,6 +489,108 @@ pub enum GeneName {
     n_k,
     K_t,
     K_s,
+}
+
+impl GeneName {
+    /// Every name, in the document's order.
+    pub const ALL: [GeneName; 45] = [
+        GeneName::y_b0,
+        GeneName::x_f0,
+        GeneName::i_h,
+        GeneName::t_h,
+        GeneName::i_k,
+        GeneName::t_k,
+        GeneName::i_h0,
+        GeneName::i_h1,
+        GeneName::i_h2,
+        GeneName::i_h3,
+        GeneName::i_h4,
+        GeneName::i_h5,
+        GeneName::i_h6,
+        GeneName::i_h7,
+        GeneName::i_h8,
+        GeneName::t_h1,
+        GeneName::t_h2,
+        GeneName::t_h3,
+        GeneName::t_h4,
+        GeneName::t_h5,
+        GeneName::t_h6,
+        GeneName::t_h7,
+        GeneName::t_h8,
+        GeneName::i_k0,
+        GeneName::i_k1,
+        GeneName::i_k2,
+        GeneName::i_k3,
+        GeneName::i_k4,
+        GeneName::i_k5,
+        GeneName::i_k6,
+        GeneName::i_k7,
+        GeneName::i_k8,
+        GeneName::t_k1,
+        GeneName::t_k2,
+        GeneName::t_k3,
+        GeneName::t_k4,
+        GeneName::t_k5,
+        GeneName::t_k6,
+        GeneName::t_k7,
+        GeneName::t_k8,
+        GeneName::rho,
+        GeneName::n_h,
+        GeneName::n_k,
+        GeneName::K_t,
+        GeneName::K_s,
+    ];
+
+    /// The name as JSON writes it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            GeneName::y_b0 => "y_b0",
+            GeneName::x_f0 => "x_f0",
+            GeneName::i_h => "i_h",
+            GeneName::t_h => "t_h",
+            GeneName::i_k => "i_k",
+            GeneName::t_k => "t_k",
+            GeneName::i_h0 => "i_h0",
+            GeneName::i_h1 => "i_h1",
+            GeneName::i_h2 => "i_h2",
+            GeneName::i_h3 => "i_h3",
+            GeneName::i_h4 => "i_h4",
+            GeneName::i_h5 => "i_h5",
+            GeneName::i_h6 => "i_h6",
+            GeneName::i_h7 => "i_h7",
+            GeneName::i_h8 => "i_h8",
+            GeneName::t_h1 => "t_h1",
+            GeneName::t_h2 => "t_h2",
+            GeneName::t_h3 => "t_h3",
+            GeneName::t_h4 => "t_h4",
+            GeneName::t_h5 => "t_h5",
+            GeneName::t_h6 => "t_h6",
+            GeneName::t_h7 => "t_h7",
+            GeneName::t_h8 => "t_h8",
+            GeneName::i_k0 => "i_k0",
+            GeneName::i_k1 => "i_k1",
+            GeneName::i_k2 => "i_k2",
+            GeneName::i_k3 => "i_k3",
+            GeneName::i_k4 => "i_k4",
+            GeneName::i_k5 => "i_k5",
+            GeneName::i_k6 => "i_k6",
+            GeneName::i_k7 => "i_k7",
+            GeneName::i_k8 => "i_k8",
+            GeneName::t_k1 => "t_k1",
+            GeneName::t_k2 => "t_k2",
+            GeneName::t_k3 => "t_k3",
+            GeneName::t_k4 => "t_k4",
+            GeneName::t_k5 => "t_k5",
+            GeneName::t_k6 => "t_k6",
+            GeneName::t_k7 => "t_k7",
+            GeneName::t_k8 => "t_k8",
+            GeneName::rho => "rho",
+            GeneName::n_h => "n_h",
+            GeneName::n_k => "n_k",
+            GeneName::K_t => "K_t",
+            GeneName::K_s => "K_s",
+        }
+    }
 }
 
 /// GA settings; omitted ones take the defaults.
@@ -530,5 +768,24 @@ mod tests {
             let documented: Result<GenomeDoc, _> = serde_json::from_value(json.clone());
             assert!(documented.is_ok(), "{name}: {documented:?}\n{json}");
         }
+    }
+
+    /// The hand-written genes schema is a well-formed schema (not the fallback), names every
+    /// gene, and states the robot-independent bounds.
+    #[test]
+    fn the_genes_schema_reads_back_with_every_gene() {
+        let json = GenesDoc::json();
+        let schema: Result<utoipa::openapi::schema::Schema, _> =
+            serde_json::from_value(json.clone());
+        let error = schema.as_ref().err().map(ToString::to_string);
+        assert!(schema.is_ok(), "{error:?}");
+        let back = serde_json::to_value(schema.ok()).unwrap_or_default();
+        let properties = &back["properties"];
+        for name in GeneName::ALL {
+            assert!(properties.get(name.as_str()).is_some(), "{}", name.as_str());
+        }
+        let y_b0 = &properties["y_b0"]["oneOf"][1]["properties"]["fixed"];
+        assert_eq!(y_b0["exclusiveMinimum"], 0.0, "{y_b0}");
+        assert_eq!(back["additionalProperties"], false);
     }
 }

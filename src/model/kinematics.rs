@@ -158,9 +158,9 @@ impl Links<f64> {
 }
 
 /// The unclassified pose of any links and any foot position, over lanes (`docs/model.md`,
-/// "Kinematics"): algebraic in the lanes, with one [`atan2`](lanes::atan2) for φ and two
-/// [`acos`](lanes::acos) for the angles at the hip and the foot, both our own (same bits at
-/// every width), and no other transcendental function. With d = √(x_f² + y²), cos φ = y/d,
+/// "Kinematics"): algebraic in the lanes, with one [`atan2`](lanes::atan2_positive_x) for φ
+/// (y > 0) and two [`acos`](lanes::acos) for the angles at the hip and the foot (one on equal
+/// links), all our own (same bits at every width), and no other transcendental function. With d = √(x_f² + y²), cos φ = y/d,
 /// sin φ = −x_f/d, c_t = (l_t² + d² − l_s²)/(2·l_t·d) and c_s = (l_s² + d² − l_t²)/(2·l_s·d):
 /// θ_t = φ + acos c_t, θ_s = φ − acos c_s, their sines and cosines by the addition formulas,
 /// S = sin(θ_t − θ_s) = s_t·c_s + c_t·s_s, C_d = c_t·c_s − s_t·s_s,
@@ -177,7 +177,8 @@ pub(crate) fn offset<V: Real>(x_f: V, y: V, links: &Links<V>, equal: bool) -> Po
     let d = d2.sqrt();
     let inv_d = one / d;
     let (cos_phi, sin_phi) = (y * inv_d, -x_f * inv_d);
-    let c_t = (d2 + links.k) * inv_d * links.half_inv_lt;
+    // On equal links k = +0 and d2 + k = d2 exactly.
+    let c_t = if equal { d2 } else { d2 + links.k } * inv_d * links.half_inv_lt;
     let s_t = (one - c_t * c_t).sqrt();
     // On equal links c_t = d/2l > 0 wherever the pose is used.
     let gamma_t = if equal {
@@ -191,14 +192,21 @@ pub(crate) fn offset<V: Real>(x_f: V, y: V, links: &Links<V>, equal: bool) -> Po
         let c_s = (d2 - links.k) * inv_d * links.half_inv_ls;
         (c_s, (one - c_s * c_s).sqrt(), lanes::acos(c_s))
     };
-    let phi = lanes::atan2(-x_f, y);
+    // y > 0 in every valid state, and an invalid state's pose is never used.
+    let phi = lanes::atan2_positive_x(-x_f, y);
     let theta_t = phi + gamma_t;
     let theta_s = phi - gamma_s;
     let sin_t = sin_phi * c_t + cos_phi * s_t;
     let cos_t = cos_phi * c_t - sin_phi * s_t;
     let sin_s = sin_phi * c_s - cos_phi * s_s;
     let cos_s = cos_phi * c_s + sin_phi * s_s;
-    let sin_d = s_t * c_s + c_t * s_s;
+    // On equal links s_t·c_s and c_t·s_s are one product.
+    let sin_d = if equal {
+        let sc = s_t * c_s;
+        sc + sc
+    } else {
+        s_t * c_s + c_t * s_s
+    };
     let cos_d = c_t * c_s - s_t * s_s;
     let inv_sin_d = one / sin_d;
     let (t_inv, s_inv) = (links.inv_lt * inv_sin_d, links.inv_ls * inv_sin_d);

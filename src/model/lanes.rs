@@ -223,12 +223,30 @@ fn pair<V: Real>(t: V, c0: f64, c1: f64) -> V {
 /// coefficients — |y/x| ≤ 1 after swapping the axes — with separate multiply and add and the
 /// polynomial in Estrin's scheme for short dependency chains): from IEEE operations only, so
 /// every lane width gives the same bits. atan2(±0, x > 0) = 0 (unsigned), atan2(0, x < 0) = π.
+///
+/// The kernel needs only [`atan2_positive_x`]; the full function is what that one is tested
+/// against (and what libm is compared with in every quadrant).
+#[cfg(test)]
+#[inline(always)]
+pub(crate) fn atan2<V: Real>(y: V, x: V) -> V {
+    atan2_signed(y, x, true)
+}
+
+/// [`atan2`] for an `x` known to be positive (or NaN): the same bits there, without the
+/// work for x < 0 (what it returns for x ≤ 0 is unspecified). The kernel's φ = atan2(−x_f, y)
+/// has y > 0 in every valid state, and an invalid state's pose is never used.
+#[inline(always)]
+pub(crate) fn atan2_positive_x<V: Real>(y: V, x: V) -> V {
+    atan2_signed(y, x, false)
+}
+
+/// [`atan2`], or [`atan2_positive_x`] when not `signed` (a constant where it is called).
 #[allow(
     clippy::excessive_precision,
     reason = "SLEEF's coefficients, as published"
 )]
 #[inline(always)]
-pub(crate) fn atan2<V: Real>(y: V, x: V) -> V {
+fn atan2_signed<V: Real>(y: V, x: V, signed: bool) -> V {
     let zero = V::splat(0.0);
     let c = V::splat;
     let (ay, ax) = (y.abs(), x.abs());
@@ -264,6 +282,12 @@ pub(crate) fn atan2<V: Real>(y: V, x: V) -> V {
     let q4 = p8 + p9 * t2;
     let u = (q0 + q1 * t4) + (q2 + q3 * t4) * t8 + q4 * t16;
     let r = u * t * s + s;
+    if !signed {
+        // x > 0: q = 1 when the axes were swapped, else 0 (0 + q and 0·π/2 exact, as below).
+        let r = V::keep(swap, c(1.0)) * c(std::f64::consts::FRAC_PI_2) + r;
+        let r = V::keep(ay.gt(zero), r);
+        return V::select(y.lt(zero), -r, r);
+    }
     // The quadrant: q·π/2 with q = −2 for x < 0, plus 1 when the axes were swapped.
     let q = V::select(negative_x, c(-2.0), zero) + V::select(swap, c(1.0), zero);
     let r = q * c(std::f64::consts::FRAC_PI_2) + r;
@@ -631,6 +655,25 @@ mod tests {
             }
         }
         assert!(super::acos_positive(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn atan2_positive_x_is_atan2_for_positive_x() {
+        let n = 400;
+        for i in 0..=n {
+            for j in 1..=n {
+                let y = -1.3 + 2.6 * f64::from(i) / f64::from(n);
+                let x = 1.1 * f64::from(j) / f64::from(n);
+                for scale in [1e-3, 1.0, 7.0] {
+                    let (y, x) = (y * scale, x * scale);
+                    assert_eq!(
+                        super::atan2_positive_x(y, x).to_bits(),
+                        super::atan2(y, x).to_bits(),
+                        "at ({y}, {x})"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -17,8 +17,8 @@ pub use columns::{TRAJECTORY_COLUMNS, trajectory_row};
 pub use genome::{Genome, GenomeError, Profile, Scope, Variant};
 pub use genome::{MAX_OSCILLATION_STEP, MAX_PROFILE_STEPS, oscillation_step};
 pub use robot::{
-    DT_RANGE, MAX_T_MAX, Motor, MotorFields, MotorInput, NamedRobot, PAPER_FIT_N_H, Robot,
-    RobotInput,
+    DT_RANGE, LINK_RANGE, MAX_T_MAX, Motor, MotorFields, MotorInput, NamedRobot, PAPER_FIT_N_H,
+    Robot, RobotInput,
 };
 pub use sim::{
     EndReason, Jump, Lanes, Leg, Penalties, Recorder, Sample, Trajectory, set_lanes,
