@@ -499,8 +499,8 @@ fn end_lanes<V: Real, const ENERGY: bool>(
 
 /// The kinematics a leg's links and foot allow, as the kernel's `LINKS`: 2 for equal links with
 /// the foot under the hip (the trig-free centred form), 1 for equal links with the foot
-/// offset (one `acos` serves the hip and the foot: c_t = c_s), 0 for any other. Every form
-/// gives the bits the more general one gives on the same leg.
+/// offset (one `acos` serves the hip and the foot: c_t = c_s, the bits of the general form on
+/// the same leg), 0 for any other.
 pub(super) fn links(x_f0: f64, l_t: f64, l_s: f64) -> u8 {
     match (l_t == l_s, x_f0 == 0.0) {
         (true, true) => 2,
@@ -509,7 +509,8 @@ pub(super) fn links(x_f0: f64, l_t: f64, l_s: f64) -> u8 {
     }
 }
 
-/// Simulate `legs` (all of one kind: [`links`], hip SEA or rigid, variant printed or not) into `out`, `V::LANES` at a time. `recorder` sees lane 0 (use it with one leg).
+/// Simulate `legs` (all of one kind: [`links`], hip SEA or rigid, variant printed or not)
+/// into `out`, `V::LANES` at a time. `recorder` sees lane 0 (use it with one leg).
 /// `ENERGY` accumulates the electrical energy, copper loss and peak power; without it (a
 /// search whose objective needs none of them) those are NaN and every other result is the
 /// same bits.

@@ -160,8 +160,8 @@ impl Links<f64> {
 /// The unclassified pose of any links and any foot position, over lanes (`docs/model.md`,
 /// "Kinematics"): algebraic in the lanes, with one [`atan2`](lanes::atan2_positive_x) for φ
 /// (y > 0) and two [`acos`](lanes::acos) for the angles at the hip and the foot (one on equal
-/// links), all our own (same bits at every width), and no other transcendental function. With d = √(x_f² + y²), cos φ = y/d,
-/// sin φ = −x_f/d, c_t = (l_t² + d² − l_s²)/(2·l_t·d) and c_s = (l_s² + d² − l_t²)/(2·l_s·d):
+/// links), all our own (same bits at every width), and no other transcendental function.
+/// With d = √(x_f² + y²), cos φ = y/d, sin φ = −x_f/d, c_t = (l_t² + d² − l_s²)/(2·l_t·d) and c_s = (l_s² + d² − l_t²)/(2·l_s·d):
 /// θ_t = φ + acos c_t, θ_s = φ − acos c_s, their sines and cosines by the addition formulas,
 /// S = sin(θ_t − θ_s) = s_t·c_s + c_t·s_s, C_d = c_t·c_s − s_t·s_s,
 /// α = −cos θ_s/(l_t·S), β = cos θ_t/(l_s·S), α' = (β·sin θ_s/l_t − α·C_d·(α − β))/S and
