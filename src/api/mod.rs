@@ -532,6 +532,10 @@ pub fn openapi_json() -> String {
 /// operation requires it, so the document states what the server enforces.
 pub fn openapi_json_for(token_required: bool) -> String {
     let mut doc = ApiDoc::openapi();
+    // The gene classes the hand-written `Genes` schema refers to.
+    if let Some(components) = doc.components.as_mut() {
+        components.schemas.extend(wire::GenesDoc::components());
+    }
     if !token_required {
         for item in doc.paths.paths.values_mut() {
             for operation in [&mut item.get, &mut item.post].into_iter().flatten() {

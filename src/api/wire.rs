@@ -315,8 +315,9 @@ impl GenesDoc {
         })
     }
 
-    /// The whole map's schema as JSON.
-    fn json() -> serde_json::Value {
+    /// The settings' schemas by class of gene, named for the document's components (each
+    /// gene's property refers to its class's).
+    fn classes() -> Vec<(&'static str, serde_json::Value)> {
         use serde_json::json;
         let longest_leg = 2.0 * crate::model::LINK_RANGE[1];
         let number = json!({"type": "number", "format": "double"});
@@ -332,56 +333,108 @@ impl GenesDoc {
             "exclusiveMinimum": 0.0, "maximum": crate::problem::spec::MAX_STIFFNESS});
         let stiff_or_none = json!({"type": "number", "format": "double",
             "minimum": 0.0, "maximum": crate::problem::spec::MAX_STIFFNESS});
-        let rho = Self::setting(
+        let mut rho = Self::setting(
             json!({"type": "integer"}),
             json!({"type": "integer", "enum": [0, 1]}),
             "Hip type, 1: 0 rigid, 1 SEA; free only as the range [0, 1].",
         );
         // A free rho is the range [0, 1] exactly.
-        let mut rho = rho;
         rho["oneOf"][0]["properties"]["range"] = json!({"type": "array", "enum": [[0, 1]]});
-        let mut properties = serde_json::Map::new();
-        for name in GeneName::ALL {
-            let text = name.as_str();
-            let schema = match text {
-                "y_b0" => Self::setting(
+        vec![
+            (
+                "GeneHeight",
+                Self::setting(
                     height.clone(),
-                    height.clone(),
+                    height,
                     "Initial hip height, m: above 0 and below the robot's l_t + l_s.",
                 ),
-                "x_f0" => Self::setting(
+            ),
+            (
+                "GeneOffset",
+                Self::setting(
                     offset.clone(),
-                    offset.clone(),
+                    offset,
                     "Foot offset, m: within ±(l_t + l_s) of the robot.",
                 ),
-                "rho" => rho.clone(),
-                "n_h" | "n_k" => {
-                    Self::setting(gear.clone(), gear.clone(), "Gear ratio, 1: in (0, 10000].")
-                }
-                "K_t" => Self::setting(
-                    stiff.clone(),
-                    stiff_or_none.clone(),
-                    "Hip spring, N·m/rad: in (0, 100000] when free or when rho may be 1.",
-                ),
-                "K_s" => Self::setting(
-                    stiff.clone(),
-                    stiff.clone(),
-                    "Knee spring, N·m/rad: in (0, 100000].",
-                ),
-                t if t.starts_with("t_") => Self::setting(
-                    time.clone(),
-                    time.clone(),
-                    "Current step time, s: in [0, the robot's t_max], increasing along a motor.",
-                ),
-                _ => Self::setting(
+            ),
+            (
+                "GeneCurrent",
+                Self::setting(
                     number.clone(),
-                    number.clone(),
+                    number,
                     "Commanded current, A: |i| at most the motor's I_max.",
                 ),
-            };
-            properties.insert(text.to_string(), schema);
+            ),
+            (
+                "GeneTime",
+                Self::setting(
+                    time.clone(),
+                    time,
+                    "Current step time, s: in [0, the robot's t_max], increasing along a motor.",
+                ),
+            ),
+            ("GeneRho", rho),
+            (
+                "GeneGear",
+                Self::setting(gear.clone(), gear, "Gear ratio, 1: in (0, 10000]."),
+            ),
+            (
+                "GeneHipSpring",
+                Self::setting(
+                    stiff.clone(),
+                    stiff_or_none,
+                    "Hip spring, N·m/rad: in (0, 100000] when free or when rho may be 1.",
+                ),
+            ),
+            (
+                "GeneKneeSpring",
+                Self::setting(
+                    stiff.clone(),
+                    stiff,
+                    "Knee spring, N·m/rad: in (0, 100000].",
+                ),
+            ),
+        ]
+    }
+
+    /// The class (a name of [`GenesDoc::classes`]) of a gene's setting.
+    fn class(name: GeneName) -> &'static str {
+        match name.as_str() {
+            "y_b0" => "GeneHeight",
+            "x_f0" => "GeneOffset",
+            "rho" => "GeneRho",
+            "n_h" | "n_k" => "GeneGear",
+            "K_t" => "GeneHipSpring",
+            "K_s" => "GeneKneeSpring",
+            t if t.starts_with("t_") => "GeneTime",
+            _ => "GeneCurrent",
         }
-        json!({
+    }
+
+    /// The class schemas as the document's components.
+    pub fn components() -> Vec<(
+        String,
+        utoipa::openapi::RefOr<utoipa::openapi::schema::Schema>,
+    )> {
+        Self::classes()
+            .into_iter()
+            .filter_map(|(name, json)| Some((name.to_string(), serde_json::from_value(json).ok()?)))
+            .collect()
+    }
+
+    /// The whole map's schema as JSON.
+    fn json() -> serde_json::Value {
+        let properties: serde_json::Map<String, serde_json::Value> = GeneName::ALL
+            .iter()
+            .map(|&name| {
+                let target = format!("#/components/schemas/{}", Self::class(name));
+                (
+                    name.as_str().to_string(),
+                    serde_json::json!({"$ref": target}),
+                )
+            })
+            .collect();
+        serde_json::json!({
             "type": "object",
             "description": "Parameter settings by gene name; the group keys `i_h`, `t_h`, `i_k`, \
                 `t_k` set every step of a motor at once, a named step overrides its group. A \
@@ -771,7 +824,8 @@ mod tests {
     }
 
     /// The hand-written genes schema is a well-formed schema (not the fallback), names every
-    /// gene, and states the robot-independent bounds.
+    /// gene, refers each to a class schema that converts too, and states the
+    /// robot-independent bounds.
     #[test]
     fn the_genes_schema_reads_back_with_every_gene() {
         let json = GenesDoc::json();
@@ -780,12 +834,23 @@ mod tests {
         let error = schema.as_ref().err().map(ToString::to_string);
         assert!(schema.is_ok(), "{error:?}");
         let back = serde_json::to_value(schema.ok()).unwrap_or_default();
-        let properties = &back["properties"];
+        let classes = GenesDoc::classes();
+        assert_eq!(GenesDoc::components().len(), classes.len());
         for name in GeneName::ALL {
-            assert!(properties.get(name.as_str()).is_some(), "{}", name.as_str());
+            let target = &back["properties"][name.as_str()]["$ref"];
+            let class = GenesDoc::class(name);
+            assert_eq!(
+                *target,
+                format!("#/components/schemas/{class}"),
+                "{}",
+                name.as_str()
+            );
+            assert!(classes.iter().any(|(c, _)| *c == class));
         }
-        let y_b0 = &properties["y_b0"]["oneOf"][1]["properties"]["fixed"];
-        assert_eq!(y_b0["exclusiveMinimum"], 0.0, "{y_b0}");
+        let height = &classes[0];
+        assert_eq!(height.0, "GeneHeight");
+        let fixed = &height.1["oneOf"][1]["properties"]["fixed"];
+        assert_eq!(fixed["exclusiveMinimum"], 0.0, "{fixed}");
         assert_eq!(back["additionalProperties"], false);
     }
 }
