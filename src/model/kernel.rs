@@ -567,8 +567,9 @@ pub(super) fn run<
         // 2. Commanded currents (steps, `t >= t_j`), torques and accelerations.
         let switching = V::bits(t.ge(s.next));
         if switching != 0 {
-            // Only the fields a step changes (the commands, their signs, the next time): reading and writing whole lanes here
-            // would keep the entire state in memory through the loop.
+            // Only the fields a step changes (the commands, their signs, the next time):
+            // reading and writing whole lanes here would keep the entire state in memory
+            // through the loop.
             for i in (0..V::LANES).filter(|i| switching & (1 << i) != 0) {
                 let (i_h, i_k, next) = lanes.advance(i, t.lane(i));
                 state.i_h_cmd = state.i_h_cmd.with_lane(i, i_h);
