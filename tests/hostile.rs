@@ -337,9 +337,17 @@ async fn a_full_queue_answers_429_with_retry_after_until_a_job_ends() {
         .parse()
         .expect("seconds");
     assert!(retry >= 1);
+    // A full queue answers before the rules across fields are read (lo ≥ hi here): the
+    // door is shut whatever the request says.
+    let mut inverted = job(1, 2, 4);
+    inverted["problem"] = json!({"genes": {"y_b0": {"range": [0.2, 0.1]}}});
+    let reply = api.post_json("/jobs", &inverted).await;
+    refused(&reply, 429, "too_many_jobs", &["max_active_jobs"]);
     assert_eq!(api.job_total().await, 2);
     // Once the jobs are done, there is room again.
     api.run_all().await;
+    let reply = api.post_json("/jobs", &inverted).await;
+    refused(&reply, 422, "invalid_request", &["lo < hi"]);
     assert_eq!(
         api.post_json("/jobs", &job(1, 2, 4)).await.status,
         StatusCode::CREATED

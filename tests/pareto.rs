@@ -425,6 +425,7 @@ async fn the_pareto_route_gives_the_merged_front_with_simulated_points_and_batte
         "jumps=0",
         "jumps=x",
         "specific_energy=0",
+        "specific_energy=0.5",
         "specific_energy=1e9",
     ] {
         let (status, body) = api

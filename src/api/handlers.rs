@@ -179,7 +179,7 @@ fn simulate_best(spec: &JobSpec, trial: &TrialRow) -> Result<Option<BestGenome>,
 }
 
 /// The battery estimate's query parameters: `jumps` (1 – 10⁶, default 100) and
-/// `specific_energy` (Wh/kg, in (0, 1000], default 150).
+/// `specific_energy` (Wh/kg, in [1, 1000], default 150).
 fn battery_params(params: &HashMap<String, String>) -> Result<(u32, f64), ApiError> {
     let jumps_rule = "an integer from 1 to 1000000";
     let jumps =
@@ -190,10 +190,11 @@ fn battery_params(params: &HashMap<String, String>) -> Result<(u32, f64), ApiErr
             format!("jumps must be {jumps_rule}, got {jumps}"),
         ));
     }
-    let energy_rule = "a number of Wh/kg in (0, 1000]";
+    // From 1 Wh/kg (below any battery's) on, so that the mass stays finite.
+    let energy_rule = "a number of Wh/kg in [1, 1000]";
     let specific = query_number::<f64>(params, "specific_energy", energy_rule)?
         .unwrap_or(objective::DEFAULT_SPECIFIC_ENERGY);
-    if !(specific > 0.0 && specific <= 1000.0) {
+    if !(1.0..=1000.0).contains(&specific) {
         return Err(ApiError::invalid(
             "specific_energy",
             format!("specific_energy must be {energy_rule}, got {specific}"),
@@ -363,6 +364,10 @@ pub async fn create_job(
     State(state): State<AppState>,
     ApiJson(request): ApiJson<JobRequest>,
 ) -> Result<Response, ApiError> {
+    // A full queue answers 429 before the request is read further, as a rate limit at the
+    // door would: what the caller sent, well formed or not, waits for the retry. (Checked
+    // again below, under the lock, for the answer that counts.)
+    check_active_jobs(&state).await?;
     let seed = rand::random::<u64>() & crate::problem::spec::MAX_SEED;
     let spec = request.validate(seed)?;
     check_job_limits(&state, &spec)?;
@@ -470,7 +475,7 @@ pub async fn get_job(
 /// The best genome so far, decoded, with its jump (also while the job runs).
 #[utoipa::path(get, path = "/jobs/{id}/best", params(("id" = i64, Path, description = "job id"),
     ("jumps" = Option<u32>, Query, description = "jumps the battery estimate supplies (default 100)", minimum = 1, maximum = 1000000),
-    ("specific_energy" = Option<f64>, Query, description = "the battery's specific energy, Wh/kg (default 150)", exclusive_minimum = 0, maximum = 1000)),
+    ("specific_energy" = Option<f64>, Query, description = "the battery's specific energy, Wh/kg, in [1, 1000] (default 150)", minimum = 1, maximum = 1000)),
     responses((status = 200, body = BestView), (status = 404, body = super::error::ErrorBody)))]
 pub async fn get_best(
     State(state): State<AppState>,
@@ -504,7 +509,7 @@ pub async fn get_best(
 #[utoipa::path(get, path = "/jobs/{id}/pareto",
     params(("id" = i64, Path, description = "job id"),
            ("jumps" = Option<u32>, Query, description = "jumps the battery estimate supplies (default 100)", minimum = 1, maximum = 1000000),
-           ("specific_energy" = Option<f64>, Query, description = "the battery's specific energy, Wh/kg (default 150)", exclusive_minimum = 0, maximum = 1000)),
+           ("specific_energy" = Option<f64>, Query, description = "the battery's specific energy, Wh/kg, in [1, 1000] (default 150)", minimum = 1, maximum = 1000)),
     responses((status = 200, body = ParetoView), (status = 404, body = super::error::ErrorBody),
               (status = 409, body = super::error::ErrorBody), (status = 422, body = super::error::ErrorBody),
               (status = 503, body = super::error::ErrorBody)))]
@@ -592,9 +597,9 @@ fn pareto_of(job: &JobRow, spec: &JobSpec) -> Result<(crate::problem::Cost, [f64
 /// `GET /jobs/{id}/pareto` as they are now, cost ascending).
 #[utoipa::path(get, path = "/jobs/{id}/pareto/{point}/trajectory",
     params(("id" = i64, Path, description = "job id"), ("point" = u32, Path, description = "index into the merged front, cost ascending", minimum = 0),
-           ("stride" = Option<u32>, Query, description = "steps between samples (default 10); 15 000 / stride + 2 must not exceed max_trajectory_samples (8000 by default, so stride ≥ 2)", minimum = 2, maximum = 1000),
+           ("stride" = Option<u32>, Query, description = "steps between samples, in [1, 1000] (default 10); the robot's steps (t_max / Δt, 15 000 on the prototype) / stride + 2 must not exceed max_trajectory_samples, else 403 (8000 by default: stride ≥ 2 on the prototype)", minimum = 1, maximum = 1000),
            ("jumps" = Option<u32>, Query, description = "jumps the battery estimate supplies (default 100)", minimum = 1, maximum = 1000000),
-           ("specific_energy" = Option<f64>, Query, description = "the battery's specific energy, Wh/kg (default 150)", exclusive_minimum = 0, maximum = 1000)),
+           ("specific_energy" = Option<f64>, Query, description = "the battery's specific energy, Wh/kg, in [1, 1000] (default 150)", minimum = 1, maximum = 1000)),
     responses((status = 200, body = BestTrajectory), (status = 404, body = super::error::ErrorBody),
               (status = 409, body = super::error::ErrorBody)))]
 pub async fn get_pareto_trajectory(
@@ -653,7 +658,7 @@ pub async fn get_pareto_trajectory(
 
 /// The time series of the best jump.
 #[utoipa::path(get, path = "/jobs/{id}/best/trajectory",
-    params(("id" = i64, Path, description = "job id"), ("stride" = Option<u32>, Query, description = "steps between samples (default 10); 15 000 / stride + 2 must not exceed max_trajectory_samples (8000 by default, so stride ≥ 2)", minimum = 2, maximum = 1000)),
+    params(("id" = i64, Path, description = "job id"), ("stride" = Option<u32>, Query, description = "steps between samples, in [1, 1000] (default 10); the robot's steps (t_max / Δt, 15 000 on the prototype) / stride + 2 must not exceed max_trajectory_samples, else 403 (8000 by default: stride ≥ 2 on the prototype)", minimum = 1, maximum = 1000)),
     responses((status = 200, body = BestTrajectory), (status = 404, body = super::error::ErrorBody)))]
 pub async fn get_best_trajectory(
     State(state): State<AppState>,
@@ -671,7 +676,7 @@ pub async fn get_best_trajectory(
 /// The time series of one trial's best jump.
 #[utoipa::path(get, path = "/jobs/{id}/trials/{trial}/trajectory",
     params(("id" = i64, Path, description = "job id"), ("trial" = u32, Path, description = "trial index", minimum = 0),
-           ("stride" = Option<u32>, Query, description = "steps between samples (default 10); 15 000 / stride + 2 must not exceed max_trajectory_samples (8000 by default, so stride ≥ 2)", minimum = 2, maximum = 1000)),
+           ("stride" = Option<u32>, Query, description = "steps between samples, in [1, 1000] (default 10); the robot's steps (t_max / Δt, 15 000 on the prototype) / stride + 2 must not exceed max_trajectory_samples, else 403 (8000 by default: stride ≥ 2 on the prototype)", minimum = 1, maximum = 1000)),
     responses((status = 200, body = BestTrajectory), (status = 404, body = super::error::ErrorBody)))]
 pub async fn get_trial_trajectory(
     State(state): State<AppState>,

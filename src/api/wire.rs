@@ -780,9 +780,10 @@ pub struct SimulateRequestDoc {
     /// Also return the time series (default false).
     #[serde(default)]
     pub trajectory: bool,
-    /// Steps between samples (default 10); 15 000 / stride + 2 must not exceed the
-    /// server's `max_trajectory_samples` (8000 by default, so stride ≥ 2).
-    #[schema(minimum = 2, maximum = 1000)]
+    /// Steps between samples (default 10); the robot's steps (t_max / Δt, 15 000 on the
+    /// prototype) / stride + 2 must not exceed the server's `max_trajectory_samples`, else
+    /// 403 (8000 by default: stride ≥ 2 on the prototype).
+    #[schema(minimum = 1, maximum = 1000)]
     pub stride: Option<u32>,
 }
 
