@@ -364,16 +364,15 @@ pub async fn create_job(
     State(state): State<AppState>,
     ApiJson(request): ApiJson<JobRequest>,
 ) -> Result<Response, ApiError> {
-    // A full queue answers 429 before the request is read further, as a rate limit at the
-    // door would: what the caller sent, well formed or not, waits for the retry. (Checked
-    // again below, under the lock, for the answer that counts.)
+    // One submission at a time, so two cannot both pass the active-jobs check. A full queue
+    // answers 429 before the request is read further, as a rate limit at the door would:
+    // what the caller sent, well formed or not, waits for the retry. (Validation is pure and
+    // quick, so holding the lock through it costs nothing.)
+    let _one_at_a_time = state.submit_lock.lock().await;
     check_active_jobs(&state).await?;
     let seed = rand::random::<u64>() & crate::problem::spec::MAX_SEED;
     let spec = request.validate(seed)?;
     check_job_limits(&state, &spec)?;
-    // One submission at a time, so two cannot both pass the active-jobs check.
-    let _one_at_a_time = state.submit_lock.lock().await;
-    check_active_jobs(&state).await?;
     let spec_json = serde_json::to_string(&spec.to_request())
         .map_err(|e| ApiError::Internal(format!("spec does not serialise: {e}")))?;
     let job = state
