@@ -703,7 +703,7 @@
       })))));
   }
 
-  const OPTIMISER_NAMES = { ga: "GA", de: "DE", cmaes: "CMA-ES" };
+  const OPTIMISER_NAMES = { ga: "GA", de: "DE", cmaes: "CMA-ES", mapelites: "MAP-Elites" };
 
   function reachLabel(view) {
     const percent = `${EJ.num(view.fraction * 100, 1)} %`;

@@ -443,9 +443,10 @@ pub struct RunArgs {
     #[arg(long)]
     pub population: Option<u32>,
     /// Optimiser: ga (the paper's adaptive GA, default), de (differential evolution) or
-    /// cmaes (CMA-ES with IPOP restarts), each with its default settings unless the spec
-    /// gives them.
-    #[arg(long, value_parser = ["ga", "de", "cmaes"])]
+    /// cmaes (CMA-ES with IPOP restarts) or mapelites (MAP-Elites over the stance's
+    /// duration, then DE refinement), each with its default settings unless the spec gives
+    /// them.
+    #[arg(long, value_parser = ["ga", "de", "cmaes", "mapelites"])]
     pub optimiser: Option<String>,
     /// What to optimise: `height` (Eq. 11–12, default), `penalised:W` (F − W·E_elec, W in
     /// m/J), `penalised:mech:W`, `pareto` (height against electrical energy),

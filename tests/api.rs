@@ -1513,6 +1513,11 @@ async fn compare_puts_jobs_of_different_optimisers_side_by_side_against_evaluati
             json!({"kind": "cmaes", "population": 8, "generations": 5}),
         ))
         .await;
+    let mapelites = api
+        .submit(&optimiser_job(
+            json!({"kind": "mapelites", "population": 12, "generations": 5, "bins": 4}),
+        ))
+        .await;
     api.run_all().await;
     let job = api.get_json(&format!("/jobs/{cmaes}")).await;
     assert_eq!(
@@ -1521,7 +1526,9 @@ async fn compare_puts_jobs_of_different_optimisers_side_by_side_against_evaluati
     );
 
     let view = api
-        .get_json(&format!("/compare?jobs={ga},{de},{cmaes}&fraction=0.9"))
+        .get_json(&format!(
+            "/compare?jobs={ga},{de},{cmaes},{mapelites}&fraction=0.9"
+        ))
         .await;
     assert_eq!(view["fraction"], 0.9);
     let jobs = view["jobs"].as_array().expect("jobs");
@@ -1530,10 +1537,12 @@ async fn compare_puts_jobs_of_different_optimisers_side_by_side_against_evaluati
         .map(|job| number(&job["best"], "best"))
         .fold(f64::NEG_INFINITY, f64::max);
     assert_eq!(number(&view["target"], "target"), 0.9 * best);
-    for (job, (kind, population)) in jobs
-        .iter()
-        .zip([("ga", 10.0), ("de", 10.0), ("cmaes", 8.0)])
-    {
+    for (job, (kind, population)) in jobs.iter().zip([
+        ("ga", 10.0),
+        ("de", 10.0),
+        ("cmaes", 8.0),
+        ("mapelites", 12.0),
+    ]) {
         assert_eq!(job["optimiser"], kind, "{job}");
         let convergence = job["convergence"].as_array().expect("convergence");
         assert_eq!(convergence.len(), 5, "{kind}");
@@ -1542,7 +1551,7 @@ async fn compare_puts_jobs_of_different_optimisers_side_by_side_against_evaluati
             let evaluations = number(&point["evaluations"], "evaluations");
             let median = number(&point["median"], "median");
             if kind != "ga" {
-                // DE and CMA-ES simulate every individual of every generation.
+                // DE, CMA-ES and MAP-Elites simulate every individual of every generation.
                 assert_eq!(evaluations, (k as f64 + 1.0) * population, "{kind} {point}");
             }
             // The best so far never falls.
@@ -1568,7 +1577,8 @@ async fn compare_puts_jobs_of_different_optimisers_side_by_side_against_evaluati
         jobs.iter()
             .any(|job| job["reach"]["trials_reached"].as_u64() >= Some(1))
     );
-    assert_eq!(view["pairs"].as_array().expect("pairs").len(), 3);
+    // Every pair of the four jobs.
+    assert_eq!(view["pairs"].as_array().expect("pairs").len(), 6);
     for bad in ["0", "1.5", "x", "-0.2"] {
         let reply = api
             .get(&format!("/compare?jobs={ga},{de}&fraction={bad}"))

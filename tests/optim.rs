@@ -2,11 +2,12 @@
 //! (`tests/ga.rs`): known optima, bit identity with 1, 2 and 4 threads, resume from a
 //! serialised state at any generation (also in the middle of an IPOP iteration that spans
 //! several generations), bounds and integer genes, settings validation — and the job spec's
-//! `optimiser` field. No leg model here except where a spec needs a preset.
+//! `optimiser` field. No leg model here except where a spec needs a preset. MAP-Elites's
+//! behaviour comes from [`Described`]: the other optimisers ignore it.
 
 use evojump::ga::{
-    CmaesSettings, DeSettings, DeStrategy, GaSettings, GeneBounds, GenerationRecord, Mode,
-    Optimiser, OptimiserSettings, Restarts, StepOutput, TrialState,
+    CmaesSettings, DeSettings, DeStrategy, Fitness, GaSettings, GeneBounds, GenerationRecord,
+    MapElitesSettings, Mode, Optimiser, OptimiserSettings, Restarts, Score, StepOutput, TrialState,
 };
 use evojump::problem::{JobRequest, OptimiserKind, OptimiserRequest};
 use serde_json::json;
@@ -29,6 +30,37 @@ fn cmaes(population: u32, generations: u32, restarts: Restarts) -> OptimiserSett
     })
 }
 
+fn mapelites(population: u32, generations: u32, bins: u32) -> OptimiserSettings {
+    OptimiserSettings::MapElites(MapElitesSettings {
+        population,
+        generations,
+        bins,
+        ..MapElitesSettings::default()
+    })
+}
+
+/// A fitness function with a behaviour for MAP-Elites: 1/2 + atan(x₀)/π, in (0, 1).
+struct Described<F>(F);
+
+impl<F> Fitness for Described<F>
+where
+    F: Fn(&[f64]) -> f64 + Sync,
+{
+    fn fitness_batch(&self, genomes: &[&[f64]]) -> Vec<f64> {
+        genomes.iter().map(|g| (self.0)(g)).collect()
+    }
+
+    fn score_batch(&self, genomes: &[&[f64]]) -> Vec<Score> {
+        genomes
+            .iter()
+            .map(|g| Score {
+                behaviour: 0.5 + g[0].atan() / std::f64::consts::PI,
+                ..Score::of((self.0)(g))
+            })
+            .collect()
+    }
+}
+
 fn run<F>(
     optimiser: &Optimiser,
     seed: u64,
@@ -38,6 +70,7 @@ fn run<F>(
 where
     F: Fn(&[f64]) -> f64 + Sync,
 {
+    let fitness = &Described(fitness);
     let mut outputs = Vec::new();
     let state = optimiser.run_trial(seed, trial, fitness, |output, _| {
         outputs.push(output.clone())
@@ -85,6 +118,7 @@ fn every_kind() -> Vec<(&'static str, OptimiserSettings)> {
         ),
         ("cmaes", cmaes(12, 30, Restarts::None)),
         ("cmaes ipop", cmaes(8, 60, Restarts::Ipop)),
+        ("mapelites", mapelites(24, 30, 6)),
     ]
 }
 
@@ -102,7 +136,7 @@ fn check_optimum<F>(
     F: Fn(&[f64]) -> f64 + Sync,
 {
     let optimiser = Optimiser::new(settings, genes).expect("valid optimiser");
-    let state = optimiser.run_trial(7, 0, &fitness, |_, _| {});
+    let state = optimiser.run_trial(7, 0, &Described(fitness), |_, _| {});
     let best = state.best.expect("a finished trial has a best genome");
     assert!(
         best.fitness >= -tolerance,
@@ -147,6 +181,45 @@ fn cmaes_solves_the_sphere_and_the_rosenbrock_valley() {
             1e-8,
         );
     }
+}
+
+#[test]
+fn mapelites_solves_the_shifted_sphere_and_keeps_an_elite_per_behaviour() {
+    check_optimum(
+        "mapelites sphere",
+        mapelites(40, 200, 10),
+        vec![GeneBounds::real(-5.0, 5.0); 5],
+        sphere,
+        // Three quarters of the budget spread over the behaviour, not all converge.
+        1e-4,
+    );
+    // The archive spreads over the behaviour (1/2 + atan(x₀)/π): every bin that x₀ ∈ [−5, 5]
+    // reaches is filled, and the record's p_c is that coverage.
+    let optimiser =
+        Optimiser::new(mapelites(40, 40, 10), vec![GeneBounds::real(-5.0, 5.0); 2]).unwrap();
+    let (outputs, _) = run(&optimiser, 1, 0, &sphere);
+    let coverage = outputs[29].record.p_c;
+    assert!((0.8..=1.0).contains(&coverage), "coverage {coverage}");
+}
+
+#[test]
+fn mapelites_grows_its_archive_then_refines_the_last_quarter() {
+    let optimiser =
+        Optimiser::new(mapelites(20, 40, 8), vec![GeneBounds::real(-5.0, 5.0); 3]).unwrap();
+    let (outputs, state) = run(&optimiser, 4, 0, &rastrigin);
+    let modes: Vec<Mode> = outputs.iter().map(|o| o.record.mode).collect();
+    assert!(modes[..30].iter().all(|&m| m == Mode::Explore), "{modes:?}");
+    assert!(modes[30..].iter().all(|&m| m == Mode::Exploit), "{modes:?}");
+    // Every generation evaluates the population; the best so far never gets worse.
+    for pair in outputs.windows(2) {
+        assert_eq!(pair[1].record.evaluations - pair[0].record.evaluations, 20);
+        assert!(pair[1].record.best_fitness >= pair[0].record.best_fitness);
+    }
+    assert_eq!(state.evaluations, 800);
+    // Without a behaviour (a bare function) every genome shares one bin: the search is
+    // random, then refines from fewer than three targets — it still runs and keeps a best.
+    let bare = optimiser.run_trial(4, 0, &rastrigin, |_, _| {});
+    assert!(bare.best.is_some());
 }
 
 #[test]
@@ -237,6 +310,10 @@ fn every_optimiser_is_bit_identical_with_one_two_and_four_threads() {
                 population: 70,
                 ..s
             }),
+            OptimiserSettings::MapElites(s) => OptimiserSettings::MapElites(MapElitesSettings {
+                population: 70,
+                ..s
+            }),
             other => other,
         };
         let optimiser = Optimiser::new(settings, vec![GeneBounds::real(-5.12, 5.12); 3]).unwrap();
@@ -297,14 +374,14 @@ fn a_trial_resumed_from_serialised_state_at_any_generation_equals_the_uninterrup
         for stop_after in 0..total {
             let mut state = optimiser.start(42, 3);
             for _ in 0..stop_after {
-                optimiser.step(&mut state, &rastrigin);
+                optimiser.step(&mut state, &Described(rastrigin));
             }
             let saved = serde_json::to_string(&state).unwrap();
             let mut resumed: TrialState = serde_json::from_str(&saved).unwrap();
             assert_eq!(exact(&resumed), saved, "{name}: state does not round-trip");
             let mut continued = Vec::new();
             while !optimiser.is_finished(&resumed) {
-                continued.push(optimiser.step(&mut resumed, &rastrigin));
+                continued.push(optimiser.step(&mut resumed, &Described(rastrigin)));
             }
             assert_eq!(
                 exact(&records(&continued)),
@@ -422,7 +499,7 @@ fn nan_fitness_counts_as_the_worst_and_breaks_nothing() {
     for (name, settings) in every_kind() {
         let optimiser = Optimiser::new(settings, vec![GeneBounds::real(0.0, 1.0); 2]).unwrap();
         let best = optimiser
-            .run_trial(2, 0, &sometimes_nan, |_, _| {})
+            .run_trial(2, 0, &Described(sometimes_nan), |_, _| {})
             .best
             .unwrap();
         assert!(
@@ -499,6 +576,26 @@ fn bad_optimiser_settings_are_rejected_with_the_field_name() {
         "between 2",
     );
     rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "mapelites", "bins": 0}}}}"#),
+        "optimiser.bins",
+        "between 1 and 10000",
+    );
+    rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "mapelites", "refine": 1.5}}}}"#),
+        "optimiser.refine",
+        "[0, 1]",
+    );
+    rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "mapelites", "strategy": "best1bin"}}}}"#),
+        "optimiser.strategy",
+        "not a setting of optimiser.kind = mapelites",
+    );
+    rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "de", "bins": 10}}}}"#),
+        "optimiser.bins",
+        "not a setting of optimiser.kind = de",
+    );
+    rejects(
         &format!(r#"{{{p}, "optimiser": {{"kind": "cmaes", "f": 0.5}}}}"#),
         "optimiser.f",
         "not a setting of optimiser.kind = cmaes",
@@ -567,6 +664,17 @@ fn each_optimiser_has_documented_defaults() {
             restarts: Restarts::Ipop
         }))
     );
+    assert_eq!(
+        check(&format!(r#"{{{p}, "optimiser": {{"kind": "mapelites"}}}}"#)),
+        Ok(OptimiserSettings::MapElites(MapElitesSettings {
+            population: 150,
+            generations: 200,
+            bins: 80,
+            f: 0.5,
+            cr: 0.9,
+            refine: 0.25
+        }))
+    );
     let ga = OptimiserSettings::Ga(GaSettings::paper(7));
     assert_eq!(check(&format!("{{{p}}}")), Ok(ga));
     assert_eq!(
@@ -595,6 +703,7 @@ fn stored_specs_re_validate_to_the_same_job_and_a_ga_job_is_stored_as_before() {
         r#"{"preset": "actuator", "seed": 4}"#,
         r#"{"preset": "actuator", "seed": 4, "optimiser": {"kind": "de", "f": 0.7, "strategy": "best1bin"}}"#,
         r#"{"preset": "actuator", "seed": 4, "optimiser": {"kind": "cmaes", "population": 30, "restarts": "none"}}"#,
+        r#"{"preset": "actuator", "seed": 4, "optimiser": {"kind": "mapelites", "bins": 12, "refine": 0.5}}"#,
     ] {
         let request: JobRequest = evojump::json::parse(body.as_bytes()).unwrap();
         let spec = request.validate(1).unwrap();
@@ -690,6 +799,9 @@ fn run_takes_the_optimiser_from_the_command_line_with_the_size_flags() {
     );
     let cmaes = run_cli(&["--optimiser", "cmaes"]);
     assert_eq!(cmaes["spec"]["optimiser"]["restarts"], "ipop");
+    let mapelites = run_cli(&["--optimiser", "mapelites"]);
+    assert_eq!(mapelites["spec"]["optimiser"]["bins"], 80);
+    assert_eq!(mapelites["spec"]["optimiser"]["population"], 8);
     let ga = run_cli(&["--optimiser", "ga"]);
     assert_eq!(ga["spec"]["ga"]["population"], 8);
     assert!(ga["spec"]["optimiser"].is_null());

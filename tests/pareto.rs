@@ -38,6 +38,7 @@ impl Fitness for Toy {
             .map(|g| Score {
                 fitness: g[0],
                 cost: g[0] * g[0] + g[1] + g[2],
+                behaviour: f64::NAN,
             })
             .collect()
     }

@@ -414,16 +414,18 @@ fn sigterm(db: &str) {
     assert_every_row_once(&csv, 3, 120);
 }
 
-/// DE and CMA-ES through the real service: a worker killed mid-trial (kill -9) and resumed
-/// by another (both with the default group commit) gives the rows and bests of an
-/// uninterrupted run with two in-process workers and one transaction per generation,
+/// DE, CMA-ES and MAP-Elites through the real service: a worker killed mid-trial (kill -9)
+/// and resumed by another (both with the default group commit) gives the rows and bests of
+/// an uninterrupted run with two in-process workers and one transaction per generation,
 /// every row once. CMA-ES runs with IPOP and a small population, so its iterations span
-/// several generations and some checkpoints fall inside one.
+/// several generations and some checkpoints fall inside one; MAP-Elites refines from
+/// generation 60 on, so the kill may fall in either phase.
 #[test]
-fn de_and_cmaes_jobs_resume_after_kill_9_with_the_same_bits() {
+fn de_cmaes_and_mapelites_jobs_resume_after_kill_9_with_the_same_bits() {
     for optimiser in [
         json!({"kind": "de", "population": 60, "generations": 120, "strategy": "currenttobest1bin"}),
         json!({"kind": "cmaes", "population": 8, "generations": 120, "restarts": "ipop"}),
+        json!({"kind": "mapelites", "population": 60, "generations": 120, "bins": 12, "refine": 0.5}),
     ] {
         let spec = json!({"preset": "crouch", "name": "e2e", "trials": 3, "seed": 7,
                           "optimiser": optimiser});

@@ -453,7 +453,7 @@ pub struct CompareJob {
     pub trial_bests: Vec<f64>,
     /// Statistics of the trial bests.
     pub stats: Option<Summary>,
-    /// The job's optimiser: `ga`, `de` or `cmaes`.
+    /// The job's optimiser: `ga`, `de`, `cmaes` or `mapelites`.
     pub optimiser: String,
     /// Median convergence per generation, with the IQR.
     pub convergence: Vec<ConvergencePoint>,

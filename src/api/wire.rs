@@ -54,9 +54,10 @@ pub struct JobRequestDoc {
 #[serde(deny_unknown_fields)]
 #[schema(as = Optimiser)]
 pub struct OptimiserDoc {
-    /// `ga` (the paper's adaptive GA), `de` (differential evolution) or `cmaes`.
+    /// `ga` (the paper's adaptive GA), `de` (differential evolution), `cmaes` or
+    /// `mapelites` (MAP-Elites over the stance's duration, then DE refinement).
     pub kind: OptimiserKindName,
-    /// Individuals per generation (GA 2–10 000, DE and CMA-ES 4–10 000; default 150).
+    /// Individuals per generation (GA 2–10 000, the others 4–10 000; default 150).
     #[schema(minimum = 2, maximum = 10000)]
     pub population: Option<u32>,
     /// Generations per trial (default 200).
@@ -86,10 +87,10 @@ pub struct OptimiserDoc {
     /// GA: linear shrink of σ to k = N (default 1).
     #[schema(minimum = 0.0, maximum = 1.0)]
     pub sigma_shrink: Option<f64>,
-    /// DE: differential weight F (default 0.5).
+    /// DE and MAP-Elites: differential weight F (default 0.5).
     #[schema(exclusive_minimum = 0.0, maximum = 2.0)]
     pub f: Option<f64>,
-    /// DE: crossover probability CR (default 0.9).
+    /// DE and MAP-Elites: crossover probability CR (default 0.9).
     #[schema(minimum = 0.0, maximum = 1.0)]
     pub cr: Option<f64>,
     /// DE: `rand1bin` (default), `best1bin` or `currenttobest1bin`.
@@ -99,6 +100,13 @@ pub struct OptimiserDoc {
     pub sigma0: Option<f64>,
     /// CMA-ES: `ipop` (default) or `none`.
     pub restarts: Option<RestartsName>,
+    /// MAP-Elites: bins of the behaviour, the stance's duration over t_max (default 80).
+    #[schema(minimum = 1, maximum = 10000)]
+    pub bins: Option<u32>,
+    /// MAP-Elites: the fraction of the generations that refine the best elites by
+    /// DE/best/1/bin (default 0.25; the first generation always grows the archive).
+    #[schema(minimum = 0.0, maximum = 1.0)]
+    pub refine: Option<f64>,
 }
 
 /// The optimisers.
@@ -111,6 +119,8 @@ pub enum OptimiserKindName {
     De,
     /// CMA-ES.
     Cmaes,
+    /// MAP-Elites over the stance's duration, then DE refinement.
+    Mapelites,
 }
 
 /// DE's mutation strategies.

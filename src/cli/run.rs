@@ -102,10 +102,11 @@ pub fn request(args: &RunArgs) -> Result<JobRequest, UsageError> {
             "ga" => OptimiserKind::Ga,
             "de" => OptimiserKind::De,
             "cmaes" => OptimiserKind::Cmaes,
+            "mapelites" => OptimiserKind::MapElites,
             other => {
                 return Err(UsageError::field(
                     Some("optimiser".into()),
-                    format!("unknown optimiser {other:?}: expected ga, de or cmaes"),
+                    format!("unknown optimiser {other:?}: expected ga, de, cmaes or mapelites"),
                 ));
             }
         };

@@ -357,7 +357,7 @@ impl De {
 }
 
 /// Normalised coordinates of decoded genomes (for a state that lost DE's part).
-fn normalise(genes: &[GeneBounds], population: &[Individual]) -> Vec<Individual> {
+pub(super) fn normalise(genes: &[GeneBounds], population: &[Individual]) -> Vec<Individual> {
     population
         .iter()
         .map(|i| Individual {

@@ -15,6 +15,7 @@
 
 mod cmaes;
 mod de;
+mod mapelites;
 mod operators;
 mod optimiser;
 mod packed;
@@ -29,6 +30,7 @@ use serde::{Deserialize, Serialize};
 
 pub use cmaes::{Cmaes, CmaesSettings, CmaesState, Restarts};
 pub use de::{De, DeSettings, DeState, DeStrategy};
+pub use mapelites::{MapElites, MapElitesSettings, MapElitesState};
 pub use optimiser::{Optimiser, OptimiserSettings, SearchState, decode, mirror};
 pub use pareto::{FRONT_CAP, Front, FrontPoint, ParetoSettings, hypervolume, merge_fronts};
 pub use settings::{GaSettings, SettingsError};
@@ -46,18 +48,34 @@ pub trait Fitness: Sync {
     fn score_batch(&self, genomes: &[&[f64]]) -> Vec<Score> {
         self.fitness_batch(genomes)
             .into_iter()
-            .map(|fitness| Score { fitness, cost: 0.0 })
+            .map(Score::of)
             .collect()
     }
 }
 
-/// One genome's evaluation in a two-objective search.
+/// One genome's evaluation: its fitness, its cost in a two-objective search, and its
+/// behaviour (where MAP-Elites files it).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Score {
     /// Maximised.
     pub fitness: f64,
     /// Minimised (e.g. the electrical energy of a jump).
     pub cost: f64,
+    /// The behaviour descriptor in [0, 1] that MAP-Elites bins by (the leg problem: the
+    /// stance's duration over the robot's t_max); NaN when the evaluator has none (every
+    /// genome then falls in the first bin).
+    pub behaviour: f64,
+}
+
+impl Score {
+    /// A fitness alone: cost 0, no behaviour.
+    pub fn of(fitness: f64) -> Score {
+        Score {
+            fitness,
+            cost: 0.0,
+            behaviour: f64::NAN,
+        }
+    }
 }
 
 impl<F> Fitness for F

@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 use super::ParetoSettings;
 use super::cmaes::{Cmaes, CmaesSettings};
 use super::de::{De, DeSettings};
+use super::mapelites::{MapElites, MapElitesSettings};
 use super::{Fitness, Ga, GaSettings, GeneBounds, Individual, MIN_BATCH, Score, SettingsError};
 use super::{StepOutput, TrialState};
 
@@ -29,15 +30,18 @@ pub enum OptimiserSettings {
     De(DeSettings),
     /// CMA-ES (optionally with IPOP restarts).
     Cmaes(CmaesSettings),
+    /// MAP-Elites over the behaviour, then DE refinement of the best elites.
+    MapElites(MapElitesSettings),
 }
 
 impl OptimiserSettings {
-    /// `ga`, `de` or `cmaes`.
+    /// `ga`, `de`, `cmaes` or `mapelites`.
     pub fn kind(&self) -> &'static str {
         match self {
             OptimiserSettings::Ga(_) => "ga",
             OptimiserSettings::De(_) => "de",
             OptimiserSettings::Cmaes(_) => "cmaes",
+            OptimiserSettings::MapElites(_) => "mapelites",
         }
     }
 
@@ -47,6 +51,7 @@ impl OptimiserSettings {
             OptimiserSettings::Ga(s) => s.population,
             OptimiserSettings::De(s) => s.population,
             OptimiserSettings::Cmaes(s) => s.population,
+            OptimiserSettings::MapElites(s) => s.population,
         }
     }
 
@@ -56,6 +61,7 @@ impl OptimiserSettings {
             OptimiserSettings::Ga(s) => s.generations,
             OptimiserSettings::De(s) => s.generations,
             OptimiserSettings::Cmaes(s) => s.generations,
+            OptimiserSettings::MapElites(s) => s.generations,
         }
     }
 
@@ -73,6 +79,7 @@ impl OptimiserSettings {
             OptimiserSettings::Ga(s) => s.validate(),
             OptimiserSettings::De(s) => s.validate(),
             OptimiserSettings::Cmaes(s) => s.validate(),
+            OptimiserSettings::MapElites(s) => s.validate(),
         }
     }
 }
@@ -86,6 +93,8 @@ pub enum Optimiser {
     De(De),
     /// CMA-ES.
     Cmaes(Cmaes),
+    /// MAP-Elites.
+    MapElites(MapElites),
 }
 
 impl From<Ga> for Optimiser {
@@ -104,6 +113,7 @@ impl Optimiser {
             OptimiserSettings::Ga(s) => Optimiser::Ga(Ga::new(s, genes)?),
             OptimiserSettings::De(s) => Optimiser::De(De::new(s, genes)?),
             OptimiserSettings::Cmaes(s) => Optimiser::Cmaes(Cmaes::new(s, genes)?),
+            OptimiserSettings::MapElites(s) => Optimiser::MapElites(MapElites::new(s, genes)?),
         })
     }
 
@@ -129,6 +139,7 @@ impl Optimiser {
             Optimiser::Ga(o) => Optimiser::Ga(o.sequential()),
             Optimiser::De(o) => Optimiser::De(o.sequential()),
             Optimiser::Cmaes(o) => Optimiser::Cmaes(o.sequential()),
+            Optimiser::MapElites(o) => Optimiser::MapElites(o.sequential()),
         }
     }
 
@@ -138,6 +149,7 @@ impl Optimiser {
             Optimiser::Ga(o) => OptimiserSettings::Ga(*o.settings()),
             Optimiser::De(o) => OptimiserSettings::De(*o.settings()),
             Optimiser::Cmaes(o) => OptimiserSettings::Cmaes(*o.settings()),
+            Optimiser::MapElites(o) => OptimiserSettings::MapElites(*o.settings()),
         }
     }
 
@@ -147,6 +159,7 @@ impl Optimiser {
             Optimiser::Ga(o) => o.genes(),
             Optimiser::De(o) => o.genes(),
             Optimiser::Cmaes(o) => o.genes(),
+            Optimiser::MapElites(o) => o.genes(),
         }
     }
 
@@ -156,6 +169,7 @@ impl Optimiser {
             Optimiser::Ga(o) => o.start(seed, trial),
             Optimiser::De(o) => o.start(seed, trial),
             Optimiser::Cmaes(o) => o.start(seed, trial),
+            Optimiser::MapElites(o) => o.start(seed, trial),
         }
     }
 
@@ -175,6 +189,7 @@ impl Optimiser {
             Optimiser::Ga(o) => o.step(state, fitness),
             Optimiser::De(o) => o.step(state, fitness),
             Optimiser::Cmaes(o) => o.step(state, fitness),
+            Optimiser::MapElites(o) => o.step(state, fitness),
         }
     }
 
@@ -233,6 +248,35 @@ pub(super) fn evaluate_scores<F>(
 where
     F: Fitness + ?Sized,
 {
+    score_into(population, fitness, parallel, with_cost, with_cost).0
+}
+
+/// [`evaluate`], also returning each individual's behaviour ([`Score::behaviour`]; NaN for
+/// one whose fitness was already known): what MAP-Elites files them by.
+pub(super) fn evaluate_behaviours<F>(
+    population: &mut [Individual],
+    fitness: &F,
+    parallel: bool,
+) -> (u64, Vec<f64>)
+where
+    F: Fitness + ?Sized,
+{
+    score_into(population, fitness, parallel, false, true)
+}
+
+/// Score the individuals of unknown fitness (with [`Fitness::score_batch`] when `scored`,
+/// else [`Fitness::fitness_batch`]), keep their costs when `with_cost`, and return how many
+/// were simulated with every individual's behaviour.
+fn score_into<F>(
+    population: &mut [Individual],
+    fitness: &F,
+    parallel: bool,
+    with_cost: bool,
+    scored: bool,
+) -> (u64, Vec<f64>)
+where
+    F: Fitness + ?Sized,
+{
     let pending: Vec<usize> = (0..population.len())
         .filter(|&i| population[i].fitness.is_none())
         .collect();
@@ -241,13 +285,13 @@ where
         .map(|&i| population[i].genome.as_slice())
         .collect();
     let batch = |chunk: &[&[f64]]| -> Vec<Score> {
-        if with_cost {
+        if scored {
             fitness.score_batch(chunk)
         } else {
             fitness
                 .fitness_batch(chunk)
                 .into_iter()
-                .map(|fitness| Score { fitness, cost: 0.0 })
+                .map(Score::of)
                 .collect()
         }
     };
@@ -262,7 +306,9 @@ where
         genomes.len(),
         "a fitness batch returned the wrong count"
     );
+    let mut behaviours = vec![f64::NAN; population.len()];
     for (&i, score) in pending.iter().zip(scores) {
+        behaviours[i] = score.behaviour;
         population[i].fitness = Some(if score.fitness.is_nan() {
             f64::NEG_INFINITY
         } else {
@@ -274,7 +320,7 @@ where
             score.cost
         });
     }
-    pending.len() as u64
+    (pending.len() as u64, behaviours)
 }
 
 /// Mirror a normalised coordinate into [0, 1]: the box is reflected at its faces as often
@@ -343,6 +389,8 @@ pub enum SearchState {
     De(super::de::DeState),
     /// CMA-ES's distribution and the iteration in progress.
     Cmaes(Box<super::cmaes::CmaesState>),
+    /// MAP-Elites's archive, its refinement's targets and the batch in flight.
+    MapElites(super::mapelites::MapElitesState),
 }
 
 #[cfg(test)]

@@ -295,20 +295,21 @@ impl Fitness for Problem {
             .collect()
     }
 
-    /// The objective's fitness and cost; a genome the model rejects scores 0 at an infinite
-    /// cost (never on a front).
+    /// The objective's fitness and cost, and the jump's behaviour: its stance's duration
+    /// (the time it ended, however it ended) over [`Problem::behaviour_span`], at most 1. A
+    /// genome the model rejects scores 0 at an infinite cost (never on a front) and has no
+    /// behaviour.
     fn score_batch(&self, genomes: &[&[f64]]) -> Vec<Score> {
+        let span = self.behaviour_span();
         let rejected = Score {
             fitness: 0.0,
             cost: f64::INFINITY,
+            behaviour: f64::NAN,
         };
         if self.kind == ProblemKind::SyntheticWriteBench {
             return genomes
                 .iter()
-                .map(|genome| Score {
-                    fitness: self.synthetic_fitness(genome),
-                    cost: 0.0,
-                })
+                .map(|genome| Score::of(self.synthetic_fitness(genome)))
                 .collect();
         }
         let mut scores = vec![rejected; genomes.len()];
@@ -332,6 +333,7 @@ impl Fitness for Problem {
                     .objective
                     .fitness(jump.fitness(self.enforce_slip), &jump),
                 cost: self.objective.cost(&jump),
+                behaviour: (jump.end_time_s / span).clamp(0.0, 1.0),
             };
         }
         scores
@@ -387,6 +389,27 @@ impl Problem {
             Setting::Fixed(value) => (gene, value),
             Setting::Free { lo, .. } => (gene, free.next().unwrap_or(lo)),
         })
+    }
+
+    /// The stance duration that MAP-Elites's behaviour spans (s): the latest time stamp the
+    /// problem's profiles may step at (a free time gene's upper end, a fixed one's value), or
+    /// the robot's t_max without time stamps. The profile shapes a jump up to then; stances
+    /// that last longer share the last bin.
+    pub fn behaviour_span(&self) -> f64 {
+        let latest = self
+            .genes
+            .iter()
+            .filter(|gene| matches!(gene.param, Param::HipTime(_) | Param::KneeTime(_)))
+            .map(|gene| match gene.setting {
+                Setting::Free { hi, .. } => hi,
+                Setting::Fixed(value) => value,
+            })
+            .fold(0.0, f64::max);
+        if latest > 0.0 && latest < self.robot.t_max {
+            latest
+        } else {
+            self.robot.t_max
+        }
     }
 
     /// The model genome of a GA genome. Time stamps are sorted per motor by the model.

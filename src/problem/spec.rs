@@ -11,7 +11,10 @@ use serde::{Deserialize, Serialize};
 
 use super::objective::{Objective, ObjectiveRequest};
 use super::space::{Gene, Param, Problem, ProblemKind, Setting};
-use crate::ga::{CmaesSettings, DeSettings, DeStrategy, GaSettings, OptimiserSettings, Restarts};
+use crate::ga::{
+    CmaesSettings, DeSettings, DeStrategy, GaSettings, MapElitesSettings, OptimiserSettings,
+    Restarts,
+};
 use crate::model::{self, Robot, RobotInput, Variant, params};
 
 /// Largest seed: 2⁵³ − 1, so that seeds survive JSON numbers in every client.
@@ -215,6 +218,9 @@ pub enum OptimiserKind {
     De,
     /// CMA-ES.
     Cmaes,
+    /// MAP-Elites over the jump's stance duration, then DE refinement.
+    #[serde(rename = "mapelites")]
+    MapElites,
 }
 
 impl OptimiserKind {
@@ -224,19 +230,21 @@ impl OptimiserKind {
             OptimiserKind::Ga => "ga",
             OptimiserKind::De => "de",
             OptimiserKind::Cmaes => "cmaes",
+            OptimiserKind::MapElites => "mapelites",
         }
     }
 }
 
-/// The optimiser of a request: `{"kind": "ga" | "de" | "cmaes", …}` with that kind's
+/// The optimiser of a request: `{"kind": "ga" | "de" | "cmaes" | "mapelites", …}` with that kind's
 /// settings; omitted ones take their defaults. `kind = "ga"` takes the fields of
 /// [`GaRequest`] (the same as the request's `ga` object).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct OptimiserRequest {
-    /// `ga` (the paper's adaptive GA), `de` (differential evolution) or `cmaes`.
+    /// `ga` (the paper's adaptive GA), `de` (differential evolution), `cmaes` or
+    /// `mapelites` (MAP-Elites over the stance's duration, then DE refinement).
     pub kind: OptimiserKind,
-    /// Individuals evaluated per generation (GA 2–10 000, DE and CMA-ES 4–10 000; default
+    /// Individuals evaluated per generation (GA 2–10 000, the others 4–10 000; default
     /// 150). CMA-ES: also λ of its first run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub population: Option<u32>,
@@ -267,10 +275,10 @@ pub struct OptimiserRequest {
     /// GA: shrink of σ by the last generation (default 1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sigma_shrink: Option<f64>,
-    /// DE: differential weight F in (0, 2] (default 0.5).
+    /// DE and MAP-Elites: differential weight F in (0, 2] (default 0.5).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub f: Option<f64>,
-    /// DE: crossover probability CR in [0, 1] (default 0.9).
+    /// DE and MAP-Elites: crossover probability CR in [0, 1] (default 0.9).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cr: Option<f64>,
     /// DE: `rand1bin` (default), `best1bin` or `currenttobest1bin`.
@@ -286,6 +294,15 @@ pub struct OptimiserRequest {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<String>)]
     pub restarts: Option<Restarts>,
+    /// MAP-Elites: bins of the behaviour (the stance's duration over t_max), 1–10 000
+    /// (default 80).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bins: Option<u32>,
+    /// MAP-Elites: the fraction of the generations that refine the best elites by
+    /// DE/best/1/bin, in [0, 1] (default 0.25; the first generation always grows the
+    /// archive).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refine: Option<f64>,
 }
 
 impl OptimiserRequest {
@@ -308,6 +325,8 @@ impl OptimiserRequest {
             strategy: None,
             sigma0: None,
             restarts: None,
+            bins: None,
+            refine: None,
         }
     }
 
@@ -323,22 +342,25 @@ impl OptimiserRequest {
             ("sigma_scale", self.sigma_scale.is_some()),
             ("sigma_shrink", self.sigma_shrink.is_some()),
         ];
-        let de = [
-            ("f", self.f.is_some()),
-            ("cr", self.cr.is_some()),
-            ("strategy", self.strategy.is_some()),
-        ];
+        let differential = [("f", self.f.is_some()), ("cr", self.cr.is_some())];
+        let strategy = [("strategy", self.strategy.is_some())];
         let cmaes = [
             ("sigma0", self.sigma0.is_some()),
             ("restarts", self.restarts.is_some()),
         ];
-        let (a, b): (&[_], &[_]) = match self.kind {
-            OptimiserKind::Ga => (&de, &cmaes),
-            OptimiserKind::De => (&ga, &cmaes),
-            OptimiserKind::Cmaes => (&ga, &de),
+        let mapelites = [
+            ("bins", self.bins.is_some()),
+            ("refine", self.refine.is_some()),
+        ];
+        let foreign: [&[(&'static str, bool)]; 4] = match self.kind {
+            OptimiserKind::Ga => [&differential, &strategy, &cmaes, &mapelites],
+            OptimiserKind::De => [&ga, &cmaes, &mapelites, &[]],
+            OptimiserKind::Cmaes => [&ga, &differential, &strategy, &mapelites],
+            OptimiserKind::MapElites => [&ga, &strategy, &cmaes, &[]],
         };
-        a.iter()
-            .chain(b)
+        foreign
+            .into_iter()
+            .flatten()
             .filter(|(_, given)| *given)
             .map(|(name, _)| *name)
             .collect()
@@ -600,6 +622,17 @@ fn resolve_optimiser(
                 generations: request.generations.unwrap_or(defaults.generations),
                 sigma0: request.sigma0.unwrap_or(defaults.sigma0),
                 restarts: request.restarts.unwrap_or(defaults.restarts),
+            })
+        }
+        OptimiserKind::MapElites => {
+            let defaults = MapElitesSettings::default();
+            OptimiserSettings::MapElites(MapElitesSettings {
+                population: request.population.unwrap_or(defaults.population),
+                generations: request.generations.unwrap_or(defaults.generations),
+                bins: request.bins.unwrap_or(defaults.bins),
+                f: request.f.unwrap_or(defaults.f),
+                cr: request.cr.unwrap_or(defaults.cr),
+                refine: request.refine.unwrap_or(defaults.refine),
             })
         }
     };
@@ -1059,6 +1092,18 @@ impl JobSpec {
                     ..OptimiserRequest::of(OptimiserKind::Cmaes)
                 }),
             ),
+            OptimiserSettings::MapElites(me) => (
+                None,
+                Some(OptimiserRequest {
+                    population: Some(me.population),
+                    generations: Some(me.generations),
+                    bins: Some(me.bins),
+                    f: Some(me.f),
+                    cr: Some(me.cr),
+                    refine: Some(me.refine),
+                    ..OptimiserRequest::of(OptimiserKind::MapElites)
+                }),
+            ),
         };
         JobRequest {
             name: Some(self.name.clone()),
@@ -1112,6 +1157,9 @@ impl JobSpec {
             OptimiserSettings::De(de) => format!("; DE {}", de.strategy.as_str()),
             OptimiserSettings::Cmaes(cmaes) => {
                 format!("; CMA-ES, restarts {}", cmaes.restarts.as_str())
+            }
+            OptimiserSettings::MapElites(me) => {
+                format!("; MAP-Elites, {} bins, refine {}", me.bins, me.refine)
             }
         };
         let objective = match self.problem.objective {
