@@ -220,6 +220,10 @@ fn mapelites_grows_its_archive_then_refines_the_last_quarter() {
     // random, then refines from fewer than three targets — it still runs and keeps a best.
     let bare = optimiser.run_trial(4, 0, &rastrigin, |_, _| {});
     assert!(bare.best.is_some());
+    // Nothing ever fit to file: the records describe each batch, with a genome.
+    let never = |_: &[f64]| f64::NAN;
+    let (outputs, _) = run(&optimiser, 4, 0, &never);
+    assert!(outputs.iter().all(|o| o.record.best_genome.len() == 3));
 }
 
 #[test]

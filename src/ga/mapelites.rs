@@ -294,8 +294,18 @@ impl MapElites {
         }
 
         let refining = !search.targets.is_empty();
+        // What the record describes: the targets while refining, else the archive — or, while
+        // the archive is empty (every fitness NaN so far), the batch itself.
+        let batch: Vec<Individual>;
         let described = if refining {
             &search.targets
+        } else if search.elites.is_empty() {
+            batch = trials
+                .iter()
+                .zip(&scores)
+                .map(|(t, &f)| evaluated_at(&t.genome, f))
+                .collect();
+            &batch
         } else {
             &search.elites
         };
@@ -308,7 +318,7 @@ impl MapElites {
             .get(best_index)
             .map(|e| decode(&self.genes, &e.genome))
             .unwrap_or_default();
-        if !best_genome.is_empty() && state.best.as_ref().is_none_or(|b| best_fitness > b.fitness) {
+        if state.best.as_ref().is_none_or(|b| best_fitness > b.fitness) {
             state.best = Some(Best {
                 genome: best_genome.clone(),
                 fitness: best_fitness,
