@@ -27,7 +27,9 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-use super::optimiser::{SearchState, check_genes, decode, evaluate, mirror, summarise};
+use super::optimiser::{
+    SearchState, check_budget, check_genes, decode, evaluate, mirror, summarise,
+};
 use super::{
     Best, Fitness, GeneBounds, GenerationRecord, Individual, Mode, SettingsError, StepOutput,
     TrialState, operators, trial_rng,
@@ -82,21 +84,7 @@ impl Default for CmaesSettings {
 impl CmaesSettings {
     /// Check every bound; the error names the field.
     pub fn validate(&self) -> Result<(), SettingsError> {
-        if !(4..=10_000).contains(&self.population) {
-            return Err(SettingsError::new(
-                "population",
-                format!(
-                    "must be between 4 and 10000 for CMA-ES, got {}",
-                    self.population
-                ),
-            ));
-        }
-        if !(1..=10_000).contains(&self.generations) {
-            return Err(SettingsError::new(
-                "generations",
-                format!("must be between 1 and 10000, got {}", self.generations),
-            ));
-        }
+        check_budget(self.population, self.generations, "CMA-ES")?;
         if !(self.sigma0 > 0.0 && self.sigma0 <= 1.0) {
             return Err(SettingsError::new(
                 "sigma0",

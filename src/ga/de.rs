@@ -10,7 +10,9 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::optimiser::{SearchState, check_genes, decode, evaluate, mirror, summarise};
+use super::optimiser::{
+    SearchState, check_budget, check_differential, check_genes, decode, evaluate, mirror, summarise,
+};
 use super::{
     Best, Fitness, GeneBounds, GenerationRecord, Individual, Mode, SettingsError, StepOutput,
     TrialState, operators, packed, trial_rng,
@@ -71,34 +73,8 @@ impl Default for DeSettings {
 impl DeSettings {
     /// Check every bound; the error names the field.
     pub fn validate(&self) -> Result<(), SettingsError> {
-        if !(4..=10_000).contains(&self.population) {
-            return Err(SettingsError::new(
-                "population",
-                format!(
-                    "must be between 4 and 10000 for DE, got {}",
-                    self.population
-                ),
-            ));
-        }
-        if !(1..=10_000).contains(&self.generations) {
-            return Err(SettingsError::new(
-                "generations",
-                format!("must be between 1 and 10000, got {}", self.generations),
-            ));
-        }
-        if !(self.f > 0.0 && self.f <= 2.0) {
-            return Err(SettingsError::new(
-                "f",
-                format!("must be in (0, 2], got {}", self.f),
-            ));
-        }
-        if !(0.0..=1.0).contains(&self.cr) {
-            return Err(SettingsError::new(
-                "cr",
-                format!("must be in [0, 1], got {}", self.cr),
-            ));
-        }
-        Ok(())
+        check_budget(self.population, self.generations, "DE")?;
+        check_differential(self.f, self.cr)
     }
 }
 

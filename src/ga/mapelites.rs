@@ -36,7 +36,8 @@ use serde::{Deserialize, Serialize};
 
 use super::de::normalise;
 use super::optimiser::{
-    SearchState, check_genes, decode, evaluate_behaviours, mirror, summarise, uniform_point,
+    SearchState, check_budget, check_differential, check_genes, decode, evaluate_behaviours,
+    mirror, summarise, uniform_point,
 };
 use super::{
     Best, Fitness, GeneBounds, GenerationRecord, Individual, Mode, SettingsError, StepOutput,
@@ -80,37 +81,12 @@ impl Default for MapElitesSettings {
 impl MapElitesSettings {
     /// Check every bound; the error names the field.
     pub fn validate(&self) -> Result<(), SettingsError> {
-        if !(4..=10_000).contains(&self.population) {
-            return Err(SettingsError::new(
-                "population",
-                format!(
-                    "must be between 4 and 10000 for MAP-Elites, got {}",
-                    self.population
-                ),
-            ));
-        }
-        if !(1..=10_000).contains(&self.generations) {
-            return Err(SettingsError::new(
-                "generations",
-                format!("must be between 1 and 10000, got {}", self.generations),
-            ));
-        }
+        check_budget(self.population, self.generations, "MAP-Elites")?;
+        check_differential(self.f, self.cr)?;
         if !(1..=10_000).contains(&self.bins) {
             return Err(SettingsError::new(
                 "bins",
                 format!("must be between 1 and 10000, got {}", self.bins),
-            ));
-        }
-        if !(self.f > 0.0 && self.f <= 2.0) {
-            return Err(SettingsError::new(
-                "f",
-                format!("must be in (0, 2], got {}", self.f),
-            ));
-        }
-        if !(0.0..=1.0).contains(&self.cr) {
-            return Err(SettingsError::new(
-                "cr",
-                format!("must be in [0, 1], got {}", self.cr),
             ));
         }
         if !(0.0..=1.0).contains(&self.refine) {

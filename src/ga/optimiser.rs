@@ -208,6 +208,45 @@ impl Optimiser {
     }
 }
 
+/// Check the budget of DE, CMA-ES or MAP-Elites (`name` in the message): 4–10 000 per
+/// generation, 1–10 000 generations.
+pub(super) fn check_budget(
+    population: u32,
+    generations: u32,
+    name: &str,
+) -> Result<(), SettingsError> {
+    if !(4..=10_000).contains(&population) {
+        return Err(SettingsError::new(
+            "population",
+            format!("must be between 4 and 10000 for {name}, got {population}"),
+        ));
+    }
+    if !(1..=10_000).contains(&generations) {
+        return Err(SettingsError::new(
+            "generations",
+            format!("must be between 1 and 10000, got {generations}"),
+        ));
+    }
+    Ok(())
+}
+
+/// Check differential variation's F ∈ (0, 2] and CR ∈ [0, 1] (DE and MAP-Elites).
+pub(super) fn check_differential(f: f64, cr: f64) -> Result<(), SettingsError> {
+    if !(f > 0.0 && f <= 2.0) {
+        return Err(SettingsError::new(
+            "f",
+            format!("must be in (0, 2], got {f}"),
+        ));
+    }
+    if !(0.0..=1.0).contains(&cr) {
+        return Err(SettingsError::new(
+            "cr",
+            format!("must be in [0, 1], got {cr}"),
+        ));
+    }
+    Ok(())
+}
+
 /// Check a gene box: at least one gene, each with finite lo ≤ hi.
 pub(super) fn check_genes(genes: &[GeneBounds]) -> Result<(), SettingsError> {
     if genes.is_empty() {
