@@ -240,10 +240,10 @@ pub struct TrialState {
     pub best: Option<Best>,
     /// The mode chosen at the last generation (informational).
     pub mode: Option<Mode>,
-    /// The Gaussian σ_k of the last generation (informational; DE and CMA-ES: their step
-    /// size).
+    /// The Gaussian σ_k of the last generation (informational; DE, CMA-ES and MAP-Elites:
+    /// their step size).
     pub sigma: f64,
-    /// What DE or CMA-ES keeps beyond the fields above; absent for the GA, so its
+    /// What DE, CMA-ES or MAP-Elites keeps beyond the fields above; absent for the GA, so its
     /// checkpoints read and write as before.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub search: Option<SearchState>,

@@ -6,7 +6,7 @@
 //! see this interface, so every optimiser shares the trial loop, the batch fitness
 //! interface, the generation record, checkpoints and the storage schema.
 //!
-//! DE and CMA-ES search the box normalised to [0, 1] per gene; a point outside is mirrored
+//! DE, CMA-ES and MAP-Elites search the box normalised to [0, 1] per gene; a point outside is mirrored
 //! back in ([`mirror`]), and the fitness sees the decoded genome (`lo + u·(hi − lo)`, an
 //! integer gene rounded: [`decode`]).
 
@@ -417,8 +417,8 @@ pub(super) fn summarise(fitnesses: &[f64]) -> (usize, f64, f64, f64) {
     (best_index, best, mean, worst)
 }
 
-/// What DE and CMA-ES keep in a [`TrialState`] beyond the shared fields (the GA keeps
-/// nothing more, so its checkpoints are unchanged).
+/// What DE, CMA-ES and MAP-Elites keep in a [`TrialState`] beyond the shared fields (the GA
+/// keeps nothing more, so its checkpoints are unchanged).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 // Externally tagged (`{"de": {…}}`): an internally tagged enum buffers its content, which
 // cannot hold the 128-bit word position of a serialised ChaCha8 stream.
