@@ -11,11 +11,12 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::optimiser::{
-    SearchState, check_budget, check_differential, check_genes, decode, evaluate, mirror, summarise,
+    Described, SearchState, check_budget, check_differential, check_genes, decode, describe,
+    evaluate, mirror,
 };
 use super::{
     Best, Fitness, GeneBounds, GenerationRecord, Individual, Mode, SettingsError, StepOutput,
-    TrialState, operators, packed, trial_rng,
+    TrialState, packed, trial_rng,
 };
 
 /// How a mutant is built from the target population.
@@ -219,28 +220,14 @@ impl De {
             }
         }
 
-        let target_fitness: Vec<f64> = targets
-            .iter()
-            .map(|t| t.fitness.unwrap_or(f64::NEG_INFINITY))
-            .collect();
-        let (best_index, best_fitness, mean_fitness, worst_fitness) = summarise(&target_fitness);
-        let best_genome = decode(&self.genes, &targets[best_index].genome);
-        if state.best.as_ref().is_none_or(|b| best_fitness > b.fitness) {
-            state.best = Some(Best {
-                genome: best_genome.clone(),
-                fitness: best_fitness,
-                generation: k,
-            });
-        }
-        let decoded: Vec<Individual> = targets
-            .iter()
-            .map(|t| Individual {
-                genome: decode(&self.genes, &t.genome),
-                fitness: t.fitness,
-                cost: None,
-            })
-            .collect();
-        let diversity = operators::diversity(&decoded, &self.genes);
+        let Described {
+            best_index,
+            best_fitness,
+            mean_fitness,
+            worst_fitness,
+            best_genome,
+            diversity,
+        } = describe(&self.genes, &targets, &mut state.best, k);
 
         let (next, step_size) = self.mutants(&targets, best_index, &mut state.rng);
         let rng = state.rng.clone();

@@ -36,12 +36,12 @@ use serde::{Deserialize, Serialize};
 
 use super::de::normalise;
 use super::optimiser::{
-    SearchState, check_budget, check_differential, check_genes, decode, evaluate_behaviours,
-    mirror, summarise, uniform_point,
+    Described, SearchState, check_budget, check_differential, check_genes, decode, describe,
+    evaluate_behaviours, mirror, summarise, uniform_point,
 };
 use super::{
     Best, Fitness, GeneBounds, GenerationRecord, Individual, Mode, SettingsError, StepOutput,
-    TrialState, operators, packed, trial_rng,
+    TrialState, packed, trial_rng,
 };
 
 /// The settings of MAP-Elites.
@@ -272,44 +272,27 @@ impl MapElites {
         let refining = !search.targets.is_empty();
         // What the record describes: the targets while refining, else the archive — or, while
         // the archive is empty (every fitness NaN so far), the batch itself.
-        let batch: Vec<Individual>;
+        let scored: Vec<Individual>;
         let described = if refining {
             &search.targets
         } else if search.elites.is_empty() {
-            batch = trials
+            scored = trials
                 .iter()
                 .zip(&scores)
                 .map(|(t, &f)| evaluated_at(&t.genome, f))
                 .collect();
-            &batch
+            &scored
         } else {
             &search.elites
         };
-        let fitnesses: Vec<f64> = described
-            .iter()
-            .map(|e| e.fitness.unwrap_or(f64::NEG_INFINITY))
-            .collect();
-        let (best_index, best_fitness, mean_fitness, worst_fitness) = summarise(&fitnesses);
-        let best_genome = described
-            .get(best_index)
-            .map(|e| decode(&self.genes, &e.genome))
-            .unwrap_or_default();
-        if state.best.as_ref().is_none_or(|b| best_fitness > b.fitness) {
-            state.best = Some(Best {
-                genome: best_genome.clone(),
-                fitness: best_fitness,
-                generation: k,
-            });
-        }
-        let decoded: Vec<Individual> = described
-            .iter()
-            .map(|e| Individual {
-                genome: decode(&self.genes, &e.genome),
-                fitness: e.fitness,
-                cost: None,
-            })
-            .collect();
-        let diversity = operators::diversity(&decoded, &self.genes);
+        let Described {
+            best_fitness,
+            mean_fitness,
+            worst_fitness,
+            best_genome,
+            diversity,
+            ..
+        } = describe(&self.genes, described, &mut state.best, k);
         let coverage = search.elites.len() as f64 / f64::from(self.settings.bins);
 
         let next = k + 1;

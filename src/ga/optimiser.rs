@@ -18,7 +18,10 @@ use super::ParetoSettings;
 use super::cmaes::{Cmaes, CmaesSettings};
 use super::de::{De, DeSettings};
 use super::mapelites::{MapElites, MapElitesSettings};
-use super::{Fitness, Ga, GaSettings, GeneBounds, Individual, MIN_BATCH, Score, SettingsError};
+use super::{
+    Best, Fitness, Ga, GaSettings, GeneBounds, Individual, MIN_BATCH, Score, SettingsError,
+    operators,
+};
 use super::{StepOutput, TrialState};
 
 /// Which optimiser a job runs, with its validated settings.
@@ -205,6 +208,62 @@ impl Optimiser {
             observe(&output, &state);
         }
         state
+    }
+}
+
+/// What a generation record says of a population in normalised coordinates.
+pub(super) struct Described {
+    /// The fittest individual's index (the first of equals).
+    pub(super) best_index: usize,
+    pub(super) best_fitness: f64,
+    pub(super) mean_fitness: f64,
+    pub(super) worst_fitness: f64,
+    /// The fittest individual decoded (empty for an empty population).
+    pub(super) best_genome: Vec<f64>,
+    /// The diversity of the decoded population ([`operators::diversity`]).
+    pub(super) diversity: f64,
+}
+
+/// Describe `population` (normalised coordinates) for generation `generation`'s record, and
+/// raise the trial's `best` when its fittest beats it (DE's targets, MAP-Elites's archive or
+/// targets).
+pub(super) fn describe(
+    genes: &[GeneBounds],
+    population: &[Individual],
+    best: &mut Option<Best>,
+    generation: u32,
+) -> Described {
+    let fitnesses: Vec<f64> = population
+        .iter()
+        .map(|i| i.fitness.unwrap_or(f64::NEG_INFINITY))
+        .collect();
+    let (best_index, best_fitness, mean_fitness, worst_fitness) = summarise(&fitnesses);
+    let decoded: Vec<Individual> = population
+        .iter()
+        .map(|i| Individual {
+            genome: decode(genes, &i.genome),
+            fitness: i.fitness,
+            cost: None,
+        })
+        .collect();
+    let best_genome = decoded
+        .get(best_index)
+        .map(|i| i.genome.clone())
+        .unwrap_or_default();
+    if best.as_ref().is_none_or(|b| best_fitness > b.fitness) {
+        *best = Some(Best {
+            genome: best_genome.clone(),
+            fitness: best_fitness,
+            generation,
+        });
+    }
+    Described {
+        best_index,
+        best_fitness,
+        mean_fitness,
+        worst_fitness,
+        best_genome,
+        diversity: operators::diversity(&decoded, genes),
     }
 }
 
