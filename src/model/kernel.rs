@@ -442,7 +442,11 @@ struct Ended {
 
 /// The lanes in `ended` end their jumps at time `t`: write each active lane's [`Jump`], load
 /// the next legs, make every idle lane shadow an active one and gather the constants anew.
-/// False when no lane is active any more (the batch is done).
+/// Returns the lanes' new state, or `None` when no lane is active any more (the batch is
+/// done).
+///
+/// The state goes in and out by value: a loop variable whose address reached a call would
+/// live in memory, every field stored and loaded again each step.
 ///
 /// Out of line and cold: it runs once per jump, and inlined it would make the loop keep the
 /// whole state in memory. (It needs no target feature: it moves lanes, it computes none.)
@@ -452,11 +456,11 @@ fn end_lanes<V: Real, const ENERGY: bool>(
     ended: &Ended,
     t: &V,
     y_min: &V,
-    state: &mut State<V>,
-    (consts, hip, knee): (&mut Consts<V>, &mut Drive<V>, &mut Drive<V>),
+    mut state: State<V>,
+    consts: &Consts<V>,
     lanes: &mut Lanes,
     out: &mut [Jump],
-) -> bool {
+) -> Option<Refilled<V>> {
     for i in (0..V::LANES).filter(|i| ended.lanes & (1 << i) != 0) {
         let bit = 1 << i;
         let lane = state.lane(i);
@@ -483,9 +487,7 @@ fn end_lanes<V: Real, const ENERGY: bool>(
             state.set_lane(i, &next.initial);
         }
     }
-    let Some(leader) = (0..V::LANES).find(|&i| lanes.active[i]) else {
-        return false;
-    };
+    let leader = (0..V::LANES).find(|&i| lanes.active[i])?;
     let led = state.lane(leader);
     for i in 0..V::LANES {
         if !lanes.active[i] {
@@ -493,9 +495,12 @@ fn end_lanes<V: Real, const ENERGY: bool>(
             state.set_lane(i, &led);
         }
     }
-    (*consts, *hip, *knee) = gather::<V>(lanes);
-    true
+    let (consts, hip, knee) = gather::<V>(lanes);
+    Some((state, consts, hip, knee))
 }
+
+/// What [`end_lanes`] hands back to the loop: the state and the lanes' constants.
+type Refilled<V> = (State<V>, Consts<V>, Drive<V>, Drive<V>);
 
 /// The kinematics a leg's links and foot allow, as the kernel's `LINKS`: 2 for equal links with
 /// the foot under the hip (the trig-free centred form), 1 for equal links with the foot
@@ -692,18 +697,12 @@ pub(super) fn run<
                 extended: V::bits(extended),
                 timeout: V::bits(timeout),
             };
-            let more = end_lanes::<V, ENERGY>(
-                &masks,
-                &t,
-                &y_min,
-                &mut state,
-                (&mut consts, &mut hip, &mut knee),
-                &mut lanes,
-                out,
-            );
-            if !more {
+            let Some(next) =
+                end_lanes::<V, ENERGY>(&masks, &t, &y_min, state, &consts, &mut lanes, out)
+            else {
                 return;
-            }
+            };
+            (state, consts, hip, knee) = next;
             // The other lanes repeat this step: same inputs, same bits.
             continue;
         }
