@@ -119,6 +119,16 @@ fn every_kind() -> Vec<(&'static str, OptimiserSettings)> {
         ("cmaes", cmaes(12, 30, Restarts::None)),
         ("cmaes ipop", cmaes(8, 60, Restarts::Ipop)),
         ("mapelites", mapelites(24, 30, 6)),
+        (
+            "mapelites tournament 4",
+            OptimiserSettings::MapElites(MapElitesSettings {
+                population: 24,
+                generations: 30,
+                bins: 6,
+                tournament: 4,
+                ..MapElitesSettings::default()
+            }),
+        ),
     ]
 }
 
@@ -590,6 +600,16 @@ fn bad_optimiser_settings_are_rejected_with_the_field_name() {
         "[0, 1]",
     );
     rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "mapelites", "tournament": 0}}}}"#),
+        "optimiser.tournament",
+        "between 1 and 100",
+    );
+    rejects(
+        &format!(r#"{{{p}, "optimiser": {{"kind": "de", "tournament": 3}}}}"#),
+        "optimiser.tournament",
+        "not a setting of optimiser.kind = de",
+    );
+    rejects(
         &format!(r#"{{{p}, "optimiser": {{"kind": "mapelites", "strategy": "best1bin"}}}}"#),
         "optimiser.strategy",
         "not a setting of optimiser.kind = mapelites",
@@ -676,7 +696,8 @@ fn each_optimiser_has_documented_defaults() {
             bins: 80,
             f: 0.5,
             cr: 0.9,
-            refine: 0.25
+            refine: 0.25,
+            tournament: 2
         }))
     );
     let ga = OptimiserSettings::Ga(GaSettings::paper(7));
@@ -686,6 +707,37 @@ fn each_optimiser_has_documented_defaults() {
         Ok(ga)
     );
     assert_eq!(check(&format!(r#"{{{p}, "ga": {{}}}}"#)), Ok(ga));
+}
+
+/// MAP-Elites's parent tournament defaults by the number of genes (round(d/5) in 2–4), and a
+/// job that names one keeps it.
+#[test]
+fn the_mapelites_tournament_follows_the_number_of_genes_unless_given() {
+    let tournament = |body: &str| match check(body) {
+        Ok(OptimiserSettings::MapElites(me)) => me.tournament,
+        other => panic!("{body}: {other:?}"),
+    };
+    let me = r#""optimiser": {"kind": "mapelites"}"#;
+    assert_eq!(tournament(&format!(r#"{{"preset": "crouch", {me}}}"#)), 2);
+    assert_eq!(
+        tournament(&format!(r#"{{"preset": "profile1-noslip", {me}}}"#)),
+        2
+    );
+    assert_eq!(
+        tournament(&format!(r#"{{"preset": "profile4-noslip", {me}}}"#)),
+        4
+    );
+    assert_eq!(
+        tournament(
+            r#"{"preset": "profile4-noslip", "optimiser": {"kind": "mapelites", "tournament": 1}}"#
+        ),
+        1
+    );
+    let rule: Vec<u32> = [1, 7, 12, 13, 17, 18, 40]
+        .into_iter()
+        .map(MapElitesSettings::tournament_for)
+        .collect();
+    assert_eq!(rule, [2, 2, 2, 3, 3, 4, 4]);
 }
 
 #[test]
@@ -708,6 +760,7 @@ fn stored_specs_re_validate_to_the_same_job_and_a_ga_job_is_stored_as_before() {
         r#"{"preset": "actuator", "seed": 4, "optimiser": {"kind": "de", "f": 0.7, "strategy": "best1bin"}}"#,
         r#"{"preset": "actuator", "seed": 4, "optimiser": {"kind": "cmaes", "population": 30, "restarts": "none"}}"#,
         r#"{"preset": "actuator", "seed": 4, "optimiser": {"kind": "mapelites", "bins": 12, "refine": 0.5}}"#,
+        r#"{"preset": "profile4-noslip", "optimiser": {"kind": "mapelites", "tournament": 3}}"#,
     ] {
         let request: JobRequest = evojump::json::parse(body.as_bytes()).unwrap();
         let spec = request.validate(1).unwrap();

@@ -107,6 +107,10 @@ pub struct OptimiserDoc {
     /// DE/best/1/bin (default 0.25; the first generation always grows the archive).
     #[schema(minimum = 0.0, maximum = 1.0)]
     pub refine: Option<f64>,
+    /// MAP-Elites: elites drawn for each archive child's parent tournament, the fittest wins
+    /// (1 = uniform selection; default by the number of genes d: round(d/5) clamped to 2–4).
+    #[schema(minimum = 1, maximum = 100)]
+    pub tournament: Option<u32>,
 }
 
 /// The optimisers.

@@ -14,9 +14,9 @@
 //! One trial, in generations of `population` evaluations:
 //! - Generation 0 evaluates a uniform random population of the normalised box.
 //! - Each later *archive* generation breeds `population` children from the archive: a
-//!   parent by a tournament of two (uniform picks, the fitter wins), a mutant
-//!   `parent + F·(x_r1 − x_r2)` of two other elites, binomial crossover with the parent (CR,
-//!   at least one gene from the mutant), mirrored into the box. A child replaces the elite
+//!   parent by a tournament of `tournament` elites (uniform picks, the first of the fittest
+//!   wins; 2–4 by the number of genes), a mutant `parent + F·(x_r1 − x_r2)` of two other elites, binomial crossover with
+//!   the parent (CR, at least one gene from the mutant), mirrored into the box. A child replaces the elite
 //!   of its bin when it is at least as fit (or fills an empty bin). With fewer than three
 //!   elites a child is a uniform random point.
 //! - The last `round(refine · generations)` generations (the first generation is always an
@@ -61,11 +61,22 @@ pub struct MapElitesSettings {
     /// The fraction of the generations that refine the best elites, in [0, 1] (default
     /// 0.25).
     pub refine: f64,
+    /// Elites drawn (uniformly, with replacement) for each archive child's parent; the
+    /// fittest of them, the first drawn among equals, is the parent. 1–100; the default
+    /// depends on the number of genes ([`MapElitesSettings::tournament_for`]); a settings
+    /// document without it (written before it existed) reads as 2, what it was then.
+    #[serde(default = "two")]
+    pub tournament: u32,
+}
+
+fn two() -> u32 {
+    2
 }
 
 impl Default for MapElitesSettings {
-    /// The paper's budget (150 × 200), 80 bins, F = 0.5, CR = 0.9, the last quarter refining:
-    /// chosen on profile4-noslip (README, "Optimisers").
+    /// The paper's budget (150 × 200), 80 bins, F = 0.5, CR = 0.9, the last quarter refining,
+    /// a tournament of two (the default of up to 12 genes; [`MapElitesSettings::for_genes`]
+    /// gives any problem's): chosen on profile4-noslip (README, "Optimisers").
     fn default() -> Self {
         MapElitesSettings {
             population: 150,
@@ -74,11 +85,40 @@ impl Default for MapElitesSettings {
             f: 0.5,
             cr: 0.9,
             refine: 0.25,
+            tournament: 2,
         }
     }
 }
 
 impl MapElitesSettings {
+    /// The defaults for a problem of `genes` genes: [`Default`] with the tournament of
+    /// [`MapElitesSettings::tournament_for`].
+    pub fn for_genes(genes: usize) -> MapElitesSettings {
+        MapElitesSettings {
+            tournament: Self::tournament_for(genes),
+            ..MapElitesSettings::default()
+        }
+    }
+
+    /// The default tournament of a problem of `genes` genes: round(genes/5) clamped to 2–4,
+    /// so 2 up to 12 genes, 3 for 13–17, 4 from 18. The more genes, the less likely a
+    /// differential child of an arbitrary elite improves on anything, and the more the
+    /// archive gains from breeding its fitter elites — up to a point, past which it loses
+    /// the held stance. Measured at the paper's budget, 30 trials per seed, seeds 1–10
+    /// (trials within 1 % of the best known, of 300):
+    ///
+    /// | tournament | profile1-noslip (8 genes) | profile4-noslip (20 genes) |
+    /// | --- | --- | --- |
+    /// | 2 | 293 | 284 |
+    /// | 3 | 289 | 290 |
+    /// | 4 | 284 | 292 |
+    ///
+    /// With seeds 1–5 on profile4-noslip, a tournament of 1 (uniform, canonical MAP-Elites)
+    /// put 110 of 150, six 139 and ten 115.
+    pub fn tournament_for(genes: usize) -> u32 {
+        ((genes as f64 / 5.0).round() as u32).clamp(2, 4)
+    }
+
     /// Check every bound; the error names the field.
     pub fn validate(&self) -> Result<(), SettingsError> {
         check_budget(self.population, self.generations, "MAP-Elites")?;
@@ -87,6 +127,12 @@ impl MapElitesSettings {
             return Err(SettingsError::new(
                 "bins",
                 format!("must be between 1 and 10000, got {}", self.bins),
+            ));
+        }
+        if !(1..=100).contains(&self.tournament) {
+            return Err(SettingsError::new(
+                "tournament",
+                format!("must be between 1 and 100, got {}", self.tournament),
             ));
         }
         if !(0.0..=1.0).contains(&self.refine) {
@@ -365,7 +411,7 @@ impl MapElites {
     }
 
     /// An archive generation's children, and their mean normalised distance from their
-    /// parents. Draws per child, in order: two tournament picks, r1 and r2 (distinct, neither
+    /// parents. Draws per child, in order: `tournament` picks, r1 and r2 (distinct, neither
     /// the parent), the forced gene, one uniform per gene — or, with fewer than three elites,
     /// one uniform per gene.
     fn children(&self, elites: &[Individual], rng: &mut ChaCha8Rng) -> (Vec<Individual>, f64) {
@@ -379,8 +425,13 @@ impl MapElites {
                 batch.push(unevaluated(uniform_point(dimensions, rng)));
                 continue;
             }
-            let (a, b) = (rng.random_range(0..n), rng.random_range(0..n));
-            let parent = if fitness(b) > fitness(a) { b } else { a };
+            let mut parent = rng.random_range(0..n);
+            for _ in 1..self.settings.tournament {
+                let rival = rng.random_range(0..n);
+                if fitness(rival) > fitness(parent) {
+                    parent = rival;
+                }
+            }
             let [r1, r2] = distinct_pair(n, parent, rng);
             let x = |i: usize, g: usize| elites[i].genome[g];
             let (genome, step) = self.cross(rng, dimensions, |g| {

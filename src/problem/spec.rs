@@ -303,6 +303,11 @@ pub struct OptimiserRequest {
     /// archive).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub refine: Option<f64>,
+    /// MAP-Elites: elites drawn for each archive child's parent tournament, the fittest
+    /// wins; 1–100 (1 = uniform selection; default by the number of genes d:
+    /// round(d/5) clamped to 2–4).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tournament: Option<u32>,
 }
 
 impl OptimiserRequest {
@@ -327,6 +332,7 @@ impl OptimiserRequest {
             restarts: None,
             bins: None,
             refine: None,
+            tournament: None,
         }
     }
 
@@ -351,6 +357,7 @@ impl OptimiserRequest {
         let mapelites = [
             ("bins", self.bins.is_some()),
             ("refine", self.refine.is_some()),
+            ("tournament", self.tournament.is_some()),
         ];
         let foreign: [&[(&'static str, bool)]; 4] = match self.kind {
             OptimiserKind::Ga => [&differential, &strategy, &cmaes, &mapelites],
@@ -625,7 +632,7 @@ fn resolve_optimiser(
             })
         }
         OptimiserKind::MapElites => {
-            let defaults = MapElitesSettings::default();
+            let defaults = MapElitesSettings::for_genes(problem.bounds().len());
             OptimiserSettings::MapElites(MapElitesSettings {
                 population: request.population.unwrap_or(defaults.population),
                 generations: request.generations.unwrap_or(defaults.generations),
@@ -633,6 +640,7 @@ fn resolve_optimiser(
                 f: request.f.unwrap_or(defaults.f),
                 cr: request.cr.unwrap_or(defaults.cr),
                 refine: request.refine.unwrap_or(defaults.refine),
+                tournament: request.tournament.unwrap_or(defaults.tournament),
             })
         }
     };
@@ -1101,6 +1109,7 @@ impl JobSpec {
                     f: Some(me.f),
                     cr: Some(me.cr),
                     refine: Some(me.refine),
+                    tournament: Some(me.tournament),
                     ..OptimiserRequest::of(OptimiserKind::MapElites)
                 }),
             ),
@@ -1159,7 +1168,10 @@ impl JobSpec {
                 format!("; CMA-ES, restarts {}", cmaes.restarts.as_str())
             }
             OptimiserSettings::MapElites(me) => {
-                format!("; MAP-Elites, {} bins, refine {}", me.bins, me.refine)
+                format!(
+                    "; MAP-Elites, {} bins, tournament {}, refine {}",
+                    me.bins, me.tournament, me.refine
+                )
             }
         };
         let objective = match self.problem.objective {
