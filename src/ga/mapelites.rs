@@ -15,10 +15,11 @@
 //! - Generation 0 evaluates a uniform random population of the normalised box.
 //! - Each later *archive* generation breeds `population` children from the archive: a
 //!   parent by a tournament of `tournament` elites (uniform picks, the first of the fittest
-//!   wins; 2–4 by the number of genes), a mutant `parent + F·(x_r1 − x_r2)` of two other elites, binomial crossover with
-//!   the parent (CR, at least one gene from the mutant), mirrored into the box. A child replaces the elite
-//!   of its bin when it is at least as fit (or fills an empty bin). With fewer than three
-//!   elites a child is a uniform random point.
+//!   wins; 2–4 by the number of genes), a mutant `parent + F·(x_r1 − x_r2)` of two other
+//!   elites, binomial crossover with the parent (CR, at least one gene from the mutant),
+//!   mirrored into the box. A child replaces the elite of its bin when it is at least as
+//!   fit (or fills an empty bin). With fewer than three elites a child is a uniform random
+//!   point.
 //! - The last `round(refine · generations)` generations (the first generation is always an
 //!   archive generation) refine: the targets are the elites, fittest first, at most
 //!   `population` of them; each generation makes `population` trial vectors
