@@ -28,7 +28,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use super::optimiser::{
-    SearchState, check_budget, check_genes, decode, evaluate, mirror, summarise,
+    SearchState, check_budget, check_genes, decode, evaluate, mirror, scored, summarise,
 };
 use super::{
     Best, Fitness, GeneBounds, GenerationRecord, Individual, Mode, SettingsError, StepOutput,
@@ -390,11 +390,7 @@ impl Cmaes {
         let k = state.generation;
         let n = self.genes.len();
         state.evaluations += evaluate(&mut state.population, fitness, self.parallel);
-        let scores: Vec<f64> = state
-            .population
-            .iter()
-            .map(|i| i.fitness.unwrap_or(f64::NEG_INFINITY))
-            .collect();
+        let (scores, evaluated) = scored(&state.population);
         let mut restarted = false;
         let mut run = match state.search.take() {
             Some(SearchState::Cmaes(run)) if run.mean.len() == n && run.cov.len() == n * n => {
@@ -449,12 +445,6 @@ impl Cmaes {
             });
         }
         let diversity = operators::diversity(&state.population, &self.genes);
-        let evaluated = state
-            .population
-            .iter()
-            .zip(&scores)
-            .map(|(i, &f)| (i.genome.clone(), f))
-            .collect();
 
         let eigen = Eigen::of(&run.cov, n);
         let axis_ratio = eigen.as_ref().map_or(1.0, Eigen::axis_ratio);

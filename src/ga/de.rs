@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use super::optimiser::{
     Described, SearchState, check_budget, check_differential, check_genes, decode, describe,
-    evaluate, mirror,
+    evaluate, mirror, scored,
 };
 use super::{
     Best, Fitness, GeneBounds, GenerationRecord, Individual, Mode, SettingsError, StepOutput,
@@ -185,17 +185,7 @@ impl De {
             }
             _ => (Vec::new(), normalise(&self.genes, &state.population)),
         };
-        let scores: Vec<f64> = state
-            .population
-            .iter()
-            .map(|i| i.fitness.unwrap_or(f64::NEG_INFINITY))
-            .collect();
-        let evaluated: Vec<(Vec<f64>, f64)> = state
-            .population
-            .iter()
-            .zip(&scores)
-            .map(|(i, &f)| (i.genome.clone(), f))
-            .collect();
+        let (scores, evaluated) = scored(&state.population);
 
         // Selection: a trial replaces its target when it is at least as fit.
         if targets.len() != trials.len() {

@@ -38,7 +38,7 @@ use serde::{Deserialize, Serialize};
 use super::de::normalise;
 use super::optimiser::{
     Described, SearchState, check_budget, check_differential, check_genes, decode, describe,
-    evaluate_behaviours, mirror, summarise, uniform_point,
+    evaluate_behaviours, mirror, scored, summarise, uniform_point,
 };
 use super::{
     Best, Fitness, GeneBounds, GenerationRecord, Individual, Mode, SettingsError, StepOutput,
@@ -286,17 +286,7 @@ impl MapElites {
                 slots: Vec::new(),
             },
         };
-        let scores: Vec<f64> = state
-            .population
-            .iter()
-            .map(|i| i.fitness.unwrap_or(f64::NEG_INFINITY))
-            .collect();
-        let evaluated: Vec<(Vec<f64>, f64)> = state
-            .population
-            .iter()
-            .zip(&scores)
-            .map(|(i, &f)| (i.genome.clone(), f))
-            .collect();
+        let (scores, evaluated) = scored(&state.population);
 
         let trials = std::mem::take(&mut search.trials);
         let slots = std::mem::take(&mut search.slots);

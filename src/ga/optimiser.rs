@@ -448,6 +448,21 @@ pub(super) fn uniform_point(dimensions: usize, rng: &mut ChaCha8Rng) -> Vec<f64>
     (0..dimensions).map(|_| rng.random::<f64>()).collect()
 }
 
+/// An evaluated batch's scores (an unevaluated or NaN individual scores −∞) and the
+/// (genome, score) pairs a generation reports as evaluated.
+pub(super) fn scored(population: &[Individual]) -> (Vec<f64>, Vec<(Vec<f64>, f64)>) {
+    let scores: Vec<f64> = population
+        .iter()
+        .map(|i| i.fitness.unwrap_or(f64::NEG_INFINITY))
+        .collect();
+    let evaluated = population
+        .iter()
+        .zip(&scores)
+        .map(|(i, &f)| (i.genome.clone(), f))
+        .collect();
+    (scores, evaluated)
+}
+
 /// Best, mean (of the finite values; −∞ if none) and worst of fitnesses, and the index of
 /// the first best.
 pub(super) fn summarise(fitnesses: &[f64]) -> (usize, f64, f64, f64) {
