@@ -20,10 +20,13 @@ pub struct JsonError {
 /// Parse `bytes` as one JSON object read into `T`, naming the failing field. Text that is
 /// JSON but of the wrong shape is a data error (`syntax: false`), whatever serde calls it.
 pub fn parse<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, JsonError> {
-    let is_json = serde_json::from_slice::<serde::de::IgnoredAny>(bytes).is_ok();
     let mut deserializer = serde_json::Deserializer::from_slice(bytes);
+    // Whether the text is JSON at all is asked only of text that failed (a second pass).
     let value = serde_path_to_error::deserialize(&mut deserializer)
-        .map_err(|error| shape_error(error, !is_json))
+        .map_err(|error| {
+            let is_json = serde_json::from_slice::<serde::de::IgnoredAny>(bytes).is_ok();
+            shape_error(error, !is_json)
+        })
         .map(|Object(value)| value)?;
     deserializer.end().map_err(|error| JsonError {
         field: None,

@@ -184,7 +184,7 @@ fn run_batch(
         read_argument(&format!("@{path}"))?
     };
     // Validate every line first: bad input prints nothing on stdout.
-    let mut legs = Vec::new();
+    let mut legs = Vec::with_capacity(text.lines().count());
     for (index, line) in text.lines().enumerate() {
         if line.trim().is_empty() {
             continue;
@@ -194,8 +194,9 @@ fn run_batch(
         legs.push(leg(&genome, args.model, robot).map_err(at_line)?);
     }
     // Chunks in parallel, each through the batch kernel (vector lanes); order is kept.
+    let chunk = legs.len().div_ceil(rayon::current_num_threads() * 4).max(64);
     let results: Vec<Evaluation> = legs
-        .par_chunks(64)
+        .par_chunks(chunk)
         .flat_map_iter(model::simulate_batch)
         .map(|jump| Evaluation::of(&jump, args.enforce_slip))
         .collect();
