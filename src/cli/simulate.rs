@@ -193,17 +193,21 @@ fn run_batch(
         let genome = with_n_h(parse_genome(line).map_err(at_line)?, line, rigid_hip_n_h);
         legs.push(leg(&genome, args.model, robot).map_err(at_line)?);
     }
-    // Chunks in parallel, each through the batch kernel (vector lanes); order is kept.
-    let chunk = legs.len().div_ceil(rayon::current_num_threads() * 4).max(64);
-    let results: Vec<Evaluation> = legs
-        .par_chunks(chunk)
-        .flat_map_iter(model::simulate_batch)
-        .map(|jump| Evaluation::of(&jump, args.enforce_slip))
-        .collect();
+    // Chunks in parallel, each through the batch kernel (vector lanes), in rounds of one
+    // chunk per thread whose results are written before the next round runs: order is kept,
+    // and one round's memory serves the next. A chunk is a quarter of a thread's share, so
+    // that a lane idles at a batch's end only four times per thread (64-leg chunks cost 8 %
+    // on one thread at AVX2 width and 16 % at AVX-512 width).
+    let threads = rayon::current_num_threads();
+    let chunk = legs.len().div_ceil(threads * 4).max(64);
     let stdout = std::io::stdout();
     let mut out = BufWriter::new(stdout.lock());
-    for result in &results {
-        write_json_line(&mut out, result)?;
+    for round in legs.chunks(chunk * threads) {
+        let jumps: Vec<Vec<model::Jump>> =
+            round.par_chunks(chunk).map(model::simulate_batch).collect();
+        for jump in jumps.iter().flatten() {
+            write_json_line(&mut out, &Evaluation::of(jump, args.enforce_slip))?;
+        }
     }
     out.flush()
         .map_err(|e| UsageError::field(None, format!("cannot write stdout: {e}")))
