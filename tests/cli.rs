@@ -135,6 +135,54 @@ fn a_jsonl_batch_gives_one_line_per_genome_in_order_as_single_runs_do() {
 }
 
 #[test]
+fn a_long_batch_keeps_its_order_across_rounds_and_threads() {
+    // 1 100 genomes: on one thread, four rounds of one 275-leg chunk; on two, rounds of two
+    // 138-leg chunks. Each genome's line must not depend on how the input was cut.
+    let lines: Vec<String> = (0..1100)
+        .map(|k| {
+            let y_b0 = 0.105 + 0.00002 * f64::from(k);
+            let knee = 8.0 + 0.5 * f64::from(k % 13);
+            format!(r#"{{"y_b0": {y_b0}, "i_h": [-7.5], "i_k": [{knee}]}}"#)
+        })
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let batch = |lines: &[String], threads: &str| -> Vec<String> {
+        let path = dir.path().join(format!("g{}-{threads}.jsonl", lines.len()));
+        std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+        let output = Command::new(env!("CARGO_BIN_EXE_evojump"))
+            .args(["simulate", "--genomes", path.to_str().unwrap()])
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .expect("the binary runs");
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        String::from_utf8(output.stdout)
+            .unwrap()
+            .lines()
+            .map(str::to_owned)
+            .collect()
+    };
+    let one = batch(&lines, "1");
+    assert_eq!(one.len(), lines.len());
+    assert_eq!(batch(&lines, "2"), one);
+    // The first 70 alone (a single chunk) give the first 70 lines.
+    assert_eq!(batch(&lines[..70], "1"), one[..70]);
+    // Spot checks against single runs, one per round.
+    for k in [0, 300, 700, 1099] {
+        let mut single = json(&simulate(&["--genome", &lines[k]], None));
+        single.as_object_mut().unwrap().remove("mode");
+        let result: serde_json::Value = serde_json::from_str(&one[k]).unwrap();
+        assert_eq!(single, result, "genome {k}");
+    }
+    // Distinct genomes, distinct lines: a swap of two results would show.
+    let distinct: std::collections::HashSet<&String> = one.iter().collect();
+    assert_eq!(distinct.len(), one.len());
+}
+
+#[test]
 fn a_bad_line_in_a_batch_names_its_line_and_prints_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("genomes.jsonl");
