@@ -124,7 +124,8 @@ pub fn mutate_gaussian(
 }
 
 /// γ(k): mean pairwise Euclidean distance of genomes with every gene scaled to [0, 1] by
-/// its range (degenerate ranges contribute 0), so 0 ≤ γ ≤ √d.
+/// its range (degenerate ranges contribute 0), so 0 ≤ γ ≤ √d. A gene a genome lacks counts
+/// as 0.
 pub fn diversity(population: &[Individual], genes: &[GeneBounds]) -> f64 {
     let size = population.len();
     if size < 2 {
@@ -140,20 +141,127 @@ pub fn diversity(population: &[Individual], genes: &[GeneBounds]) -> f64 {
             }
         })
         .collect();
-    let normalised: Vec<Vec<f64>> = population
+    // Gene-major (one row of all genomes per gene), so that the distances from one genome to
+    // all later ones are summed over the genes in a loop over genomes: each distance is the
+    // same sum in the same gene order as one pair at a time, so the same bits, and the
+    // compiler can run the loop in vector lanes.
+    let rows: Vec<Vec<f64>> = scale
         .iter()
-        .map(|ind| ind.genome.iter().zip(&scale).map(|(x, s)| x * s).collect())
+        .enumerate()
+        .map(|(gene, s)| {
+            // A gene a genome lacks counts as 0 (the GA's genomes have every gene).
+            population
+                .iter()
+                .map(|ind| ind.genome.get(gene).map_or(0.0, |x| x * s))
+                .collect()
+        })
         .collect();
+    let mut squared = vec![0.0; size];
     let mut total = 0.0;
     for i in 0..size {
-        for j in (i + 1)..size {
-            let squared: f64 = normalised[i]
-                .iter()
-                .zip(&normalised[j])
-                .map(|(a, b)| (a - b) * (a - b))
-                .sum();
-            total += squared.sqrt();
+        let later = &mut squared[i + 1..];
+        later.fill(0.0);
+        for row in &rows {
+            let a = row[i];
+            for (sum, b) in later.iter_mut().zip(&row[i + 1..]) {
+                *sum += (a - b) * (a - b);
+            }
+        }
+        // The square roots in lanes, then their sum in pair order.
+        for sum in later.iter_mut() {
+            *sum = sum.sqrt();
+        }
+        for distance in later.iter() {
+            total += distance;
         }
     }
     total / (size * (size - 1) / 2) as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// γ as defined, one pair at a time.
+    fn pairwise(population: &[Individual], genes: &[GeneBounds]) -> f64 {
+        let scale: Vec<f64> = genes
+            .iter()
+            .map(|g| {
+                if g.width() > 0.0 {
+                    1.0 / g.width()
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let normalised: Vec<Vec<f64>> = population
+            .iter()
+            .map(|ind| ind.genome.iter().zip(&scale).map(|(x, s)| x * s).collect())
+            .collect();
+        let mut total = 0.0;
+        for i in 0..normalised.len() {
+            for j in (i + 1)..normalised.len() {
+                let squared: f64 = normalised[i]
+                    .iter()
+                    .zip(&normalised[j])
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum();
+                total += squared.sqrt();
+            }
+        }
+        let n = normalised.len();
+        total / (n * (n - 1) / 2) as f64
+    }
+
+    #[test]
+    fn diversity_is_the_pairwise_mean_to_the_bit() {
+        let genes = [
+            GeneBounds::real(-10.0, 10.0),
+            GeneBounds::real(0.5, 0.5), // degenerate: contributes 0
+            GeneBounds::real(0.0, 1e-3),
+            GeneBounds::real(-3.0, 7.0),
+            GeneBounds::real(0.0, 150.0),
+        ];
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for size in [2, 3, 17, 150] {
+            let population: Vec<Individual> = (0..size)
+                .map(|_| Individual {
+                    genome: genes
+                        .iter()
+                        .map(|g| g.lo + (g.hi - g.lo) * next())
+                        .collect(),
+                    fitness: None,
+                    cost: None,
+                })
+                .collect();
+            let got = diversity(&population, &genes);
+            assert_eq!(
+                got.to_bits(),
+                pairwise(&population, &genes).to_bits(),
+                "{size}"
+            );
+            assert!(got > 0.0 && got <= (genes.len() as f64).sqrt(), "{got}");
+        }
+        // A gene a genome lacks counts as 0 (the GA's genomes always have every gene).
+        let short = |genome: Vec<f64>| Individual {
+            genome,
+            fitness: None,
+            cost: None,
+        };
+        let padded = [
+            short(vec![1.0, 0.5, 0.0, 0.0, 0.0]),
+            short(vec![-2.0, 0.5, 1e-4, 0.0, 0.0]),
+        ];
+        let ragged = [short(vec![1.0, 0.5]), short(vec![-2.0, 0.5, 1e-4])];
+        assert_eq!(
+            diversity(&ragged, &genes).to_bits(),
+            pairwise(&padded, &genes).to_bits()
+        );
+    }
 }
