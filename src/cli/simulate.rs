@@ -197,7 +197,7 @@ fn run_batch(
     // chunk per thread whose results are written before the next round runs: order is kept,
     // and one round's memory serves the next. A chunk is a quarter of a thread's share, so
     // that a lane idles at a batch's end only four times per thread (64-leg chunks cost 8 %
-    // on one thread at AVX2 width and 16 % at AVX-512 width).
+    // on one thread at AVX2 width and 16 % at AVX-512 width, on profile1-like genomes).
     let threads = rayon::current_num_threads();
     let chunk = legs.len().div_ceil(threads * 4).max(64);
     let stdout = std::io::stdout();
