@@ -170,15 +170,28 @@ impl<V: Real> Drive<V> {
     /// a zero of the other sign.
     #[inline(always)]
     fn symmetric(&self, i_cmd: V, sign: V, speed: V) -> (V, V::Mask) {
-        let (zero, one) = (V::splat(0.0), V::splat(1.0));
+        let zero = V::splat(0.0);
         let back_emf = self.k_over_r * speed;
         let upper = self.v_over_r - back_emf;
         let lower = -self.v_over_r - back_emf;
         let high = i_cmd.gt(upper);
         let low = i_cmd.lt(lower);
         let current = i_cmd.min_lt(upper).max_gt(lower);
-        let torque_sign = V::select(high, one, V::select(low, -one, sign));
-        (current, (speed * torque_sign).ge(zero))
+        // The torque's sign is +1 above the limit, −1 below it, else the command's, and the
+        // gearbox drives forward where speed·sign ≥ 0. For ±1 that product is ±speed
+        // exactly, so the product with the chosen sign need not be on the speed's
+        // dependency chain: either the limits' masks choose among the compares of speed,
+        // −speed and speed·sign with 0 (mask logic: the faster where masks are vectors, 3–6 %
+        // on AVX2), or they choose among those values, compared once (the faster on AVX-512,
+        // whose mask logic runs on one port). The same truth either way.
+        let commanded = speed * sign;
+        let forward = if V::VECTOR_MASKS {
+            let below = (low & speed.le(zero)) | (!low & commanded.ge(zero));
+            (high & speed.ge(zero)) | (!high & below)
+        } else {
+            V::select(high, speed, V::select(low, -speed, commanded)).ge(zero)
+        };
+        (current, forward)
     }
 
     /// Variant `as_printed`: Eq. 1/3/4 literally — the current is limited only above +θ̇*
@@ -445,8 +458,11 @@ struct Ended {
 /// Returns the lanes' new state, or `None` when no lane is active any more (the batch is
 /// done).
 ///
-/// The state goes in and out by value: a loop variable whose address reached a call would
-/// live in memory, every field stored and loaded again each step.
+/// The state goes in and out by value, and the loop passes copies made on the cold path
+/// (`black_box`): a loop variable whose address reaches a call lives in memory, every field
+/// stored each step beside the registers it is computed in. (Passed by value alone, it
+/// still did: rustc hands a large moved argument over as the local's own address, and the
+/// profile1 kernel stored its 19 state fields twice a step.)
 ///
 /// Out of line and cold: it runs once per jump, and inlined it would make the loop keep the
 /// whole state in memory. (It needs no target feature: it moves lanes, it computes none.)
@@ -697,8 +713,10 @@ pub(super) fn run<
                 extended: V::bits(extended),
                 timeout: V::bits(timeout),
             };
+            // Copies made here, on the cold path: see `end_lanes`.
+            let (t, y_min, handoff) = std::hint::black_box((t, y_min, state));
             let Some(next) =
-                end_lanes::<V, ENERGY>(&masks, &t, &y_min, state, &consts, &mut lanes, out)
+                end_lanes::<V, ENERGY>(&masks, &t, &y_min, handoff, &consts, &mut lanes, out)
             else {
                 return;
             };
