@@ -9,7 +9,7 @@
 
 use super::genome::Profile;
 use super::kinematics::{self, PoseV};
-use super::lanes::{MAX_LANES, Real};
+use super::lanes::{Constants, MAX_LANES, Real};
 use super::params::{C_COLLAPSE, C_EXTENDED, G};
 use super::robot::{Motor, Robot};
 use super::sim::{EndReason, Jump, Leg, Recorder, Sample};
@@ -560,6 +560,8 @@ pub(super) fn run<
 
     let (zero, one) = (V::splat(0.0), V::splat(1.0));
     let (c_collapse, c_extended) = (V::splat(C_COLLAPSE), V::splat(C_EXTENDED));
+    let constants = Constants::<V>::new();
+    let k = constants.opaque();
 
     loop {
         let s = state;
@@ -568,7 +570,7 @@ pub(super) fn run<
         let y_min = s.y.min_lt(s.y_min);
         // 1. Kinematics; an invalid state ends the stance (below).
         let pose: PoseV<V> = if LINKS == 2 {
-            kinematics::centred(s.y, consts.half_inv_l)
+            kinematics::centred(s.y, consts.half_inv_l, k)
         } else {
             let links = kinematics::Links {
                 k: consts.link_k,
@@ -579,7 +581,7 @@ pub(super) fn run<
                 inv_total: consts.inv_total,
                 gap: consts.link_gap,
             };
-            kinematics::offset(consts.x_f0, s.y, &links, LINKS == 1)
+            kinematics::offset(consts.x_f0, s.y, &links, LINKS == 1, k)
         };
         // Written so that a NaN state counts as collapsed.
         let valid = s.y.gt(zero) & pose.fold.gt(c_collapse);

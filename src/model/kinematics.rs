@@ -159,7 +159,7 @@ impl Links<f64> {
 
 /// The unclassified pose of any links and any foot position, over lanes (`docs/model.md`,
 /// "Kinematics"): algebraic in the lanes, with one [`atan2`](lanes::atan2_positive_x) for φ
-/// (y > 0) and two [`acos`](lanes::acos) for the angles at the hip and the foot (one on equal
+/// (y > 0) and two [`acos`](lanes::acos_with) for the angles at the hip and the foot (one on equal
 /// links), all our own (same bits at every width), and no other transcendental function.
 /// With d = √(x_f² + y²), cos φ = y/d, sin φ = −x_f/d, c_t = (l_t² + d² − l_s²)/(2·l_t·d) and c_s = (l_s² + d² − l_t²)/(2·l_s·d):
 /// θ_t = φ + acos c_t, θ_s = φ − acos c_s, their sines and cosines by the addition formulas,
@@ -171,7 +171,13 @@ impl Links<f64> {
 /// the bit, so one `acos` and one square root serve both angles — the same bits as the
 /// general form, fewer operations.
 #[inline(always)]
-pub(crate) fn offset<V: Real>(x_f: V, y: V, links: &Links<V>, equal: bool) -> PoseV<V> {
+pub(crate) fn offset<V: Real>(
+    x_f: V,
+    y: V,
+    links: &Links<V>,
+    equal: bool,
+    k: &lanes::Constants<V>,
+) -> PoseV<V> {
     let one = V::splat(1.0);
     let d2 = x_f * x_f + y * y;
     let d = d2.sqrt();
@@ -182,18 +188,18 @@ pub(crate) fn offset<V: Real>(x_f: V, y: V, links: &Links<V>, equal: bool) -> Po
     let s_t = (one - c_t * c_t).sqrt();
     // On equal links c_t = d/2l > 0 wherever the pose is used.
     let gamma_t = if equal {
-        lanes::acos_positive(c_t)
+        lanes::acos_positive(c_t, k)
     } else {
-        lanes::acos(c_t)
+        lanes::acos_with(c_t, k)
     };
     let (c_s, s_s, gamma_s) = if equal {
         (c_t, s_t, gamma_t)
     } else {
         let c_s = (d2 - links.k) * inv_d * links.half_inv_ls;
-        (c_s, (one - c_s * c_s).sqrt(), lanes::acos(c_s))
+        (c_s, (one - c_s * c_s).sqrt(), lanes::acos_with(c_s, k))
     };
     // y > 0 in every valid state, and an invalid state's pose is never used.
-    let phi = lanes::atan2_positive_x(-x_f, y);
+    let phi = lanes::atan2_positive_x(-x_f, y, k);
     let theta_t = phi + gamma_t;
     let theta_s = phi - gamma_s;
     let sin_t = sin_phi * c_t + cos_phi * s_t;
@@ -227,14 +233,14 @@ pub(crate) fn offset<V: Real>(x_f: V, y: V, links: &Links<V>, equal: bool) -> Po
 }
 
 /// The unclassified pose of equal links with the foot under the hip (x_f = 0), over lanes:
-/// algebraic in c = y/2l with one [`acos`](lanes::acos), one square root and one division.
+/// algebraic in c = y/2l with one [`acos`](lanes::acos_with), one square root and one division.
 /// `half_inv_l` is 0.5/l.
 #[inline(always)]
-pub(crate) fn centred<V: Real>(y: V, half_inv_l: V) -> PoseV<V> {
+pub(crate) fn centred<V: Real>(y: V, half_inv_l: V, k: &lanes::Constants<V>) -> PoseV<V> {
     let one = V::splat(1.0);
     let c = y * half_inv_l;
     // c = y/2l > 0 in every valid state, and an invalid state's pose is never used.
-    let gamma = lanes::acos_positive(c);
+    let gamma = lanes::acos_positive(c, k);
     // θ_s = −θ_t, cos θ_t = c, sin θ_t = s, S = 2cs, C_d = 2c² − 1. One division gives
     // both 1/s and 1/c.
     let s = (one - c * c).sqrt();
@@ -278,12 +284,19 @@ pub fn pose_of(l_t: f64, l_s: f64, x_f: f64, y: f64) -> Result<Pose, Invalid> {
 /// centred case (unequal links, or the foot offset): algebraic, with our own `atan2` and
 /// `acos`. Equal to [`pose_of`] to rounding.
 pub fn pose_algebraic(l_t: f64, l_s: f64, x_f: f64, y: f64) -> Result<Pose, Invalid> {
-    offset(x_f, y, &Links::new(l_t, l_s), false).classified(y)
+    offset(
+        x_f,
+        y,
+        &Links::new(l_t, l_s),
+        false,
+        &lanes::Constants::new(),
+    )
+    .classified(y)
 }
 
 /// The prototype's pose with the foot under the hip (x_f = 0): algebraic in c = y/2l, one
-/// `acos` (our own, [`lanes::acos`], so that vector lanes give the same bits), no other
+/// `acos` (our own, [`lanes::acos_with`], so that vector lanes give the same bits), no other
 /// transcendental function. Equal to [`pose`]`(0, y)` to rounding.
 pub fn pose_centred(y: f64) -> Result<Pose, Invalid> {
-    centred(y, 0.5 / L).classified(y)
+    centred(y, 0.5 / L, &lanes::Constants::new()).classified(y)
 }

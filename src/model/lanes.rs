@@ -128,30 +128,123 @@ impl Real for f64 {
     }
 }
 
+/// SLEEF's `xacos` coefficients: POLY4 (c₃..c₀) of the high, middle and low terms.
+#[allow(
+    clippy::excessive_precision,
+    reason = "SLEEF's coefficients, as published"
+)]
+const ACOS: [f64; 12] = [
+    0.316_158_765_065_393_462_8e-1,
+    -0.158_191_824_332_999_664_3e-1,
+    0.192_904_547_726_791_067_4e-1,
+    0.660_607_747_627_717_061_0e-2,
+    0.121_536_052_557_737_733_1e-1,
+    0.138_871_518_450_160_921_8e-1,
+    0.173_595_699_122_361_460_4e-1,
+    0.223_717_618_193_204_834_1e-1,
+    0.303_819_592_803_813_223_7e-1,
+    0.446_428_568_137_710_243_8e-1,
+    0.750_000_000_037_858_161_1e-1,
+    0.166_666_666_666_649_754_3,
+];
+
+/// SLEEF's `atan2k` coefficients, c₀..c₁₈ of the pairs p₀..p₈ and then p₉.
+#[allow(
+    clippy::excessive_precision,
+    reason = "SLEEF's coefficients, as published"
+)]
+const ATAN: [f64; 19] = [
+    -0.333333333333311110369124,
+    0.199999999996591265594148,
+    -0.14285714266771329383765,
+    0.111111105648261418443745,
+    -0.090908995008245008229153,
+    0.0769219538311769618355029,
+    -0.0666573579361080525984562,
+    0.0587666392926673580854313,
+    -0.0523674852303482457616113,
+    0.0466667150077840625632675,
+    -0.0407629191276836500001934,
+    0.0337852580001353069993897,
+    -0.0254517624932312641616861,
+    0.016599329773529201970117,
+    -0.00889896195887655491740809,
+    0.00370026744188713119232403,
+    -0.00110611831486672482563471,
+    0.000209850076645816976906797,
+    -1.88796008463073496563746e-05,
+];
+
+/// The constants of [`acos`] and [`atan2`] as lanes: their coefficients, then ½, 1, 2, π/2
+/// and π.
+///
+/// The kernel keeps one table in memory and hands the functions a reference the compiler
+/// cannot see through ([`Constants::opaque`]): each coefficient is then an operand read from
+/// memory inside the multiply or add that uses it, where a constant the compiler knows is
+/// loaded into a register of its own first (a broadcast: one more instruction and one more
+/// register each, some 20 a step on AVX2). Same values, same bits.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Constants<V> {
+    acos: [V; 12],
+    atan: [V; 19],
+    half: V,
+    one: V,
+    two: V,
+    frac_pi_2: V,
+    pi: V,
+}
+
+impl<V: Real> Constants<V> {
+    /// The table.
+    #[inline(always)]
+    pub(crate) fn new() -> Self {
+        Constants {
+            acos: ACOS.map(V::splat),
+            atan: ATAN.map(V::splat),
+            half: V::splat(0.5),
+            one: V::splat(1.0),
+            two: V::splat(2.0),
+            frac_pi_2: V::splat(std::f64::consts::FRAC_PI_2),
+            pi: V::splat(std::f64::consts::PI),
+        }
+    }
+
+    /// `self`, behind a reference whose target the optimiser does not know (see the type).
+    #[inline(always)]
+    pub(crate) fn opaque(&self) -> &Self {
+        std::hint::black_box(self)
+    }
+}
+
 /// arccos on [−1, 1], within 3.5 ulp (SLEEF's `xacos` kernel with separate multiply and add):
 /// acos d = π/2 − asin d for |d| < ½, else 2·asin √((1 − |d|)/2), asin by a degree-11
 /// polynomial in x² (Estrin's scheme, short dependency chains). NaN outside [−1, 1].
+#[cfg(test)]
 #[inline(always)]
 pub(crate) fn acos<V: Real>(d: V) -> V {
-    acos_signed(d, true)
+    acos_signed(d, true, &Constants::new())
+}
+
+/// [`acos`] with its constants from `k`.
+#[inline(always)]
+pub(crate) fn acos_with<V: Real>(d: V, k: &Constants<V>) -> V {
+    acos_signed(d, true, k)
 }
 
 /// [`acos`] of a `d` known to be positive (or NaN): the same bits there, without the work
 /// for negative arguments (what it returns for d ≤ 0 is unspecified). The kernel's equal
 /// links have c = d/2l > 0 in every valid state, and an invalid state's pose is never used.
+/// Its constants come from `k`.
 #[inline(always)]
-pub(crate) fn acos_positive<V: Real>(d: V) -> V {
-    acos_signed(d, false)
+pub(crate) fn acos_positive<V: Real>(d: V, k: &Constants<V>) -> V {
+    acos_signed(d, false, k)
 }
 
 /// [`acos`], or [`acos_positive`] when not `signed` (a constant where it is called).
-#[allow(
-    clippy::excessive_precision,
-    reason = "SLEEF's coefficients, as published"
-)]
 #[inline(always)]
-fn acos_signed<V: Real>(d: V, signed: bool) -> V {
-    let (zero, half, one) = (V::splat(0.0), V::splat(0.5), V::splat(1.0));
+fn acos_signed<V: Real>(d: V, signed: bool, k: &Constants<V>) -> V {
+    let zero = V::splat(0.0);
+    let (half, one) = (k.half, k.one);
     let a = if signed { d.abs() } else { d };
     let small = a.lt(half);
     let x2 = V::select(small, d * d, (one - a) * half);
@@ -161,66 +254,34 @@ fn acos_signed<V: Real>(d: V, signed: bool) -> V {
     let x16 = x8 * x8;
     // POLY4(x, x², c3..c0), POLY8(x, x², x⁴, c7..c0), POLY12(x, x², x⁴, x⁸, cb..c0) of SLEEF,
     // evaluated at x = x2.
-    let high = poly4(
-        x2,
-        x4,
-        [
-            0.316_158_765_065_393_462_8e-1,
-            -0.158_191_824_332_999_664_3e-1,
-            0.192_904_547_726_791_067_4e-1,
-            0.660_607_747_627_717_061_0e-2,
-        ],
-    );
-    let mid = poly4(
-        x2,
-        x4,
-        [
-            0.121_536_052_557_737_733_1e-1,
-            0.138_871_518_450_160_921_8e-1,
-            0.173_595_699_122_361_460_4e-1,
-            0.223_717_618_193_204_834_1e-1,
-        ],
-    );
-    let low = poly4(
-        x2,
-        x4,
-        [
-            0.303_819_592_803_813_223_7e-1,
-            0.446_428_568_137_710_243_8e-1,
-            0.750_000_000_037_858_161_1e-1,
-            0.166_666_666_666_649_754_3,
-        ],
-    );
+    let c = &k.acos;
+    let high = poly4(x2, x4, [c[0], c[1], c[2], c[3]]);
+    let mid = poly4(x2, x4, [c[4], c[5], c[6], c[7]]);
+    let low = poly4(x2, x4, [c[8], c[9], c[10], c[11]]);
     let u = x16 * high + (x8 * mid + low);
     let u = u * (x2 * x);
-    let far = (x + u) * V::splat(2.0);
+    let far = (x + u) * k.two;
     if !signed {
-        return V::select(small, V::splat(std::f64::consts::FRAC_PI_2) - (x + u), far);
+        return V::select(small, k.frac_pi_2 - (x + u), far);
     }
     let negative = d.lt(zero);
-    let near_zero = V::splat(std::f64::consts::FRAC_PI_2)
-        - (V::select(negative, -x, x) + V::select(negative, -u, u));
+    let near_zero = k.frac_pi_2 - (V::select(negative, -x, x) + V::select(negative, -u, u));
     let r = V::select(small, near_zero, far);
-    V::select(!small & negative, V::splat(std::f64::consts::PI) - r, r)
+    V::select(!small & negative, k.pi - r, r)
 }
 
-/// x·c₁ + c₀ (separate multiply and add).
+/// SLEEF's POLY4: x²·(x·c₃ + c₂) + (x·c₁ + c₀), for x = `x` and x² = `x2`, with separate
+/// multiply and add. (Helpers are functions, not closures: a closure is compiled without the
+/// vector kernel's target features, and its intrinsics would become calls.)
 #[inline(always)]
-fn poly2<V: Real>(x: V, c1: f64, c0: f64) -> V {
-    x * V::splat(c1) + V::splat(c0)
-}
-
-/// SLEEF's POLY4: x²·(x·c₃ + c₂) + (x·c₁ + c₀), for x = `x` and x² = `x2`. (Helpers are functions, not closures: a closure is compiled
-/// without the vector kernel's target features, and its intrinsics would become calls.)
-#[inline(always)]
-fn poly4<V: Real>(x: V, x2: V, [c3, c2, c1, c0]: [f64; 4]) -> V {
-    x2 * poly2(x, c3, c2) + poly2(x, c1, c0)
+fn poly4<V: Real>(x: V, x2: V, [c3, c2, c1, c0]: [V; 4]) -> V {
+    x2 * (x * c3 + c2) + (x * c1 + c0)
 }
 
 /// c₀ + c₁·t (separate multiply and add).
 #[inline(always)]
-fn pair<V: Real>(t: V, c0: f64, c1: f64) -> V {
-    V::splat(c0) + V::splat(c1) * t
+fn pair<V: Real>(c0: V, c1: V, t: V) -> V {
+    c0 + c1 * t
 }
 
 /// arctan(y/x) in the quadrant of (x, y), within a few ulp (SLEEF's `atan2k` reduction and
@@ -233,26 +294,22 @@ fn pair<V: Real>(t: V, c0: f64, c1: f64) -> V {
 #[cfg(test)]
 #[inline(always)]
 pub(crate) fn atan2<V: Real>(y: V, x: V) -> V {
-    atan2_signed(y, x, true)
+    atan2_signed(y, x, true, &Constants::new())
 }
 
 /// [`atan2`] for an `x` known to be positive (or NaN): the same bits there, without the
 /// work for x < 0 (what it returns for x ≤ 0 is unspecified). The kernel's φ = atan2(−x_f, y)
-/// has y > 0 in every valid state, and an invalid state's pose is never used.
+/// has y > 0 in every valid state, and an invalid state's pose is never used. Its constants
+/// come from `k`.
 #[inline(always)]
-pub(crate) fn atan2_positive_x<V: Real>(y: V, x: V) -> V {
-    atan2_signed(y, x, false)
+pub(crate) fn atan2_positive_x<V: Real>(y: V, x: V, k: &Constants<V>) -> V {
+    atan2_signed(y, x, false, k)
 }
 
 /// [`atan2`], or [`atan2_positive_x`] when not `signed` (a constant where it is called).
-#[allow(
-    clippy::excessive_precision,
-    reason = "SLEEF's coefficients, as published"
-)]
 #[inline(always)]
-fn atan2_signed<V: Real>(y: V, x: V, signed: bool) -> V {
+fn atan2_signed<V: Real>(y: V, x: V, signed: bool, k: &Constants<V>) -> V {
     let zero = V::splat(0.0);
-    let c = V::splat;
     let (ay, ax) = (y.abs(), x.abs());
     let negative_x = x.lt(zero);
     let swap = ay.gt(ax);
@@ -261,24 +318,24 @@ fn atan2_signed<V: Real>(y: V, x: V, signed: bool) -> V {
     let (t2, t4) = (t * t, t * t * (t * t));
     let t8 = t4 * t4;
     let t16 = t8 * t8;
-    let p0 = pair(t, -0.333333333333311110369124, 0.199999999996591265594148);
-    let p1 = pair(t, -0.14285714266771329383765, 0.111111105648261418443745);
-    let p2 = pair(t, -0.090908995008245008229153, 0.0769219538311769618355029);
-    let p3 = pair(t, -0.0666573579361080525984562, 0.0587666392926673580854313);
-    let p4 = pair(t, -0.0523674852303482457616113, 0.0466667150077840625632675);
-    let p5 = pair(t, -0.0407629191276836500001934, 0.0337852580001353069993897);
-    let p6 = pair(t, -0.0254517624932312641616861, 0.016599329773529201970117);
-    let p7 = pair(
-        t,
-        -0.00889896195887655491740809,
-        0.00370026744188713119232403,
+    // c₀ + c₁·t of the pairs p₀..p₈ (separate multiply and add).
+    let c = &k.atan;
+    let (p0, p1, p2) = (
+        pair(c[0], c[1], t),
+        pair(c[2], c[3], t),
+        pair(c[4], c[5], t),
     );
-    let p8 = pair(
-        t,
-        -0.00110611831486672482563471,
-        0.000209850076645816976906797,
+    let (p3, p4, p5) = (
+        pair(c[6], c[7], t),
+        pair(c[8], c[9], t),
+        pair(c[10], c[11], t),
     );
-    let p9 = c(-1.88796008463073496563746e-05);
+    let (p6, p7, p8) = (
+        pair(c[12], c[13], t),
+        pair(c[14], c[15], t),
+        pair(c[16], c[17], t),
+    );
+    let p9 = c[18];
     let q0 = p0 + p1 * t2;
     let q1 = p2 + p3 * t2;
     let q2 = p4 + p5 * t2;
@@ -288,19 +345,15 @@ fn atan2_signed<V: Real>(y: V, x: V, signed: bool) -> V {
     let r = u * t * s + s;
     if !signed {
         // x > 0: q = 1 when the axes were swapped, else 0 (0 + q and 0·π/2 exact, as below).
-        let r = V::keep(swap, c(1.0)) * c(std::f64::consts::FRAC_PI_2) + r;
+        let r = V::keep(swap, k.one) * k.frac_pi_2 + r;
         let r = V::keep(ay.gt(zero), r);
         return V::select(y.lt(zero), -r, r);
     }
     // The quadrant: q·π/2 with q = −2 for x < 0, plus 1 when the axes were swapped.
-    let q = V::select(negative_x, c(-2.0), zero) + V::select(swap, c(1.0), zero);
-    let r = q * c(std::f64::consts::FRAC_PI_2) + r;
+    let q = V::select(negative_x, -k.two, zero) + V::select(swap, k.one, zero);
+    let r = q * k.frac_pi_2 + r;
     let r = V::select(negative_x, -r, r);
-    let r = V::select(
-        ay.gt(zero),
-        r,
-        V::select(negative_x, c(std::f64::consts::PI), zero),
-    );
+    let r = V::select(ay.gt(zero), r, V::select(negative_x, k.pi, zero));
     V::select(y.lt(zero), -r, r)
 }
 
@@ -653,13 +706,13 @@ mod tests {
             let d = f64::from(k) / f64::from(n);
             for d in [d, d.next_down(), d * 1e-7] {
                 assert_eq!(
-                    super::acos_positive(d).to_bits(),
+                    super::acos_positive(d, &super::Constants::new()).to_bits(),
                     acos(d).to_bits(),
                     "at {d}"
                 );
             }
         }
-        assert!(super::acos_positive(f64::NAN).is_nan());
+        assert!(super::acos_positive(f64::NAN, &super::Constants::new()).is_nan());
     }
 
     #[test]
@@ -672,7 +725,7 @@ mod tests {
                 for scale in [1e-3, 1.0, 7.0] {
                     let (y, x) = (y * scale, x * scale);
                     assert_eq!(
-                        super::atan2_positive_x(y, x).to_bits(),
+                        super::atan2_positive_x(y, x, &super::Constants::new()).to_bits(),
                         super::atan2(y, x).to_bits(),
                         "at ({y}, {x})"
                     );
