@@ -295,7 +295,7 @@ pub fn pose_algebraic(l_t: f64, l_s: f64, x_f: f64, y: f64) -> Result<Pose, Inva
 }
 
 /// The prototype's pose with the foot under the hip (x_f = 0): algebraic in c = y/2l, one
-/// `acos` (our own, [`lanes::acos_with`], so that vector lanes give the same bits), no other
+/// `acos` (our own, `lanes::acos_with`, so that vector lanes give the same bits), no other
 /// transcendental function. Equal to [`pose`]`(0, y)` to rounding.
 pub fn pose_centred(y: f64) -> Result<Pose, Invalid> {
     centred(y, 0.5 / L, &lanes::Constants::new()).classified(y)

@@ -4,7 +4,7 @@
 //! Every operation here is an IEEE-754 operation that rounds the same in a vector lane as in a
 //! scalar register (add, sub, mul, div, sqrt, compare, select, sign flips; never a fused
 //! multiply-add), so one jump gives the same bits whichever lane width computes it.
-//! [`acos`] is written from those operations for the same reason: libm's `acos` is a scalar
+//! [`acos_with`] and [`atan2_positive_x`] are written from those operations for the same reason: libm's `acos` is a scalar
 //! call with no vector form.
 
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
@@ -175,7 +175,7 @@ const ATAN: [f64; 19] = [
     -1.88796008463073496563746e-05,
 ];
 
-/// The constants of [`acos`] and [`atan2`] as lanes: their coefficients, then ½, 1, 2, π/2
+/// The constants of `acos` and `atan2` as lanes: their coefficients, then ½, 1, 2, π/2
 /// and π.
 ///
 /// The kernel keeps one table in memory and hands the functions a reference the compiler
@@ -225,13 +225,13 @@ pub(crate) fn acos<V: Real>(d: V) -> V {
     acos_signed(d, true, &Constants::new())
 }
 
-/// [`acos`] with its constants from `k`.
+/// arccos (see `acos`, its tests' form) with its constants from `k`.
 #[inline(always)]
 pub(crate) fn acos_with<V: Real>(d: V, k: &Constants<V>) -> V {
     acos_signed(d, true, k)
 }
 
-/// [`acos`] of a `d` known to be positive (or NaN): the same bits there, without the work
+/// `acos` of a `d` known to be positive (or NaN): the same bits there, without the work
 /// for negative arguments (what it returns for d ≤ 0 is unspecified). The kernel's equal
 /// links have c = d/2l > 0 in every valid state, and an invalid state's pose is never used.
 /// Its constants come from `k`.
@@ -240,7 +240,7 @@ pub(crate) fn acos_positive<V: Real>(d: V, k: &Constants<V>) -> V {
     acos_signed(d, false, k)
 }
 
-/// [`acos`], or [`acos_positive`] when not `signed` (a constant where it is called).
+/// `acos`, or [`acos_positive`] when not `signed` (a constant where it is called).
 #[inline(always)]
 fn acos_signed<V: Real>(d: V, signed: bool, k: &Constants<V>) -> V {
     let zero = V::splat(0.0);
@@ -297,7 +297,7 @@ pub(crate) fn atan2<V: Real>(y: V, x: V) -> V {
     atan2_signed(y, x, true, &Constants::new())
 }
 
-/// [`atan2`] for an `x` known to be positive (or NaN): the same bits there, without the
+/// `atan2` for an `x` known to be positive (or NaN): the same bits there, without the
 /// work for x < 0 (what it returns for x ≤ 0 is unspecified). The kernel's φ = atan2(−x_f, y)
 /// has y > 0 in every valid state, and an invalid state's pose is never used. Its constants
 /// come from `k`.
@@ -306,7 +306,7 @@ pub(crate) fn atan2_positive_x<V: Real>(y: V, x: V, k: &Constants<V>) -> V {
     atan2_signed(y, x, false, k)
 }
 
-/// [`atan2`], or [`atan2_positive_x`] when not `signed` (a constant where it is called).
+/// `atan2`, or [`atan2_positive_x`] when not `signed` (a constant where it is called).
 #[inline(always)]
 fn atan2_signed<V: Real>(y: V, x: V, signed: bool, k: &Constants<V>) -> V {
     let zero = V::splat(0.0);
