@@ -794,3 +794,147 @@ pub(super) unsafe fn run_avx512<
 ) {
     run::<super::lanes::avx512::F64x8, ENERGY, LINKS, SEA, PRINTED, ()>(legs, out, &mut ());
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{Drive, Real};
+    use crate::model::robot::Robot;
+
+    /// What [`Drive::symmetric`] computes, written as §5 reads: the current clamped to the
+    /// voltage limits, and the gearbox forward where speed·(the torque's sign) ≥ 0.
+    fn literal(drive: &Drive<f64>, i_cmd: f64, sign: f64, speed: f64) -> (u64, bool) {
+        let back_emf = drive.k_over_r * speed;
+        let (upper, lower) = (drive.v_over_r - back_emf, -drive.v_over_r - back_emf);
+        let (high, low) = (i_cmd > upper, i_cmd < lower);
+        let current = i_cmd.min_lt(upper).max_gt(lower);
+        let torque_sign = if high {
+            1.0
+        } else if low {
+            -1.0
+        } else {
+            sign
+        };
+        (current.to_bits(), speed * torque_sign >= 0.0)
+    }
+
+    /// Commands, signs and speeds around the limits, with the zeros, infinities and NaN.
+    fn cases(drive: &Drive<f64>) -> Vec<(f64, f64, f64)> {
+        let limit = drive.v_over_r;
+        let speeds = [
+            0.0,
+            -0.0,
+            1e-300,
+            -1e-300,
+            0.5,
+            -0.5,
+            3.0,
+            -3.0,
+            1e3,
+            -1e3,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let commands = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            limit,
+            -limit,
+            2.0 * limit,
+            -2.0 * limit,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let mut cases = Vec::new();
+        for &speed in &speeds {
+            // The command at the limit this speed sets, and its neighbours.
+            let upper = drive.v_over_r - drive.k_over_r * speed;
+            let near = [upper, upper.next_up(), upper.next_down()];
+            for &i_cmd in commands.iter().chain(&near) {
+                for sign in [1.0, -1.0, 0.0, super::sign(i_cmd)] {
+                    cases.push((i_cmd, sign, speed));
+                }
+            }
+        }
+        cases
+    }
+
+    /// The gearbox direction is the literal product's truth in every lane width, whichever of
+    /// its two formulations the width uses (`Real::VECTOR_MASKS`).
+    #[test]
+    fn the_gearbox_direction_is_the_literal_one_at_every_width() {
+        let robot = Robot::PROTOTYPE;
+        for drive in [
+            Drive::new(robot.knee_motor, 40.0, robot.v_max),
+            Drive::new(robot.hip_motor, 15.0, robot.v_max),
+        ] {
+            let cases = cases(&drive);
+            for &(i_cmd, sign, speed) in &cases {
+                let (current, forward) = drive.symmetric(i_cmd, sign, speed);
+                assert_eq!(
+                    (current.to_bits(), forward),
+                    literal(&drive, i_cmd, sign, speed),
+                    "scalar at i = {i_cmd}, sign = {sign}, speed = {speed}"
+                );
+            }
+            #[cfg(target_arch = "x86_64")]
+            check_vectors(&drive, &cases);
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    fn check_vectors(drive: &Drive<f64>, cases: &[(f64, f64, f64)]) {
+        use crate::model::lanes::{avx2::F64x4, avx512::F64x8};
+        macro_rules! lanes {
+            ($name:ident, $feature:literal, $ty:ty, $n:literal) => {
+                #[target_feature(enable = $feature)]
+                fn $name(drive: &Drive<f64>, chunk: &[(f64, f64, f64)]) -> [(u64, bool); $n] {
+                    let drives = [drive; crate::model::lanes::MAX_LANES];
+                    let lanes = Drive::<$ty>::gather(&drives);
+                    let (current, forward) = lanes.symmetric(
+                        <$ty>::from_fn(|i| chunk[i].0),
+                        <$ty>::from_fn(|i| chunk[i].1),
+                        <$ty>::from_fn(|i| chunk[i].2),
+                    );
+                    let forward = <$ty>::bits(forward);
+                    std::array::from_fn(|i| (current.lane(i).to_bits(), forward & (1 << i) != 0))
+                }
+            };
+        }
+        lanes!(four, "avx2", F64x4, 4);
+        lanes!(eight, "avx512f", F64x8, 8);
+        if std::arch::is_x86_feature_detected!("avx2") {
+            for chunk in cases.chunks_exact(4) {
+                // SAFETY: AVX2 was detected above.
+                let got = unsafe { four(drive, chunk) };
+                for (i, &(i_cmd, sign, speed)) in chunk.iter().enumerate() {
+                    assert_eq!(
+                        got[i],
+                        literal(drive, i_cmd, sign, speed),
+                        "AVX2 at i = {i_cmd}, sign = {sign}, speed = {speed}"
+                    );
+                }
+            }
+        } else {
+            eprintln!("skipped: this CPU has no avx2");
+        }
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            for chunk in cases.chunks_exact(8) {
+                // SAFETY: AVX-512F was detected above.
+                let got = unsafe { eight(drive, chunk) };
+                for (i, &(i_cmd, sign, speed)) in chunk.iter().enumerate() {
+                    assert_eq!(
+                        got[i],
+                        literal(drive, i_cmd, sign, speed),
+                        "AVX-512 at i = {i_cmd}, sign = {sign}, speed = {speed}"
+                    );
+                }
+            }
+        } else {
+            eprintln!("skipped: this CPU has no avx512f");
+        }
+    }
+}
