@@ -800,9 +800,14 @@ mod tests {
     use super::{Drive, Real};
     use crate::model::robot::Robot;
 
+    /// A command, its sign and a speed.
+    type Case = (f64, f64, f64);
+    /// The current's bits and whether the gearbox drives forward.
+    type Got = (u64, bool);
+
     /// What [`Drive::symmetric`] computes, written as §5 reads: the current clamped to the
     /// voltage limits, and the gearbox forward where speed·(the torque's sign) ≥ 0.
-    fn literal(drive: &Drive<f64>, i_cmd: f64, sign: f64, speed: f64) -> (u64, bool) {
+    fn literal(drive: &Drive<f64>, i_cmd: f64, sign: f64, speed: f64) -> Got {
         let back_emf = drive.k_over_r * speed;
         let (upper, lower) = (drive.v_over_r - back_emf, -drive.v_over_r - back_emf);
         let (high, low) = (i_cmd > upper, i_cmd < lower);
@@ -818,7 +823,7 @@ mod tests {
     }
 
     /// Commands, signs and speeds around the limits, with the zeros, infinities and NaN.
-    fn cases(drive: &Drive<f64>) -> Vec<(f64, f64, f64)> {
+    fn cases(drive: &Drive<f64>) -> Vec<Case> {
         let limit = drive.v_over_r;
         let speeds = [
             0.0,
@@ -886,12 +891,12 @@ mod tests {
     }
 
     #[cfg(target_arch = "x86_64")]
-    fn check_vectors(drive: &Drive<f64>, cases: &[(f64, f64, f64)]) {
+    fn check_vectors(drive: &Drive<f64>, cases: &[Case]) {
         use crate::model::lanes::{avx2::F64x4, avx512::F64x8};
         macro_rules! lanes {
             ($name:ident, $feature:literal, $ty:ty, $n:literal) => {
                 #[target_feature(enable = $feature)]
-                fn $name(drive: &Drive<f64>, chunk: &[(f64, f64, f64)]) -> [(u64, bool); $n] {
+                fn $name(drive: &Drive<f64>, chunk: &[Case]) -> [Got; $n] {
                     let drives = [drive; crate::model::lanes::MAX_LANES];
                     let lanes = Drive::<$ty>::gather(&drives);
                     let (current, forward) = lanes.symmetric(
@@ -906,33 +911,29 @@ mod tests {
         }
         lanes!(four, "avx2", F64x4, 4);
         lanes!(eight, "avx512f", F64x8, 8);
-        if std::arch::is_x86_feature_detected!("avx2") {
-            for chunk in cases.chunks_exact(4) {
-                // SAFETY: AVX2 was detected above.
-                let got = unsafe { four(drive, chunk) };
-                for (i, &(i_cmd, sign, speed)) in chunk.iter().enumerate() {
+        // Every chunk of `lanes` cases through one width's `symmetric`, against the literal.
+        let check = |width: &str, lanes: usize, symmetric: &dyn Fn(&[Case]) -> Vec<Got>| {
+            for chunk in cases.chunks_exact(lanes) {
+                for (got, &(i_cmd, sign, speed)) in symmetric(chunk).into_iter().zip(chunk) {
                     assert_eq!(
-                        got[i],
+                        got,
                         literal(drive, i_cmd, sign, speed),
-                        "AVX2 at i = {i_cmd}, sign = {sign}, speed = {speed}"
+                        "{width} at i = {i_cmd}, sign = {sign}, speed = {speed}"
                     );
                 }
             }
+        };
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 was detected above.
+            check("AVX2", 4, &|chunk| unsafe { four(drive, chunk) }.to_vec());
         } else {
             eprintln!("skipped: this CPU has no avx2");
         }
         if std::arch::is_x86_feature_detected!("avx512f") {
-            for chunk in cases.chunks_exact(8) {
-                // SAFETY: AVX-512F was detected above.
-                let got = unsafe { eight(drive, chunk) };
-                for (i, &(i_cmd, sign, speed)) in chunk.iter().enumerate() {
-                    assert_eq!(
-                        got[i],
-                        literal(drive, i_cmd, sign, speed),
-                        "AVX-512 at i = {i_cmd}, sign = {sign}, speed = {speed}"
-                    );
-                }
-            }
+            // SAFETY: AVX-512F was detected above.
+            check("AVX-512", 8, &|chunk| {
+                unsafe { eight(drive, chunk) }.to_vec()
+            });
         } else {
             eprintln!("skipped: this CPU has no avx512f");
         }
