@@ -20,9 +20,9 @@ pub struct JsonError {
 /// Parse `bytes` as one JSON object read into `T`, naming the failing field. Text that is
 /// JSON but of the wrong shape is a data error (`syntax: false`), whatever serde calls it.
 pub fn parse<T: DeserializeOwned>(bytes: &[u8]) -> Result<T, JsonError> {
-    // Valid text is parsed once, without tracking the path (which only an error needs): a
-    // tenth of the time of a long `simulate --genomes` batch is its parsing. Text that fails
-    // is parsed again with the path tracked, and fails the same way there.
+    // Valid text is parsed once, without tracking the path (which only an error needs; a
+    // long `simulate --genomes` batch parses thousands of lines). Text that fails is parsed
+    // again with the path tracked, and fails the same way there.
     if let Ok(Object(value)) = serde_json::from_slice(bytes) {
         return Ok(value);
     }

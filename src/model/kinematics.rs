@@ -159,8 +159,8 @@ impl Links<f64> {
 
 /// The unclassified pose of any links and any foot position, over lanes (`docs/model.md`,
 /// "Kinematics"): algebraic in the lanes, with one [`atan2`](lanes::atan2_positive_x) for φ
-/// (y > 0) and two [`acos`](lanes::acos_with) for the angles at the hip and the foot (one on equal
-/// links), all our own (same bits at every width), and no other transcendental function.
+/// (y > 0) and two [`acos`](lanes::acos_with) for the angles at the hip and the foot (one on
+/// equal links), all our own (same bits at every width), and no other transcendental function.
 /// With d = √(x_f² + y²), cos φ = y/d, sin φ = −x_f/d, c_t = (l_t² + d² − l_s²)/(2·l_t·d) and c_s = (l_s² + d² − l_t²)/(2·l_s·d):
 /// θ_t = φ + acos c_t, θ_s = φ − acos c_s, their sines and cosines by the addition formulas,
 /// S = sin(θ_t − θ_s) = s_t·c_s + c_t·s_s, C_d = c_t·c_s − s_t·s_s,
@@ -233,8 +233,8 @@ pub(crate) fn offset<V: Real>(
 }
 
 /// The unclassified pose of equal links with the foot under the hip (x_f = 0), over lanes:
-/// algebraic in c = y/2l with one [`acos`](lanes::acos_with), one square root and one division.
-/// `half_inv_l` is 0.5/l.
+/// algebraic in c = y/2l with one [`acos`](lanes::acos_with), one square root and one
+/// division. `half_inv_l` is 0.5/l.
 #[inline(always)]
 pub(crate) fn centred<V: Real>(y: V, half_inv_l: V, k: &lanes::Constants<V>) -> PoseV<V> {
     let one = V::splat(1.0);

@@ -4,8 +4,8 @@
 //! Every operation here is an IEEE-754 operation that rounds the same in a vector lane as in a
 //! scalar register (add, sub, mul, div, sqrt, compare, select, sign flips; never a fused
 //! multiply-add), so one jump gives the same bits whichever lane width computes it.
-//! [`acos_with`] and [`atan2_positive_x`] are written from those operations for the same reason: libm's `acos` is a scalar
-//! call with no vector form.
+//! [`acos_with`] and [`atan2_positive_x`] are written from those operations for the same
+//! reason: libm's `acos` and `atan2` are scalar calls with no vector form.
 
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
@@ -216,16 +216,17 @@ impl<V: Real> Constants<V> {
     }
 }
 
-/// arccos on [−1, 1], within 3.5 ulp (SLEEF's `xacos` kernel with separate multiply and add):
-/// acos d = π/2 − asin d for |d| < ½, else 2·asin √((1 − |d|)/2), asin by a degree-11
-/// polynomial in x² (Estrin's scheme, short dependency chains). NaN outside [−1, 1].
+/// [`acos_with`] on a table of its own: the form the tests call.
 #[cfg(test)]
 #[inline(always)]
 pub(crate) fn acos<V: Real>(d: V) -> V {
     acos_signed(d, true, &Constants::new())
 }
 
-/// arccos (see `acos`, its tests' form) with its constants from `k`.
+/// arccos on [−1, 1], within 3.5 ulp (SLEEF's `xacos` kernel with separate multiply and add):
+/// acos d = π/2 − asin d for |d| < ½, else 2·asin √((1 − |d|)/2), asin by a degree-11
+/// polynomial in x² (Estrin's scheme, short dependency chains). NaN outside [−1, 1]. Its
+/// constants come from `k`.
 #[inline(always)]
 pub(crate) fn acos_with<V: Real>(d: V, k: &Constants<V>) -> V {
     acos_signed(d, true, k)
