@@ -530,6 +530,25 @@ pub(super) fn links(x_f0: f64, l_t: f64, l_s: f64) -> u8 {
     }
 }
 
+/// The pose at height `y` of the lanes' legs ([`links`]'s `LINKS`).
+#[inline(always)]
+fn pose_at<V: Real, const LINKS: u8>(y: V, consts: &Consts<V>, k: &Constants<V>) -> PoseV<V> {
+    if LINKS == 2 {
+        kinematics::centred(y, consts.half_inv_l, k)
+    } else {
+        let links = kinematics::Links {
+            k: consts.link_k,
+            half_inv_lt: consts.half_inv_l,
+            half_inv_ls: consts.half_inv_ls,
+            inv_lt: consts.inv_lt,
+            inv_ls: consts.inv_ls,
+            inv_total: consts.inv_total,
+            gap: consts.link_gap,
+        };
+        kinematics::offset(consts.x_f0, y, &links, LINKS == 1, k)
+    }
+}
+
 /// Simulate `legs` (all of one kind: [`links`], hip SEA or rigid, variant printed or not)
 /// into `out`, `V::LANES` at a time. `recorder` sees lane 0 (use it with one leg).
 /// `ENERGY` accumulates the electrical energy, copper loss and peak power; without it (a
@@ -562,26 +581,29 @@ pub(super) fn run<
     let (c_collapse, c_extended) = (V::splat(C_COLLAPSE), V::splat(C_EXTENDED));
     let constants = Constants::<V>::new();
     let k = constants.opaque();
+    // 1. Kinematics; an invalid state ends the stance (below). Where `ahead`, a step's
+    // pose is computed in the step before, from Euler's next height: that height needs
+    // only the step's own ẏ, so the pose's long chain (a square root, `acos`, a division)
+    // can run beside the step's dynamics — but the out-of-order window sees it in time
+    // only if it comes first in the step, not after the dynamics. Same values, same bits;
+    // 6 % faster on the centred sets and 3 % on the offset rigid hip (`scripts/kernel-ab`,
+    // AVX2; 5–8 % at AVX-512 width). The offset pose with an SEA hip carries too many
+    // values for the sixteen AVX2 registers that way and was 4 % slower: it keeps the pose
+    // in its own step.
+    let ahead = LINKS == 2 || !SEA;
+    let mut pose = pose_at::<V, LINKS>(state.y, &consts, k);
 
     loop {
         let s = state;
         let dt = consts.dt;
         let t = s.k * dt;
         let y_min = s.y.min_lt(s.y_min);
-        // 1. Kinematics; an invalid state ends the stance (below).
-        let pose: PoseV<V> = if LINKS == 2 {
-            kinematics::centred(s.y, consts.half_inv_l, k)
+        let y_next = s.y + dt * s.y_dot;
+        let pose_next = if ahead {
+            pose_at::<V, LINKS>(y_next, &consts, k)
         } else {
-            let links = kinematics::Links {
-                k: consts.link_k,
-                half_inv_lt: consts.half_inv_l,
-                half_inv_ls: consts.half_inv_ls,
-                inv_lt: consts.inv_lt,
-                inv_ls: consts.inv_ls,
-                inv_total: consts.inv_total,
-                gap: consts.link_gap,
-            };
-            kinematics::offset(consts.x_f0, s.y, &links, LINKS == 1, k)
+            pose = pose_at::<V, LINKS>(s.y, &consts, k);
+            pose
         };
         // Written so that a NaN state counts as collapsed.
         let valid = s.y.gt(zero) & pose.fold.gt(c_collapse);
@@ -723,7 +745,9 @@ pub(super) fn run<
                 return;
             };
             (state, consts, hip, knee) = next;
-            // The other lanes repeat this step: same inputs, same bits.
+            // The other lanes repeat this step: same inputs, same bits (the refilled lanes
+            // need their pose).
+            pose = pose_at::<V, LINKS>(state.y, &consts, k);
             continue;
         }
 
@@ -747,7 +771,10 @@ pub(super) fn run<
         }
 
         // 5. Explicit Euler.
-        state.y = s.y + dt * s.y_dot;
+        state.y = y_next; // = s.y + dt * s.y_dot
+        if ahead {
+            pose = pose_next;
+        }
         state.y_dot = s.y_dot + dt * y_ddot;
         state.theta_k = s.theta_k + dt * s.omega_k;
         state.omega_k = s.omega_k + dt * omega_k_dot;
