@@ -328,7 +328,7 @@ fn a_lossless_unequal_leg_balances_motor_work_and_energy_to_first_order_in_dt() 
 /// `tests/data/prototype-bits.jsonl`: published and random genomes (`gen_genomes.py --seed 7
 /// --n 400`) with their evaluations under both variants, written by the binary before the
 /// robot became a parameter. With the foot under the hip the bits are the same; with the foot
-/// offset the kernel now steps with the algebraic kinematics (our own `atan2` and `acos` in
+/// offset the kernel now steps with the algebraic kinematics (our own `asin` and `acos` in
 /// the lanes, where libm's were called lane by lane), which moves results at the rounding
 /// level only: the same end, the height, fitness and lowest point within 1e-9 relative, the
 /// totals (energy, slip) within 1e-4.

@@ -158,8 +158,8 @@ impl Links<f64> {
 }
 
 /// The unclassified pose of any links and any foot position, over lanes (`docs/model.md`,
-/// "Kinematics"): algebraic in the lanes, with one [`atan2`](lanes::atan2_positive_x) for φ
-/// (y > 0) and two [`acos`](lanes::acos_with) for the angles at the hip and the foot (one on
+/// "Kinematics"): algebraic in the lanes, with one [`asin`](lanes::asin_with) for φ
+/// (asin sin φ, y > 0) and two [`acos`](lanes::acos_with) for the angles at the hip and the foot (one on
 /// equal links), all our own (same bits at every width), and no other transcendental function.
 /// With d = √(x_f² + y²), cos φ = y/d, sin φ = −x_f/d, c_t = (l_t² + d² − l_s²)/(2·l_t·d) and c_s = (l_s² + d² − l_t²)/(2·l_s·d):
 /// θ_t = φ + acos c_t, θ_s = φ − acos c_s, their sines and cosines by the addition formulas,
@@ -183,8 +183,13 @@ pub(crate) fn offset<V: Real>(
     let d = d2.sqrt();
     let inv_d = one / d;
     let (cos_phi, sin_phi) = (y * inv_d, -x_f * inv_d);
-    // On equal links k = +0 and d2 + k = d2 exactly.
-    let c_t = if equal { d2 } else { d2 + links.k } * inv_d * links.half_inv_lt;
+    // On equal links c_t = d/2l (the centred form's c, with d = y): two roundings fewer
+    // than (d² + k)/d/2l, and the division is off its chain.
+    let c_t = if equal {
+        d * links.half_inv_lt
+    } else {
+        (d2 + links.k) * inv_d * links.half_inv_lt
+    };
     let s_t = (one - c_t * c_t).sqrt();
     // On equal links c_t = d/2l > 0 wherever the pose is used.
     let gamma_t = if equal {
@@ -198,8 +203,10 @@ pub(crate) fn offset<V: Real>(
         let c_s = (d2 - links.k) * inv_d * links.half_inv_ls;
         (c_s, (one - c_s * c_s).sqrt(), lanes::acos_with(c_s, k))
     };
-    // y > 0 in every valid state, and an invalid state's pose is never used.
-    let phi = lanes::atan2_positive_x(-x_f, y, k);
+    // φ = atan2(−x_f, y) = asin(sin φ) for y > 0, as in every valid state (an invalid
+    // state's pose is never used). (asin shares acos's polynomial, and needs no division:
+    // a third fewer operations than atan2.)
+    let phi = lanes::asin_with(sin_phi, k);
     let theta_t = phi + gamma_t;
     let theta_s = phi - gamma_s;
     let sin_t = sin_phi * c_t + cos_phi * s_t;
@@ -215,12 +222,24 @@ pub(crate) fn offset<V: Real>(
     };
     let cos_d = c_t * c_s - s_t * s_s;
     let inv_sin_d = one / sin_d;
-    let (t_inv, s_inv) = (links.inv_lt * inv_sin_d, links.inv_ls * inv_sin_d);
+    // On equal links 1/l_s = 1/l_t: one product.
+    let t_inv = links.inv_lt * inv_sin_d;
+    let s_inv = if equal {
+        t_inv
+    } else {
+        links.inv_ls * inv_sin_d
+    };
     let alpha = -cos_s * t_inv;
     let beta = cos_t * s_inv;
+    // On equal links |l_t − l_s| = 0 and d − 0 = d: fold = reach.
+    let reach = d * links.inv_total;
     PoseV {
-        reach: d * links.inv_total,
-        fold: (d - links.gap) * links.inv_total,
+        reach,
+        fold: if equal {
+            reach
+        } else {
+            (d - links.gap) * links.inv_total
+        },
         theta_t,
         theta_s,
         psi: V::splat(std::f64::consts::PI) - (theta_t - theta_s),
@@ -281,7 +300,7 @@ pub fn pose_of(l_t: f64, l_s: f64, x_f: f64, y: f64) -> Result<Pose, Invalid> {
 }
 
 /// The pose as the kernel computes it at every step of a leg that is not the trig-free
-/// centred case (unequal links, or the foot offset): algebraic, with our own `atan2` and
+/// centred case (unequal links, or the foot offset): algebraic, with our own `asin` and
 /// `acos`. Equal to [`pose_of`] to rounding.
 pub fn pose_algebraic(l_t: f64, l_s: f64, x_f: f64, y: f64) -> Result<Pose, Invalid> {
     offset(

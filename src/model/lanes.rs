@@ -4,8 +4,8 @@
 //! Every operation here is an IEEE-754 operation that rounds the same in a vector lane as in a
 //! scalar register (add, sub, mul, div, sqrt, compare, select, sign flips; never a fused
 //! multiply-add), so one jump gives the same bits whichever lane width computes it.
-//! [`acos_with`] and [`atan2_positive_x`] are written from those operations for the same
-//! reason: libm's `acos` and `atan2` are scalar calls with no vector form.
+//! [`acos_with`] and [`asin_with`] are written from those operations for the same
+//! reason: libm's `acos` and `asin` are scalar calls with no vector form.
 
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
@@ -148,34 +148,7 @@ const ACOS: [f64; 12] = [
     0.166_666_666_666_649_754_3,
 ];
 
-/// SLEEF's `atan2k` coefficients, c₀..c₁₈ of the pairs p₀..p₈ and then p₉.
-#[allow(
-    clippy::excessive_precision,
-    reason = "SLEEF's coefficients, as published"
-)]
-const ATAN: [f64; 19] = [
-    -0.333333333333311110369124,
-    0.199999999996591265594148,
-    -0.14285714266771329383765,
-    0.111111105648261418443745,
-    -0.090908995008245008229153,
-    0.0769219538311769618355029,
-    -0.0666573579361080525984562,
-    0.0587666392926673580854313,
-    -0.0523674852303482457616113,
-    0.0466667150077840625632675,
-    -0.0407629191276836500001934,
-    0.0337852580001353069993897,
-    -0.0254517624932312641616861,
-    0.016599329773529201970117,
-    -0.00889896195887655491740809,
-    0.00370026744188713119232403,
-    -0.00110611831486672482563471,
-    0.000209850076645816976906797,
-    -1.88796008463073496563746e-05,
-];
-
-/// The constants of `acos` and `atan2` as lanes: their coefficients, then ½, 1, 2, π/2
+/// The constants of `acos` and `asin` as lanes: their coefficients, then ½, 1, 2, π/2
 /// and π.
 ///
 /// The kernel keeps one table in memory and hands the functions a reference the compiler
@@ -186,7 +159,6 @@ const ATAN: [f64; 19] = [
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Constants<V> {
     acos: [V; 12],
-    atan: [V; 19],
     half: V,
     one: V,
     two: V,
@@ -200,7 +172,6 @@ impl<V: Real> Constants<V> {
     pub(crate) fn new() -> Self {
         Constants {
             acos: ACOS.map(V::splat),
-            atan: ATAN.map(V::splat),
             half: V::splat(0.5),
             one: V::splat(1.0),
             two: V::splat(2.0),
@@ -245,10 +216,36 @@ pub(crate) fn acos_positive<V: Real>(d: V, k: &Constants<V>) -> V {
 #[inline(always)]
 fn acos_signed<V: Real>(d: V, signed: bool, k: &Constants<V>) -> V {
     let zero = V::splat(0.0);
-    let (half, one) = (k.half, k.one);
     let a = if signed { d.abs() } else { d };
-    let small = a.lt(half);
-    let x2 = V::select(small, d * d, (one - a) * half);
+    let (small, x, u) = asin_kernel(d, a, k);
+    let far = (x + u) * k.two;
+    if !signed {
+        return V::select(small, k.frac_pi_2 - (x + u), far);
+    }
+    let negative = d.lt(zero);
+    let near_zero = k.frac_pi_2 - (V::select(negative, -x, x) + V::select(negative, -u, u));
+    let r = V::select(small, near_zero, far);
+    V::select(!small & negative, k.pi - r, r)
+}
+
+/// arcsin on [−1, 1], within 3.5 ulp (SLEEF's `xasin`, the kernel [`acos_with`] shares, with
+/// separate multiply and add): x + x³·P(x²) for |d| < ½, else π/2 − 2·asin √((1 − |d|)/2),
+/// with the sign of d (asin(−0) = +0). NaN outside [−1, 1]. Its constants come from `k`.
+#[inline(always)]
+pub(crate) fn asin_with<V: Real>(d: V, k: &Constants<V>) -> V {
+    let a = d.abs();
+    let (small, x, u) = asin_kernel(d, a, k);
+    let r = V::select(small, x + u, k.frac_pi_2 - (x + u) * k.two);
+    V::select(d.lt(V::splat(0.0)), -r, r)
+}
+
+/// SLEEF's asin kernel of `d` with |d| = `a`: whether |d| < ½, and x and u with
+/// asin x = x + u, where x = |d| if so, else √((1 − |d|)/2); u = x³·P(x²), P of degree 11 in
+/// x² (Estrin's scheme, short dependency chains).
+#[inline(always)]
+fn asin_kernel<V: Real>(d: V, a: V, k: &Constants<V>) -> (V::Mask, V, V) {
+    let small = a.lt(k.half);
+    let x2 = V::select(small, d * d, (k.one - a) * k.half);
     let x = V::select(small, a, x2.sqrt());
     let x4 = x2 * x2;
     let x8 = x4 * x4;
@@ -260,15 +257,7 @@ fn acos_signed<V: Real>(d: V, signed: bool, k: &Constants<V>) -> V {
     let mid = poly4(x2, x4, [c[4], c[5], c[6], c[7]]);
     let low = poly4(x2, x4, [c[8], c[9], c[10], c[11]]);
     let u = x16 * high + (x8 * mid + low);
-    let u = u * (x2 * x);
-    let far = (x + u) * k.two;
-    if !signed {
-        return V::select(small, k.frac_pi_2 - (x + u), far);
-    }
-    let negative = d.lt(zero);
-    let near_zero = k.frac_pi_2 - (V::select(negative, -x, x) + V::select(negative, -u, u));
-    let r = V::select(small, near_zero, far);
-    V::select(!small & negative, k.pi - r, r)
+    (small, x, u * (x2 * x))
 }
 
 /// SLEEF's POLY4: x²·(x·c₃ + c₂) + (x·c₁ + c₀), for x = `x` and x² = `x2`, with separate
@@ -277,85 +266,6 @@ fn acos_signed<V: Real>(d: V, signed: bool, k: &Constants<V>) -> V {
 #[inline(always)]
 fn poly4<V: Real>(x: V, x2: V, [c3, c2, c1, c0]: [V; 4]) -> V {
     x2 * (x * c3 + c2) + (x * c1 + c0)
-}
-
-/// c₀ + c₁·t (separate multiply and add).
-#[inline(always)]
-fn pair<V: Real>(c0: V, c1: V, t: V) -> V {
-    c0 + c1 * t
-}
-
-/// arctan(y/x) in the quadrant of (x, y), within a few ulp (SLEEF's `atan2k` reduction and
-/// coefficients — |y/x| ≤ 1 after swapping the axes — with separate multiply and add and the
-/// polynomial in Estrin's scheme for short dependency chains): from IEEE operations only, so
-/// every lane width gives the same bits. atan2(±0, x > 0) = 0 (unsigned), atan2(0, x < 0) = π.
-///
-/// The kernel needs only [`atan2_positive_x`]; the full function is what that one is tested
-/// against (and what libm is compared with in every quadrant).
-#[cfg(test)]
-#[inline(always)]
-pub(crate) fn atan2<V: Real>(y: V, x: V) -> V {
-    atan2_signed(y, x, true, &Constants::new())
-}
-
-/// `atan2` for an `x` known to be positive (or NaN): the same bits there, without the
-/// work for x < 0 (what it returns for x ≤ 0 is unspecified). The kernel's φ = atan2(−x_f, y)
-/// has y > 0 in every valid state, and an invalid state's pose is never used. Its constants
-/// come from `k`.
-#[inline(always)]
-pub(crate) fn atan2_positive_x<V: Real>(y: V, x: V, k: &Constants<V>) -> V {
-    atan2_signed(y, x, false, k)
-}
-
-/// `atan2`, or [`atan2_positive_x`] when not `signed` (a constant where it is called).
-#[inline(always)]
-fn atan2_signed<V: Real>(y: V, x: V, signed: bool, k: &Constants<V>) -> V {
-    let zero = V::splat(0.0);
-    let (ay, ax) = (y.abs(), x.abs());
-    let negative_x = x.lt(zero);
-    let swap = ay.gt(ax);
-    let s = V::select(swap, -ax, ay) / V::select(swap, ay, ax);
-    let t = s * s;
-    let (t2, t4) = (t * t, t * t * (t * t));
-    let t8 = t4 * t4;
-    let t16 = t8 * t8;
-    // c₀ + c₁·t of the pairs p₀..p₈ (separate multiply and add).
-    let c = &k.atan;
-    let (p0, p1, p2) = (
-        pair(c[0], c[1], t),
-        pair(c[2], c[3], t),
-        pair(c[4], c[5], t),
-    );
-    let (p3, p4, p5) = (
-        pair(c[6], c[7], t),
-        pair(c[8], c[9], t),
-        pair(c[10], c[11], t),
-    );
-    let (p6, p7, p8) = (
-        pair(c[12], c[13], t),
-        pair(c[14], c[15], t),
-        pair(c[16], c[17], t),
-    );
-    let p9 = c[18];
-    let q0 = p0 + p1 * t2;
-    let q1 = p2 + p3 * t2;
-    let q2 = p4 + p5 * t2;
-    let q3 = p6 + p7 * t2;
-    let q4 = p8 + p9 * t2;
-    let u = (q0 + q1 * t4) + (q2 + q3 * t4) * t8 + q4 * t16;
-    let r = u * t * s + s;
-    if !signed {
-        // x > 0: q = 1 when the axes were swapped, else 0 (0 + q and 0·π/2 exact, as below).
-        let r = V::keep(swap, k.one) * k.frac_pi_2 + r;
-        let r = V::keep(ay.gt(zero), r);
-        return V::select(y.lt(zero), -r, r);
-    }
-    // The quadrant: q·π/2 with q = −2 for x < 0, plus 1 when the axes were swapped.
-    let q = V::select(negative_x, -k.two, zero) + V::select(swap, k.one, zero);
-    let r = q * k.frac_pi_2 + r;
-    let r = V::select(negative_x, -r, r);
-    let r = V::select(ay.gt(zero), r, V::select(negative_x, k.pi, zero));
-    V::select(y.lt(zero), -r, r)
 }
 
 /// Four `f64` lanes in one AVX register. Values of this type exist only inside functions
@@ -701,6 +611,27 @@ mod tests {
     }
 
     #[test]
+    fn asin_is_within_a_few_ulp_of_libm() {
+        let k = super::Constants::new();
+        let mut worst = (0, 0.0);
+        let n = 200_000;
+        for i in 0..=n {
+            let d = -1.0 + 2.0 * f64::from(i) / f64::from(n);
+            for d in [d, d * 1e-3, d * 1e-9] {
+                let e = ulps(super::asin_with(d, &k), d.asin());
+                if e > worst.0 {
+                    worst = (e, d);
+                }
+            }
+        }
+        assert!(worst.0 <= 4, "asin off by {} ulp at {}", worst.0, worst.1);
+        assert_eq!(super::asin_with(0.0, &k).to_bits(), 0);
+        assert_eq!(super::asin_with(1.0, &k), std::f64::consts::FRAC_PI_2);
+        assert_eq!(super::asin_with(-1.0, &k), -std::f64::consts::FRAC_PI_2);
+        assert!(super::asin_with(1.5, &k).is_nan() && super::asin_with(f64::NAN, &k).is_nan());
+    }
+
+    #[test]
     fn acos_positive_is_acos_for_positive_arguments() {
         let n = 200_000;
         for k in 1..=n {
@@ -717,57 +648,6 @@ mod tests {
     }
 
     #[test]
-    fn atan2_positive_x_is_atan2_for_positive_x() {
-        let n = 400;
-        for i in 0..=n {
-            for j in 1..=n {
-                let y = -1.3 + 2.6 * f64::from(i) / f64::from(n);
-                let x = 1.1 * f64::from(j) / f64::from(n);
-                for scale in [1e-3, 1.0, 7.0] {
-                    let (y, x) = (y * scale, x * scale);
-                    assert_eq!(
-                        super::atan2_positive_x(y, x, &super::Constants::new()).to_bits(),
-                        super::atan2(y, x).to_bits(),
-                        "at ({y}, {x})"
-                    );
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn atan2_is_within_a_few_ulp_of_libm_in_every_quadrant() {
-        let mut worst = (0, 0.0, 0.0);
-        let n = 600;
-        for i in 0..=n {
-            for j in 0..=n {
-                // Points on rays through the origin at many radii, all four quadrants.
-                let y = -1.3 + 2.6 * f64::from(i) / f64::from(n);
-                let x = -1.1 + 2.2 * f64::from(j) / f64::from(n);
-                for scale in [1e-3, 1.0, 7.0] {
-                    let (y, x) = (y * scale, x * scale);
-                    let e = ulps(super::atan2(y, x), y.atan2(x));
-                    if e > worst.0 {
-                        worst = (e, y, x);
-                    }
-                }
-            }
-        }
-        assert!(
-            worst.0 <= 4,
-            "atan2 off by {} ulp at ({}, {})",
-            worst.0,
-            worst.1,
-            worst.2
-        );
-        assert_eq!(super::atan2(0.0, 0.2), 0.0);
-        assert_eq!(super::atan2(-0.0, 0.2), 0.0);
-        assert_eq!(super::atan2(0.0, -0.2), std::f64::consts::PI);
-        assert_eq!(super::atan2(1.0, 1.0), std::f64::consts::FRAC_PI_4);
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[test]
     fn avx512_lanes_equal_scalar_bits() {
         use super::Real;
         use super::avx512::F64x8;
@@ -778,7 +658,7 @@ mod tests {
         #[target_feature(enable = "avx512f")]
         fn lanes(x: [f64; 8]) -> ([f64; 8], [f64; 8]) {
             let v = F64x8::from_fn(|i| x[i]);
-            let (a, t) = (acos(v), super::atan2(v, F64x8::splat(0.7) - v));
+            let (a, t) = (acos(v), super::asin_with(v, &super::Constants::new()));
             (
                 std::array::from_fn(|i| a.lane(i)),
                 std::array::from_fn(|i| t.lane(i)),
@@ -790,11 +670,11 @@ mod tests {
             let (v, t) = unsafe { lanes(x) };
             for i in 0..8 {
                 assert_eq!(v[i].to_bits(), acos(x[i]).to_bits(), "lane {i} at {}", x[i]);
-                let scalar = super::atan2(x[i], 0.7 - x[i]);
+                let scalar = super::asin_with(x[i], &super::Constants::new());
                 assert_eq!(
                     t[i].to_bits(),
                     scalar.to_bits(),
-                    "atan2 lane {i} at {}",
+                    "asin lane {i} at {}",
                     x[i]
                 );
             }
@@ -904,7 +784,7 @@ mod tests {
         #[target_feature(enable = "avx2")]
         fn lanes(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
             let v = F64x4::from_fn(|i| x[i]);
-            let (a, t) = (acos(v), super::atan2(v, F64x4::splat(0.7) - v));
+            let (a, t) = (acos(v), super::asin_with(v, &super::Constants::new()));
             (
                 std::array::from_fn(|i| a.lane(i)),
                 std::array::from_fn(|i| t.lane(i)),
@@ -916,11 +796,11 @@ mod tests {
             let (v, t) = unsafe { lanes(x) };
             for i in 0..4 {
                 assert_eq!(v[i].to_bits(), acos(x[i]).to_bits(), "lane {i} at {}", x[i]);
-                let scalar = super::atan2(x[i], 0.7 - x[i]);
+                let scalar = super::asin_with(x[i], &super::Constants::new());
                 assert_eq!(
                     t[i].to_bits(),
                     scalar.to_bits(),
-                    "atan2 lane {i} at {}",
+                    "asin lane {i} at {}",
                     x[i]
                 );
             }
