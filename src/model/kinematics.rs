@@ -193,7 +193,7 @@ pub(crate) fn offset<V: Real>(
     let s_t = (one - c_t * c_t).sqrt();
     // On equal links c_t = d/2l > 0 wherever the pose is used.
     let gamma_t = if equal {
-        lanes::acos_positive(c_t, k)
+        lanes::acos_positive(c_t, k, false)
     } else {
         lanes::acos_with(c_t, k)
     };
@@ -259,7 +259,7 @@ pub(crate) fn centred<V: Real>(y: V, half_inv_l: V, k: &lanes::Constants<V>) -> 
     let one = V::splat(1.0);
     let c = y * half_inv_l;
     // c = y/2l > 0 in every valid state, and an invalid state's pose is never used.
-    let gamma = lanes::acos_positive(c, k);
+    let gamma = lanes::acos_positive(c, k, true);
     // θ_s = −θ_t, cos θ_t = c, sin θ_t = s, S = 2cs, C_d = 2c² − 1. One division gives
     // both 1/s and 1/c.
     let s = (one - c * c).sqrt();

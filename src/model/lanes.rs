@@ -207,8 +207,16 @@ pub(crate) fn acos_with<V: Real>(d: V, k: &Constants<V>) -> V {
 /// for negative arguments (what it returns for d ≤ 0 is unspecified). The kernel's equal
 /// links have c = d/2l > 0 in every valid state, and an invalid state's pose is never used.
 /// Its constants come from `k`.
+///
+/// With `skip_far`, where every lane is below ½ a branch skips the far branch's square root
+/// and blends (the same bits): the divider is shared with the pose's own square roots and
+/// divisions. It paid on the centred kernel (3 % on profile1-like genomes) and cost 7 % on
+/// the offset foot's (`scripts/kernel-ab`, AVX2), where the branch splits a larger pose.
 #[inline(always)]
-pub(crate) fn acos_positive<V: Real>(d: V, k: &Constants<V>) -> V {
+pub(crate) fn acos_positive<V: Real>(d: V, k: &Constants<V>, skip_far: bool) -> V {
+    if skip_far && V::bits(d.lt(k.half)) == (1 << V::LANES) - 1 {
+        return k.frac_pi_2 - (d + asin_poly(d * d, d, k));
+    }
     acos_signed(d, false, k)
 }
 
@@ -234,8 +242,15 @@ fn acos_signed<V: Real>(d: V, signed: bool, k: &Constants<V>) -> V {
 #[inline(always)]
 pub(crate) fn asin_with<V: Real>(d: V, k: &Constants<V>) -> V {
     let a = d.abs();
-    let (small, x, u) = asin_kernel(d, a, k);
-    let r = V::select(small, x + u, k.frac_pi_2 - (x + u) * k.two);
+    let small = a.lt(k.half);
+    // Where every lane is below ½ (the offset foot's sin φ nearly always is), the far
+    // branch's square root and blends are skipped: the same bits.
+    let r = if V::bits(small) == (1 << V::LANES) - 1 {
+        a + asin_poly(d * d, a, k)
+    } else {
+        let (small, x, u) = asin_kernel(d, a, k);
+        V::select(small, x + u, k.frac_pi_2 - (x + u) * k.two)
+    };
     V::select(d.lt(V::splat(0.0)), -r, r)
 }
 
@@ -247,6 +262,12 @@ fn asin_kernel<V: Real>(d: V, a: V, k: &Constants<V>) -> (V::Mask, V, V) {
     let small = a.lt(k.half);
     let x2 = V::select(small, d * d, (k.one - a) * k.half);
     let x = V::select(small, a, x2.sqrt());
+    (small, x, asin_poly(x2, x, k))
+}
+
+/// u = x³·P(x²) of [`asin_kernel`], for x and x² = `x2`.
+#[inline(always)]
+fn asin_poly<V: Real>(x2: V, x: V, k: &Constants<V>) -> V {
     let x4 = x2 * x2;
     let x8 = x4 * x4;
     let x16 = x8 * x8;
@@ -257,7 +278,7 @@ fn asin_kernel<V: Real>(d: V, a: V, k: &Constants<V>) -> (V::Mask, V, V) {
     let mid = poly4(x2, x4, [c[4], c[5], c[6], c[7]]);
     let low = poly4(x2, x4, [c[8], c[9], c[10], c[11]]);
     let u = x16 * high + (x8 * mid + low);
-    (small, x, u * (x2 * x))
+    u * (x2 * x)
 }
 
 /// SLEEF's POLY4: x²·(x·c₃ + c₂) + (x·c₁ + c₀), for x = `x` and x² = `x2`, with separate
@@ -637,14 +658,18 @@ mod tests {
         for k in 1..=n {
             let d = f64::from(k) / f64::from(n);
             for d in [d, d.next_down(), d * 1e-7] {
-                assert_eq!(
-                    super::acos_positive(d, &super::Constants::new()).to_bits(),
-                    acos(d).to_bits(),
-                    "at {d}"
-                );
+                for skip_far in [false, true] {
+                    assert_eq!(
+                        super::acos_positive(d, &super::Constants::new(), skip_far).to_bits(),
+                        acos(d).to_bits(),
+                        "at {d}, skip_far {skip_far}"
+                    );
+                }
             }
         }
-        assert!(super::acos_positive(f64::NAN, &super::Constants::new()).is_nan());
+        for skip_far in [false, true] {
+            assert!(super::acos_positive(f64::NAN, &super::Constants::new(), skip_far).is_nan());
+        }
     }
 
     #[test]
