@@ -681,20 +681,30 @@ mod tests {
             return;
         }
         #[target_feature(enable = "avx512f")]
-        fn lanes(x: [f64; 8]) -> ([f64; 8], [f64; 8]) {
+        fn lanes(x: [f64; 8]) -> ([f64; 8], [f64; 8], [f64; 8]) {
             let v = F64x8::from_fn(|i| x[i]);
-            let (a, t) = (acos(v), super::asin_with(v, &super::Constants::new()));
+            let k = super::Constants::new();
+            let (a, t) = (acos(v), super::asin_with(v, &k));
+            let p = super::acos_positive(F64x8::from_fn(|i| x[i].abs()), &k, true);
             (
                 std::array::from_fn(|i| a.lane(i)),
                 std::array::from_fn(|i| t.lane(i)),
+                std::array::from_fn(|i| p.lane(i)),
             )
         }
         for k in 0..5_000 {
             let x: [f64; 8] = std::array::from_fn(|i| -1.0 + f64::from(k * 8 + i as i32) * 5.0e-5);
             // SAFETY: AVX-512F was detected above.
-            let (v, t) = unsafe { lanes(x) };
+            let (v, t, p) = unsafe { lanes(x) };
             for i in 0..8 {
                 assert_eq!(v[i].to_bits(), acos(x[i]).to_bits(), "lane {i} at {}", x[i]);
+                let positive = acos(x[i].abs()).to_bits();
+                assert_eq!(
+                    p[i].to_bits(),
+                    positive,
+                    "acos_positive lane {i} at {}",
+                    x[i]
+                );
                 let scalar = super::asin_with(x[i], &super::Constants::new());
                 assert_eq!(
                     t[i].to_bits(),
@@ -807,20 +817,30 @@ mod tests {
             return;
         }
         #[target_feature(enable = "avx2")]
-        fn lanes(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
+        fn lanes(x: [f64; 4]) -> ([f64; 4], [f64; 4], [f64; 4]) {
             let v = F64x4::from_fn(|i| x[i]);
-            let (a, t) = (acos(v), super::asin_with(v, &super::Constants::new()));
+            let k = super::Constants::new();
+            let (a, t) = (acos(v), super::asin_with(v, &k));
+            let p = super::acos_positive(F64x4::from_fn(|i| x[i].abs()), &k, true);
             (
                 std::array::from_fn(|i| a.lane(i)),
                 std::array::from_fn(|i| t.lane(i)),
+                std::array::from_fn(|i| p.lane(i)),
             )
         }
         for k in 0..10_000 {
             let x: [f64; 4] = std::array::from_fn(|i| -1.0 + f64::from(k * 4 + i as i32) * 5.0e-5);
             // SAFETY: AVX2 was detected above.
-            let (v, t) = unsafe { lanes(x) };
+            let (v, t, p) = unsafe { lanes(x) };
             for i in 0..4 {
                 assert_eq!(v[i].to_bits(), acos(x[i]).to_bits(), "lane {i} at {}", x[i]);
+                let positive = acos(x[i].abs()).to_bits();
+                assert_eq!(
+                    p[i].to_bits(),
+                    positive,
+                    "acos_positive lane {i} at {}",
+                    x[i]
+                );
                 let scalar = super::asin_with(x[i], &super::Constants::new());
                 assert_eq!(
                     t[i].to_bits(),
