@@ -588,8 +588,8 @@ pub(super) fn run<
     // only if it comes first in the step, not after the dynamics. Same values, same bits;
     // 6 % faster on the centred sets and 3 % on the offset rigid hip (`scripts/kernel-ab`,
     // AVX2; 5–8 % at AVX-512 width). The offset pose with an SEA hip carries too many
-    // values for the sixteen AVX2 registers that way and was 4 % slower: it keeps the pose
-    // in its own step.
+    // values for the sixteen AVX2 registers that way and was 4–8 % slower: it keeps the
+    // pose in its own step.
     let ahead = LINKS == 2 || !SEA;
     let mut pose = pose_at::<V, LINKS>(state.y, &consts, k);
 

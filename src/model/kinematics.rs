@@ -159,8 +159,9 @@ impl Links<f64> {
 
 /// The unclassified pose of any links and any foot position, over lanes (`docs/model.md`,
 /// "Kinematics"): algebraic in the lanes, with one [`asin`](lanes::asin_with) for φ
-/// (asin sin φ, y > 0) and two [`acos`](lanes::acos_with) for the angles at the hip and the foot (one on
-/// equal links), all our own (same bits at every width), and no other transcendental function.
+/// (asin sin φ, y > 0) and two [`acos`](lanes::acos_with) for the angles at the hip and the
+/// foot (one on equal links), all our own (same bits at every width), and no other
+/// transcendental function.
 /// With d = √(x_f² + y²), cos φ = y/d, sin φ = −x_f/d, c_t = (l_t² + d² − l_s²)/(2·l_t·d) and c_s = (l_s² + d² − l_t²)/(2·l_s·d):
 /// θ_t = φ + acos c_t, θ_s = φ − acos c_s, their sines and cosines by the addition formulas,
 /// S = sin(θ_t − θ_s) = s_t·c_s + c_t·s_s, C_d = c_t·c_s − s_t·s_s,
@@ -204,8 +205,8 @@ pub(crate) fn offset<V: Real>(
         (c_s, (one - c_s * c_s).sqrt(), lanes::acos_with(c_s, k))
     };
     // φ = atan2(−x_f, y) = asin(sin φ) for y > 0, as in every valid state (an invalid
-    // state's pose is never used). (asin shares acos's polynomial, and needs no division:
-    // a third fewer operations than atan2.)
+    // state's pose is never used). (asin shares acos's polynomial and, unlike atan2, needs
+    // no division.)
     let phi = lanes::asin_with(sin_phi, k);
     let theta_t = phi + gamma_t;
     let theta_s = phi - gamma_s;
