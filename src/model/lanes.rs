@@ -672,6 +672,23 @@ mod tests {
         }
     }
 
+    /// Lane `i` of a vector `acos`, `asin` and `acos_positive` (of |x|, with `skip_far`) at
+    /// `x`, against the scalar functions' bits.
+    fn assert_lane_bits(i: usize, x: f64, (acos_x, asin_x, positive): (f64, f64, f64)) {
+        let k = super::Constants::new();
+        assert_eq!(acos_x.to_bits(), acos(x).to_bits(), "lane {i} at {x}");
+        assert_eq!(
+            positive.to_bits(),
+            acos(x.abs()).to_bits(),
+            "acos_positive lane {i} at {x}"
+        );
+        assert_eq!(
+            asin_x.to_bits(),
+            super::asin_with(x, &k).to_bits(),
+            "asin lane {i} at {x}"
+        );
+    }
+
     #[test]
     fn avx512_lanes_equal_scalar_bits() {
         use super::Real;
@@ -697,21 +714,7 @@ mod tests {
             // SAFETY: AVX-512F was detected above.
             let (v, t, p) = unsafe { lanes(x) };
             for i in 0..8 {
-                assert_eq!(v[i].to_bits(), acos(x[i]).to_bits(), "lane {i} at {}", x[i]);
-                let positive = acos(x[i].abs()).to_bits();
-                assert_eq!(
-                    p[i].to_bits(),
-                    positive,
-                    "acos_positive lane {i} at {}",
-                    x[i]
-                );
-                let scalar = super::asin_with(x[i], &super::Constants::new());
-                assert_eq!(
-                    t[i].to_bits(),
-                    scalar.to_bits(),
-                    "asin lane {i} at {}",
-                    x[i]
-                );
+                assert_lane_bits(i, x[i], (v[i], t[i], p[i]));
             }
         }
     }
@@ -833,21 +836,7 @@ mod tests {
             // SAFETY: AVX2 was detected above.
             let (v, t, p) = unsafe { lanes(x) };
             for i in 0..4 {
-                assert_eq!(v[i].to_bits(), acos(x[i]).to_bits(), "lane {i} at {}", x[i]);
-                let positive = acos(x[i].abs()).to_bits();
-                assert_eq!(
-                    p[i].to_bits(),
-                    positive,
-                    "acos_positive lane {i} at {}",
-                    x[i]
-                );
-                let scalar = super::asin_with(x[i], &super::Constants::new());
-                assert_eq!(
-                    t[i].to_bits(),
-                    scalar.to_bits(),
-                    "asin lane {i} at {}",
-                    x[i]
-                );
+                assert_lane_bits(i, x[i], (v[i], t[i], p[i]));
             }
         }
     }
