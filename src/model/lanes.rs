@@ -56,6 +56,11 @@ pub(crate) trait Real:
     fn select(mask: Self::Mask, yes: Self, no: Self) -> Self;
     /// Bit `i` set where lane `i` of `mask` holds.
     fn bits(mask: Self::Mask) -> u32;
+    /// Whether `mask` holds in every lane.
+    #[inline(always)]
+    fn all(mask: Self::Mask) -> bool {
+        Self::bits(mask) == (1 << Self::LANES) - 1
+    }
     /// `self > other ? self : other` (so `other` when either is NaN): x86's `max`, one
     /// instruction where a compare and a blend would be two.
     #[inline(always)]
@@ -214,7 +219,7 @@ pub(crate) fn acos_with<V: Real>(d: V, k: &Constants<V>) -> V {
 /// the offset foot's (`scripts/kernel-ab`, AVX2), where the branch splits a larger pose.
 #[inline(always)]
 pub(crate) fn acos_positive<V: Real>(d: V, k: &Constants<V>, skip_far: bool) -> V {
-    if skip_far && V::bits(d.lt(k.half)) == (1 << V::LANES) - 1 {
+    if skip_far && V::all(d.lt(k.half)) {
         return k.frac_pi_2 - (d + asin_poly(d * d, d, k));
     }
     acos_signed(d, false, k)
@@ -245,7 +250,7 @@ pub(crate) fn asin_with<V: Real>(d: V, k: &Constants<V>) -> V {
     let small = a.lt(k.half);
     // Where every lane is below ½ (the offset foot's sin φ nearly always is), the far
     // branch's square root and blends are skipped: the same bits.
-    let r = if V::bits(small) == (1 << V::LANES) - 1 {
+    let r = if V::all(small) {
         a + asin_poly(d * d, a, k)
     } else {
         let (small, x, u) = asin_kernel(d, a, k);
