@@ -190,6 +190,18 @@ fn a_bad_line_in_a_batch_names_its_line_and_prints_nothing() {
     let output = simulate(&["--genomes", path.to_str().unwrap()], None);
     rejected(&output, "line 2");
     rejected(&output, "bar");
+    // After several rounds have run (600 lines on one thread: rounds of 150 legs), a bad last
+    // line still prints nothing but its error.
+    let mut lines = vec!["{\"y_b0\": 0.12}"; 600];
+    lines.push("{\"y_b0\": 0.12, \"n_h\": -3}");
+    std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+    let output = Command::new(env!("CARGO_BIN_EXE_evojump"))
+        .args(["simulate", "--genomes", path.to_str().unwrap()])
+        .env("RAYON_NUM_THREADS", "1")
+        .output()
+        .expect("the binary runs");
+    rejected(&output, "line 601");
+    rejected(&output, "n_h");
 }
 
 #[test]

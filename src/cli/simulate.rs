@@ -183,31 +183,44 @@ fn run_batch(
     } else {
         read_argument(&format!("@{path}"))?
     };
-    // Validate every line first: bad input prints nothing on stdout.
-    let mut legs = Vec::with_capacity(text.lines().count());
+    // The legs go through the batch kernel (vector lanes) in rounds of one chunk per thread,
+    // parsed and validated just before their round runs, into one buffer every round reuses:
+    // a leg is some 700 bytes, and holding every line's leg at once cost 3 % of a run in
+    // page faults and copies (20 000 profile1-like genomes, one thread). A chunk is a
+    // quarter of a thread's share, so that a lane idles at a batch's end only four times
+    // per thread (64-leg chunks cost 8 % on one thread at AVX2 width and 16 % at AVX-512
+    // width, on profile1-like genomes), and at most `MAX_CHUNK` legs, so that the buffer
+    // stays near the cache. Only the results (128 bytes a line) are kept, and written once
+    // every line has been read: a bad line prints nothing on stdout (it is reported after
+    // the rounds before it have run).
+    const MAX_CHUNK: usize = 2048;
+    let count = text.lines().filter(|line| !line.trim().is_empty()).count();
+    let threads = rayon::current_num_threads();
+    let chunk = count.div_ceil(threads * 4).clamp(64, MAX_CHUNK);
+    let mut round: Vec<Leg> = Vec::with_capacity(count.min(chunk * threads));
+    let mut jumps: Vec<model::Jump> = Vec::with_capacity(count);
+    let mut run_round = |round: &mut Vec<Leg>| {
+        let results: Vec<Vec<model::Jump>> =
+            round.par_chunks(chunk).map(model::simulate_batch).collect();
+        jumps.extend(results.into_iter().flatten());
+        round.clear();
+    };
     for (index, line) in text.lines().enumerate() {
         if line.trim().is_empty() {
             continue;
         }
         let at_line = |e: UsageError| e.at_line(index + 1);
         let genome = with_n_h(parse_genome(line).map_err(at_line)?, line, rigid_hip_n_h);
-        legs.push(leg(&genome, args.model, robot).map_err(at_line)?);
+        round.push(leg(&genome, args.model, robot).map_err(at_line)?);
+        if round.len() == chunk * threads {
+            run_round(&mut round);
+        }
     }
-    // Chunks in parallel, each through the batch kernel (vector lanes), in rounds of one
-    // chunk per thread whose results are written before the next round runs: order is kept,
-    // and one round's memory serves the next. A chunk is a quarter of a thread's share, so
-    // that a lane idles at a batch's end only four times per thread (64-leg chunks cost 8 %
-    // on one thread at AVX2 width and 16 % at AVX-512 width, on profile1-like genomes).
-    let threads = rayon::current_num_threads();
-    let chunk = legs.len().div_ceil(threads * 4).max(64);
+    run_round(&mut round);
     let stdout = std::io::stdout();
     let mut out = BufWriter::new(stdout.lock());
-    for round in legs.chunks(chunk * threads) {
-        let jumps: Vec<Vec<model::Jump>> =
-            round.par_chunks(chunk).map(model::simulate_batch).collect();
-        for jump in jumps.iter().flatten() {
-            write_json_line(&mut out, &Evaluation::of(jump, args.enforce_slip))?;
-        }
+    for jump in &jumps {
+        write_json_line(&mut out, &Evaluation::of(jump, args.enforce_slip))?;
     }
     out.flush()
         .map_err(|e| UsageError::field(None, format!("cannot write stdout: {e}")))
