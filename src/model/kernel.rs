@@ -9,7 +9,7 @@
 
 use super::genome::Profile;
 use super::kinematics::{self, PoseV};
-use super::lanes::{Constants, MAX_LANES, Real};
+use super::lanes::{self, Constants, MAX_LANES, Real};
 use super::params::{C_COLLAPSE, C_EXTENDED, G};
 use super::robot::{Motor, Robot};
 use super::sim::{EndReason, Jump, Leg, Recorder, Sample};
@@ -75,6 +75,9 @@ lane_struct! {
         inv_eta_forward_n,
         /// 1/(η_b·n): the same, back-driven.
         inv_eta_back_n,
+        /// The bitwise differences η_f ^ η_b and 1/(η_f·n) ^ 1/(η_b·n), for
+        /// [`Real::select_flip`].
+        eta_flip, inv_eta_n_flip,
     }
 }
 
@@ -112,7 +115,8 @@ lane_struct! {
         /// rounding as in the loop): η_f·n_h²·J_h, η_b·n_h²·J_h, η_f·n_h, η_b·n_h, J_h·n_h,
         /// −n_h²·J_h.
         eta_n2_j_forward, eta_n2_j_back, eta_n_forward, eta_n_back, j_n, neg_n2_j,
-        /// 1 when the amplifier regenerates (the electrical energy sums P, not max(P, 0)).
+        /// Whether the amplifier regenerates (the electrical energy sums P, not max(P, 0)):
+        /// a mask kept as a lane ([`Real::mask_of`]).
         regen,
     }
 }
@@ -154,6 +158,11 @@ impl Drive<f64> {
             inv_j_n: 1.0 / (motor.inertia * ratio),
             inv_eta_forward_n: 1.0 / (motor.eta_forward * ratio),
             inv_eta_back_n: 1.0 / (eta_back * ratio),
+            eta_flip: lanes::flip(motor.eta_forward, eta_back),
+            inv_eta_n_flip: lanes::flip(
+                1.0 / (motor.eta_forward * ratio),
+                1.0 / (eta_back * ratio),
+            ),
         }
     }
 }
@@ -205,7 +214,13 @@ impl<V: Real> Drive<V> {
     /// dω/dt of an SEA's joint-side rest angle (Eq. 2 divided by n).
     #[inline(always)]
     fn sea_acceleration(&self, current: V, speed: V, tau: V, forward: V::Mask) -> V {
-        let reflected = tau * V::select(forward, self.inv_eta_forward_n, self.inv_eta_back_n);
+        let reflected = tau
+            * V::select_flip(
+                forward,
+                self.inv_eta_forward_n,
+                self.inv_eta_back_n,
+                self.inv_eta_n_flip,
+            );
         (self.torque_constant * current - self.damping * speed - reflected) * self.inv_j_n
     }
 }
@@ -265,7 +280,11 @@ impl Consts<f64> {
             eta_n_back: hip.eta_back * hip.ratio,
             j_n: hip.inertia * hip.ratio,
             neg_n2_j: -n2_j,
-            regen: if robot.regeneration { 1.0 } else { 0.0 },
+            regen: if robot.regeneration {
+                lanes::TRUE_LANE
+            } else {
+                0.0
+            },
         }
     }
 }
@@ -698,7 +717,7 @@ pub(super) fn run<
                 let (i_h, forward_h) = hip.symmetric(i_h_cmd, state.sign_h, w_h);
                 // Two products rather than two more selects: a blend costs more than a
                 // multiply.
-                let eta = V::select(forward_h, hip.eta_forward, hip.eta_back);
+                let eta = V::select_flip(forward_h, hip.eta_forward, hip.eta_back, hip.eta_flip);
                 let (y_ddot, tau_t) = rigid!(i_h, eta, eta * n2_j, eta * n_h);
                 (i_h, tau_t, y_ddot, zero, alpha * y_dot)
             }
@@ -765,7 +784,7 @@ pub(super) fn run<
             let p_h = copper_h + i_h * hip.torque_constant * w_h;
             let p_k = copper_k + i_k * knee.torque_constant * w_k;
             let drawn = p_h.max_gt(zero) + p_k.max_gt(zero);
-            state.elec = s.elec + V::select(consts.regen.gt(zero), p_h + p_k, drawn);
+            state.elec = s.elec + V::select(V::mask_of(consts.regen), p_h + p_k, drawn);
             state.copper = s.copper + (copper_h + copper_k);
             state.peak = drawn.max_gt(s.peak);
         }

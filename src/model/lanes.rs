@@ -56,6 +56,18 @@ pub(crate) trait Real:
     fn select(mask: Self::Mask, yes: Self, no: Self) -> Self;
     /// Bit `i` set where lane `i` of `mask` holds.
     fn bits(mask: Self::Mask) -> u32;
+    /// A mask kept as lanes, each [`TRUE_LANE`] or +0 (a per-leg constant): where masks are
+    /// vectors, no instruction at all, where a compare would be one a step.
+    fn mask_of(x: Self) -> Self::Mask;
+    /// [`Real::select`] of two values known ahead, given also `flip`, their bitwise
+    /// difference ([`flip`]): where masks are vectors, `no ^ (mask & flip)` — an and and an
+    /// xor, where a blend is three micro-operations and three cycles on recent Intel cores.
+    /// The same bits as `select(mask, yes, no)`.
+    #[inline(always)]
+    fn select_flip(mask: Self::Mask, yes: Self, no: Self, flip: Self) -> Self {
+        let _ = flip;
+        Self::select(mask, yes, no)
+    }
     /// Whether `mask` holds in every lane.
     #[inline(always)]
     fn all(mask: Self::Mask) -> bool {
@@ -77,6 +89,15 @@ pub(crate) trait Real:
     fn keep(mask: Self::Mask, x: Self) -> Self {
         Self::select(mask, x, Self::splat(0.0))
     }
+}
+
+/// A lane of [`Real::mask_of`] that holds: every bit set (a NaN, only ever used bitwise).
+pub(crate) const TRUE_LANE: f64 = f64::from_bits(u64::MAX);
+
+/// The bitwise difference `yes ^ no` that [`Real::select_flip`] takes (as an `f64` whose bits
+/// are those of the difference: a value only ever used bitwise).
+pub(crate) fn flip(yes: f64, no: f64) -> f64 {
+    f64::from_bits(yes.to_bits() ^ no.to_bits())
 }
 
 impl Real for f64 {
@@ -127,6 +148,11 @@ impl Real for f64 {
     fn select(mask: bool, yes: f64, no: f64) -> f64 {
         if mask { yes } else { no }
     }
+    #[inline(always)]
+    fn mask_of(x: f64) -> bool {
+        x.to_bits() != 0
+    }
+
     #[inline(always)]
     fn bits(mask: bool) -> u32 {
         u32::from(mask)
@@ -424,6 +450,15 @@ pub(crate) mod avx2 {
             F64x4(unsafe { _mm256_blendv_pd(no.0, yes.0, mask.0) })
         }
         #[inline(always)]
+        fn select_flip(mask: M64x4, _: F64x4, no: F64x4, flip: F64x4) -> F64x4 {
+            // SAFETY: see the module documentation.
+            F64x4(unsafe { _mm256_xor_pd(no.0, _mm256_and_pd(mask.0, flip.0)) })
+        }
+        #[inline(always)]
+        fn mask_of(x: F64x4) -> M64x4 {
+            M64x4(x.0)
+        }
+        #[inline(always)]
         fn bits(mask: M64x4) -> u32 {
             // SAFETY: see the module documentation.
             let bits = unsafe { _mm256_movemask_pd(mask.0) };
@@ -589,6 +624,14 @@ pub(crate) mod avx512 {
             F64x8(unsafe { _mm512_mask_blend_pd(mask.0, no.0, yes.0) })
         }
         #[inline(always)]
+        fn mask_of(x: F64x8) -> M64x8 {
+            // SAFETY: see the module documentation.
+            M64x8(unsafe {
+                let bits = _mm512_castpd_si512(x.0);
+                _mm512_test_epi64_mask(bits, bits)
+            })
+        }
+        #[inline(always)]
         fn bits(mask: M64x8) -> u32 {
             u32::from(mask.0)
         }
@@ -724,11 +767,12 @@ mod tests {
         }
     }
 
-    /// `max_gt`, `min_lt` and `keep` give the scalar forms' bits on AVX2 and AVX-512 for
-    /// every pair of special values (NaN, ±0, ±∞, ordinary numbers).
+    /// `max_gt`, `min_lt`, `keep`, `select_flip` and a select on a `mask_of` lane give the
+    /// scalar forms' bits on AVX2 and AVX-512 for every pair of special values (NaN, ±0, ±∞,
+    /// ordinary numbers); the last two are `select`'s.
     #[cfg(target_arch = "x86_64")]
     #[test]
-    fn vector_min_max_keep_equal_scalar_bits() {
+    fn vector_min_max_keep_and_selects_equal_scalar_bits() {
         use super::Real;
         let special = [
             f64::NAN,
@@ -744,24 +788,42 @@ mod tests {
             .iter()
             .flat_map(|&a| special.iter().map(move |&b| (a, b)))
             .collect();
+        // The mask `a > b`, kept as a lane for `mask_of`.
+        let stored = |a: f64, b: f64| if a > b { super::TRUE_LANE } else { 0.0 };
         let scalar = |a: f64, b: f64| {
+            let chosen = if a > b { a } else { b };
+            assert_eq!(
+                f64::select_flip(a > b, a, b, super::flip(a, b)).to_bits(),
+                chosen.to_bits()
+            );
+            assert_eq!(
+                f64::select(f64::mask_of(stored(a, b)), a, b).to_bits(),
+                chosen.to_bits()
+            );
             [
                 a.max_gt(b).to_bits(),
                 a.min_lt(b).to_bits(),
                 f64::keep(a > b, a).to_bits(),
+                chosen.to_bits(),
+                chosen.to_bits(),
             ]
         };
         if std::arch::is_x86_feature_detected!("avx2") {
             use super::avx2::F64x4;
             #[target_feature(enable = "avx2")]
-            fn four(a: [f64; 4], b: [f64; 4]) -> [[u64; 3]; 4] {
+            fn four(a: [f64; 4], b: [f64; 4], stored: [f64; 4]) -> [[u64; 5]; 4] {
                 let (x, y) = (F64x4::from_fn(|i| a[i]), F64x4::from_fn(|i| b[i]));
                 let (max, min, keep) = (x.max_gt(y), x.min_lt(y), F64x4::keep(x.gt(y), x));
+                let flip = F64x4::from_fn(|i| super::flip(a[i], b[i]));
+                let flipped = F64x4::select_flip(x.gt(y), x, y, flip);
+                let kept = F64x4::select(F64x4::mask_of(F64x4::from_fn(|i| stored[i])), x, y);
                 std::array::from_fn(|i| {
                     [
                         max.lane(i).to_bits(),
                         min.lane(i).to_bits(),
                         keep.lane(i).to_bits(),
+                        flipped.lane(i).to_bits(),
+                        kept.lane(i).to_bits(),
                     ]
                 })
             }
@@ -771,7 +833,7 @@ mod tests {
                     std::array::from_fn(|i| chunk[i].1),
                 );
                 // SAFETY: AVX2 was detected above.
-                let got = unsafe { four(a, b) };
+                let got = unsafe { four(a, b, std::array::from_fn(|i| stored(a[i], b[i]))) };
                 for i in 0..4 {
                     assert_eq!(got[i], scalar(a[i], b[i]), "AVX2 at ({}, {})", a[i], b[i]);
                 }
@@ -782,14 +844,19 @@ mod tests {
         if std::arch::is_x86_feature_detected!("avx512f") {
             use super::avx512::F64x8;
             #[target_feature(enable = "avx512f")]
-            fn eight(a: [f64; 8], b: [f64; 8]) -> [[u64; 3]; 8] {
+            fn eight(a: [f64; 8], b: [f64; 8], stored: [f64; 8]) -> [[u64; 5]; 8] {
                 let (x, y) = (F64x8::from_fn(|i| a[i]), F64x8::from_fn(|i| b[i]));
                 let (max, min, keep) = (x.max_gt(y), x.min_lt(y), F64x8::keep(x.gt(y), x));
+                let flip = F64x8::from_fn(|i| super::flip(a[i], b[i]));
+                let flipped = F64x8::select_flip(x.gt(y), x, y, flip);
+                let kept = F64x8::select(F64x8::mask_of(F64x8::from_fn(|i| stored[i])), x, y);
                 std::array::from_fn(|i| {
                     [
                         max.lane(i).to_bits(),
                         min.lane(i).to_bits(),
                         keep.lane(i).to_bits(),
+                        flipped.lane(i).to_bits(),
+                        kept.lane(i).to_bits(),
                     ]
                 })
             }
@@ -799,7 +866,7 @@ mod tests {
                     std::array::from_fn(|i| chunk[i].1),
                 );
                 // SAFETY: AVX-512F was detected above.
-                let got = unsafe { eight(a, b) };
+                let got = unsafe { eight(a, b, std::array::from_fn(|i| stored(a[i], b[i]))) };
                 for i in 0..8 {
                     assert_eq!(
                         got[i],
