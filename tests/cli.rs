@@ -190,7 +190,7 @@ fn a_bad_line_in_a_batch_names_its_line_and_prints_nothing() {
     let output = simulate(&["--genomes", path.to_str().unwrap()], None);
     rejected(&output, "line 2");
     rejected(&output, "bar");
-    // After several rounds have run (600 lines on one thread: rounds of 150 legs), a bad last
+    // After several rounds have run (601 lines on one thread: rounds of 151 legs), a bad last
     // line still prints nothing but its error.
     let mut lines = vec!["{\"y_b0\": 0.12}"; 600];
     lines.push("{\"y_b0\": 0.12, \"n_h\": -3}");

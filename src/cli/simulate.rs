@@ -185,8 +185,8 @@ fn run_batch(
     };
     // The legs go through the batch kernel (vector lanes) in rounds of one chunk per thread,
     // parsed and validated just before their round runs, into one buffer every round reuses:
-    // a leg is some 700 bytes, and holding every line's leg at once cost 3 % of a run in
-    // page faults and copies (20 000 profile1-like genomes, one thread). A chunk is a
+    // a leg is some 700 bytes, and holding every line's leg at once cost page faults and
+    // copies, 1–3 % of a one-thread run on 20 000 profile1-like genomes. A chunk is a
     // quarter of a thread's share, so that a lane idles at a batch's end only four times
     // per thread (64-leg chunks cost 8 % on one thread at AVX2 width and 16 % at AVX-512
     // width, on profile1-like genomes), and at most `MAX_CHUNK` legs, so that the buffer

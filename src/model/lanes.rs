@@ -61,8 +61,8 @@ pub(crate) trait Real:
     fn mask_of(x: Self) -> Self::Mask;
     /// [`Real::select`] of two values known ahead, given also `flip`, their bitwise
     /// difference ([`flip`]): where masks are vectors, `no ^ (mask & flip)` — an and and an
-    /// xor, where a blend is three micro-operations and three cycles on recent Intel cores.
-    /// The same bits as `select(mask, yes, no)`.
+    /// xor, where a blend is three micro-operations and three cycles on Sapphire Rapids
+    /// (`scripts/blend-cost.c`). The same bits as `select(mask, yes, no)`.
     #[inline(always)]
     fn select_flip(mask: Self::Mask, yes: Self, no: Self, flip: Self) -> Self {
         let _ = flip;
@@ -148,6 +148,7 @@ impl Real for f64 {
     fn select(mask: bool, yes: f64, no: f64) -> f64 {
         if mask { yes } else { no }
     }
+
     #[inline(always)]
     fn mask_of(x: f64) -> bool {
         x.to_bits() != 0
