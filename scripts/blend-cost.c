@@ -9,27 +9,38 @@
 // and an xor (`Real::select_flip`, src/model/lanes.rs). Compare within one run only.
 #include <stdio.h>
 #include <time.h>
-static double now(){struct timespec t;clock_gettime(CLOCK_MONOTONIC,&t);return t.tv_sec+t.tv_nsec*1e-9;}
-int main(){
-  long n=200000000;
-  double t0=now();
-  for(long i=0;i<n;i++){ __asm__ volatile(
-   "vblendvpd %%ymm0,%%ymm1,%%ymm2,%%ymm3\n vblendvpd %%ymm0,%%ymm1,%%ymm2,%%ymm4\n vblendvpd %%ymm0,%%ymm1,%%ymm2,%%ymm5\n vblendvpd %%ymm0,%%ymm1,%%ymm2,%%ymm6\n"
-   "vblendvpd %%ymm0,%%ymm1,%%ymm2,%%ymm7\n vblendvpd %%ymm0,%%ymm1,%%ymm2,%%ymm8\n":::"xmm3","xmm4","xmm5","xmm6","xmm7","xmm8");}
-  double t1=now();
-  for(long i=0;i<n;i++){ __asm__ volatile(
-   "vandpd %%ymm0,%%ymm1,%%ymm3\n vandpd %%ymm0,%%ymm1,%%ymm4\n vandpd %%ymm0,%%ymm1,%%ymm5\n vandpd %%ymm0,%%ymm1,%%ymm6\n"
-   "vandpd %%ymm0,%%ymm1,%%ymm7\n vandpd %%ymm0,%%ymm1,%%ymm8\n":::"xmm3","xmm4","xmm5","xmm6","xmm7","xmm8");}
-  double t2=now();
-  for(long i=0;i<n;i++){ __asm__ volatile(
-   "vmulpd %%ymm0,%%ymm1,%%ymm3\n vmulpd %%ymm0,%%ymm1,%%ymm4\n vmulpd %%ymm0,%%ymm1,%%ymm5\n vmulpd %%ymm0,%%ymm1,%%ymm6\n"
-   "vmulpd %%ymm0,%%ymm1,%%ymm7\n vmulpd %%ymm0,%%ymm1,%%ymm8\n":::"xmm3","xmm4","xmm5","xmm6","xmm7","xmm8");}
-  double t3=now();
-  for(long i=0;i<n;i++){ __asm__ volatile(
-   "vblendvpd %%ymm3,%%ymm1,%%ymm2,%%ymm3\n":::"xmm3");}
-  double t4=now();
-  for(long i=0;i<n;i++){ __asm__ volatile(
-   "vandpd %%ymm3,%%ymm1,%%ymm3\n":::"xmm3");}
-  double t5=now();
-  printf("6 blendv %.3f ns, 6 and %.3f ns, 6 mul %.3f ns; blendv lat %.3f and lat %.3f\n",(t1-t0)/n*1e9,(t2-t1)/n*1e9,(t3-t2)/n*1e9,(t4-t3)/n*1e9,(t5-t4)/n*1e9);
+
+#define N 200000000L
+
+static double now(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return t.tv_sec + t.tv_nsec * 1e-9;
+}
+
+// Nanoseconds per iteration of a loop whose body is `body` (inline assembly).
+#define TIME(body, clobbers...)                            \
+  ({                                                       \
+    double start = now();                                  \
+    for (long i = 0; i < N; i++) __asm__ volatile(body ::: clobbers); \
+    (now() - start) / N * 1e9;                             \
+  })
+
+// Six independent instructions `op SOURCES, %ymm3..8`: throughput.
+#define SIX(op, sources)                                                        \
+  TIME(op " " sources ",%%ymm3\n" op " " sources ",%%ymm4\n" op " " sources   \
+          ",%%ymm5\n" op " " sources ",%%ymm6\n" op " " sources ",%%ymm7\n"   \
+          op " " sources ",%%ymm8\n",                                           \
+       "xmm3", "xmm4", "xmm5", "xmm6", "xmm7", "xmm8")
+
+int main(void) {
+  double blend = SIX("vblendvpd", "%%ymm0,%%ymm1,%%ymm2");
+  double and = SIX("vandpd", "%%ymm0,%%ymm1");
+  double mul = SIX("vmulpd", "%%ymm0,%%ymm1");
+  // One instruction on its own result: latency.
+  double blend_latency = TIME("vblendvpd %%ymm3,%%ymm1,%%ymm2,%%ymm3\n", "xmm3");
+  double and_latency = TIME("vandpd %%ymm3,%%ymm1,%%ymm3\n", "xmm3");
+  printf("6 blendv %.3f ns, 6 and %.3f ns, 6 mul %.3f ns; blendv lat %.3f and lat %.3f\n",
+         blend, and, mul, blend_latency, and_latency);
+  return 0;
 }
