@@ -145,6 +145,8 @@ lane_struct! {
 impl Drive<f64> {
     pub(super) fn new(motor: Motor, ratio: f64, v_max: f64) -> Drive<f64> {
         let eta_back = motor.eta_back();
+        let inv_eta_forward_n = 1.0 / (motor.eta_forward * ratio);
+        let inv_eta_back_n = 1.0 / (eta_back * ratio);
         Drive {
             ratio,
             v_over_r: v_max / motor.resistance,
@@ -156,13 +158,10 @@ impl Drive<f64> {
             eta_forward: motor.eta_forward,
             eta_back,
             inv_j_n: 1.0 / (motor.inertia * ratio),
-            inv_eta_forward_n: 1.0 / (motor.eta_forward * ratio),
-            inv_eta_back_n: 1.0 / (eta_back * ratio),
+            inv_eta_forward_n,
+            inv_eta_back_n,
             eta_flip: lanes::flip(motor.eta_forward, eta_back),
-            inv_eta_n_flip: lanes::flip(
-                1.0 / (motor.eta_forward * ratio),
-                1.0 / (eta_back * ratio),
-            ),
+            inv_eta_n_flip: lanes::flip(inv_eta_forward_n, inv_eta_back_n),
         }
     }
 }
