@@ -202,6 +202,21 @@ fn a_bad_line_in_a_batch_names_its_line_and_prints_nothing() {
         .expect("the binary runs");
     rejected(&output, "line 601");
     rejected(&output, "n_h");
+    // Lines are parsed in parallel: of two bad lines in one round (two threads, rounds of
+    // 152), the first in the file is the one named, however the threads' work interleaves.
+    let mut lines = vec!["{\"y_b0\": 0.12}"; 600];
+    lines[19] = "{\"y_b0\": 0.12, \"n_h\": -3}";
+    lines[129] = "{\"y_b0\": 0.12, \"bar\": 2}";
+    std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+    for _ in 0..5 {
+        let output = Command::new(env!("CARGO_BIN_EXE_evojump"))
+            .args(["simulate", "--genomes", path.to_str().unwrap()])
+            .env("RAYON_NUM_THREADS", "2")
+            .output()
+            .expect("the binary runs");
+        rejected(&output, "line 20");
+        rejected(&output, "n_h");
+    }
 }
 
 #[test]

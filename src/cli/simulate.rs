@@ -1,6 +1,6 @@
 //! `evojump simulate`: one genome (or a JSONL batch) → the jump as JSON.
 
-use std::io::{BufWriter, Read, Write};
+use std::io::{Read, Write};
 
 use rayon::prelude::*;
 
@@ -184,43 +184,64 @@ fn run_batch(
         read_argument(&format!("@{path}"))?
     };
     // The legs go through the batch kernel (vector lanes) in rounds of one chunk per thread,
-    // parsed and validated just before their round runs, into one buffer every round reuses:
-    // a leg is some 700 bytes, and holding every line's leg at once cost page faults and
-    // copies, 1–3 % of a one-thread run on 20 000 profile1-like genomes. A chunk is a
-    // quarter of a thread's share, so that a lane idles at a batch's end only four times
-    // per thread (64-leg chunks cost 8 % on one thread at AVX2 width and 16 % at AVX-512
-    // width, on profile1-like genomes), and at most `MAX_CHUNK` legs, so that the buffer
-    // stays near the cache. Only the results (128 bytes a line) are kept, and written once
-    // every line has been read: a bad line prints nothing on stdout (it is reported after
-    // the rounds before it have run).
+    // parsed and validated just before their round runs (in parallel, into one buffer every
+    // round reuses): a leg is some 700 bytes, and holding every line's leg at once cost page
+    // faults and copies, 1–3 % of a one-thread run on 20 000 profile1-like genomes. A chunk
+    // is a quarter of a thread's share, so that a lane idles at a batch's end only four
+    // times per thread (64-leg chunks cost 8 % on one thread at AVX2 width and 16 % at
+    // AVX-512 width, on profile1-like genomes), and at most `MAX_CHUNK` legs, so that the
+    // buffer stays near the cache. Only the results (128 bytes a line) are kept, and written
+    // once every line has been read: a bad line prints nothing on stdout (the first bad line
+    // in file order is reported, after the rounds before it have run). Parsing and writing
+    // run on every thread: done on one, they took 16 % of a two-thread run (about 40 of 267 ms on
+    // those genomes), a share that grows with the threads.
     const MAX_CHUNK: usize = 2048;
-    let count = text.lines().filter(|line| !line.trim().is_empty()).count();
+    let lines: Vec<(usize, &str)> = text
+        .lines()
+        .enumerate()
+        .filter(|(_, line)| !line.trim().is_empty())
+        .collect();
     let threads = rayon::current_num_threads();
-    let chunk = count.div_ceil(threads * 4).clamp(64, MAX_CHUNK);
-    let mut round: Vec<Leg> = Vec::with_capacity(count.min(chunk * threads));
-    let mut jumps: Vec<model::Jump> = Vec::with_capacity(count);
-    let mut run_round = |round: &mut Vec<Leg>| {
+    let chunk = lines.len().div_ceil(threads * 4).clamp(64, MAX_CHUNK);
+    let mut built: Vec<Result<Leg, UsageError>> = Vec::new();
+    let mut jumps: Vec<model::Jump> = Vec::with_capacity(lines.len());
+    for round in lines.chunks(chunk * threads) {
+        round
+            .par_iter()
+            .map(|&(index, line)| {
+                let at_line = |e: UsageError| e.at_line(index + 1);
+                let genome = with_n_h(parse_genome(line).map_err(at_line)?, line, rigid_hip_n_h);
+                leg(&genome, args.model, robot).map_err(at_line)
+            })
+            .collect_into_vec(&mut built);
+        let legs = built
+            .iter()
+            .map(Result::as_ref)
+            .collect::<Result<Vec<&Leg>, _>>()
+            .map_err(UsageError::clone)?;
         let results: Vec<Vec<model::Jump>> =
-            round.par_chunks(chunk).map(model::simulate_batch).collect();
+            legs.par_chunks(chunk).map(model::simulate_batch).collect();
         jumps.extend(results.into_iter().flatten());
-        round.clear();
-    };
-    for (index, line) in text.lines().enumerate() {
-        if line.trim().is_empty() {
-            continue;
-        }
-        let at_line = |e: UsageError| e.at_line(index + 1);
-        let genome = with_n_h(parse_genome(line).map_err(at_line)?, line, rigid_hip_n_h);
-        round.push(leg(&genome, args.model, robot).map_err(at_line)?);
-        if round.len() == chunk * threads {
-            run_round(&mut round);
-        }
     }
-    run_round(&mut round);
-    let stdout = std::io::stdout();
-    let mut out = BufWriter::new(stdout.lock());
-    for jump in &jumps {
-        write_json_line(&mut out, &Evaluation::of(jump, args.enforce_slip))?;
+    let mut out = std::io::stdout().lock();
+    // Formatted in parallel, a window of lines at a time (each thread's text some 100 kB),
+    // each text written whole.
+    const LINES_PER_TEXT: usize = 256;
+    for window in jumps.chunks(LINES_PER_TEXT * threads * 4) {
+        let texts = window
+            .par_chunks(LINES_PER_TEXT)
+            .map(|jumps| {
+                let mut text = Vec::with_capacity(jumps.len() * 512);
+                for jump in jumps {
+                    write_json_line(&mut text, &Evaluation::of(jump, args.enforce_slip))?;
+                }
+                Ok(text)
+            })
+            .collect::<Result<Vec<Vec<u8>>, UsageError>>()?;
+        for text in &texts {
+            out.write_all(text)
+                .map_err(|e| UsageError::field(None, format!("cannot write stdout: {e}")))?;
+        }
     }
     out.flush()
         .map_err(|e| UsageError::field(None, format!("cannot write stdout: {e}")))

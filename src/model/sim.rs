@@ -1,5 +1,7 @@
 //! One simulated jump (`docs/model.md`, "One jump"): a validated [`Leg`] and its Euler time loop.
 
+use std::borrow::Borrow;
+
 use super::genome::{Checked, Genome, GenomeError, Profile, Variant};
 use super::kernel::{self, Consts, Drive, Prepared, State};
 use super::kinematics::{self, Invalid};
@@ -438,12 +440,12 @@ impl Lanes {
 
 /// Simulate many legs, results in order: [`Leg::simulate`] of each, the same bits, faster —
 /// legs of one kind run several at a time in vector lanes where the CPU has them.
-pub fn simulate_batch(legs: &[Leg]) -> Vec<Jump> {
+pub fn simulate_batch(legs: &[impl Borrow<Leg>]) -> Vec<Jump> {
     batch(legs, Lanes::Auto, true)
 }
 
 /// [`simulate_batch`] with a choice of lane width (for tests and benchmarks).
-pub fn simulate_batch_with(legs: &[Leg], lanes: Lanes) -> Vec<Jump> {
+pub fn simulate_batch_with(legs: &[impl Borrow<Leg>], lanes: Lanes) -> Vec<Jump> {
     batch(legs, lanes, true)
 }
 
@@ -451,16 +453,16 @@ pub fn simulate_batch_with(legs: &[Leg], lanes: Lanes) -> Vec<Jump> {
 /// `power_peak_w` are NaN — for a search whose objective needs none of them: the kernel
 /// then does the work it did before it measured them. Every other field is the same bits
 /// as [`simulate_batch`]'s.
-pub fn simulate_batch_mechanical(legs: &[Leg]) -> Vec<Jump> {
+pub fn simulate_batch_mechanical(legs: &[impl Borrow<Leg>]) -> Vec<Jump> {
     batch(legs, Lanes::Auto, false)
 }
 
 /// [`simulate_batch_mechanical`] with a choice of lane width (for tests and benchmarks).
-pub fn simulate_batch_mechanical_with(legs: &[Leg], lanes: Lanes) -> Vec<Jump> {
+pub fn simulate_batch_mechanical_with(legs: &[impl Borrow<Leg>], lanes: Lanes) -> Vec<Jump> {
     batch(legs, lanes, false)
 }
 
-fn batch(legs: &[Leg], lanes: Lanes, energy: bool) -> Vec<Jump> {
+fn batch(legs: &[impl Borrow<Leg>], lanes: Lanes, energy: bool) -> Vec<Jump> {
     let mut out = vec![Jump::UNSET; legs.len()];
     let width = if legs.len() > 1 {
         lanes.width()
@@ -469,17 +471,17 @@ fn batch(legs: &[Leg], lanes: Lanes, energy: bool) -> Vec<Jump> {
     };
     if width == Width::One {
         for (leg, out) in legs.iter().zip(&mut out) {
-            *out = scalar(leg, energy);
+            *out = scalar(leg.borrow(), energy);
         }
         return out;
     }
     // Group by kind; each group runs through its own monomorphised kernel.
     let mut groups: [Vec<usize>; 12] = Default::default();
     for (index, leg) in legs.iter().enumerate() {
-        groups[leg.kind()].push(index);
+        groups[leg.borrow().kind()].push(index);
     }
     for (kind, indices) in groups.iter().enumerate().filter(|(_, g)| !g.is_empty()) {
-        let group: Vec<&Leg> = indices.iter().map(|&i| &legs[i]).collect();
+        let group: Vec<&Leg> = indices.iter().map(|&i| legs[i].borrow()).collect();
         let mut jumps = vec![Jump::UNSET; group.len()];
         run_vector(kind, width, energy, &group, &mut jumps);
         for (&index, jump) in indices.iter().zip(jumps) {
