@@ -13,8 +13,24 @@ fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
         .map_err(|e| anyhow::anyhow!("starting the async runtime: {e}"))
 }
 
+/// Let a write to a closed pipe end the process quietly, as it ends `cat` or `grep`
+/// (`evojump simulate --genomes big.jsonl | head`), where Rust's runtime ignores SIGPIPE and
+/// the write fails instead: a panic from `print!`, an error and exit status 2 elsewhere.
+/// Not for `serve` and `worker`: a server outlives the pipes and sockets it writes to.
+fn end_quietly_on_a_closed_pipe() {
+    #[cfg(unix)]
+    // SAFETY: `signal` with the default disposition has no preconditions; it runs before
+    // any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if !matches!(cli.command, Command::Serve(_) | Command::Worker(_)) {
+        end_quietly_on_a_closed_pipe();
+    }
     evojump::model::set_lanes(cli.lanes.into());
     tracing_subscriber::fmt()
         .with_env_filter(

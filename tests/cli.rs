@@ -271,3 +271,33 @@ fn an_unknown_robot_name_is_rejected_naming_the_known_ones() {
         "prototype, paper-fit",
     );
 }
+
+/// `evojump simulate --genomes … | head`, `evojump openapi | head`: the reader goes away,
+/// and evojump ends as a Unix filter does — by SIGPIPE, nothing on stderr — not with a
+/// panic or an error message.
+#[cfg(unix)]
+#[test]
+fn a_closed_pipe_ends_evojump_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("genomes.jsonl");
+    // Some 300 kB of output (the openapi document is 145 kB): more than a pipe holds, so a
+    // write comes after the close.
+    std::fs::write(&path, vec!["{\"y_b0\": 0.12}"; 700].join("\n") + "\n").unwrap();
+    for args in [
+        vec!["simulate", "--genomes", path.to_str().unwrap()],
+        vec!["openapi"],
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_evojump"))
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("the binary runs");
+        drop(child.stdout.take());
+        let output = child.wait_with_output().expect("the binary ends");
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(stderr.is_empty(), "{args:?}: stderr {stderr}");
+        assert_eq!(output.status.signal(), Some(libc::SIGPIPE), "{args:?}");
+    }
+}
