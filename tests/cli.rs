@@ -23,6 +23,15 @@ fn simulate(args: &[&str], stdin: Option<&str>) -> Output {
     child.wait_with_output().expect("the binary exits")
 }
 
+/// `evojump simulate --genomes PATH` on `threads` rayon threads.
+fn simulate_on(path: &std::path::Path, threads: &str) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_evojump"))
+        .args(["simulate", "--genomes", path.to_str().unwrap()])
+        .env("RAYON_NUM_THREADS", threads)
+        .output()
+        .expect("the binary runs")
+}
+
 fn json(output: &Output) -> serde_json::Value {
     assert!(
         output.status.success(),
@@ -149,11 +158,7 @@ fn a_long_batch_keeps_its_order_across_rounds_and_threads() {
     let batch = |lines: &[String], threads: &str| -> Vec<String> {
         let path = dir.path().join(format!("g{}-{threads}.jsonl", lines.len()));
         std::fs::write(&path, lines.join("\n") + "\n").unwrap();
-        let output = Command::new(env!("CARGO_BIN_EXE_evojump"))
-            .args(["simulate", "--genomes", path.to_str().unwrap()])
-            .env("RAYON_NUM_THREADS", threads)
-            .output()
-            .expect("the binary runs");
+        let output = simulate_on(&path, threads);
         assert!(
             output.status.success(),
             "{}",
@@ -195,25 +200,17 @@ fn a_bad_line_in_a_batch_names_its_line_and_prints_nothing() {
     let mut lines = vec!["{\"y_b0\": 0.12}"; 600];
     lines.push("{\"y_b0\": 0.12, \"n_h\": -3}");
     std::fs::write(&path, lines.join("\n") + "\n").unwrap();
-    let output = Command::new(env!("CARGO_BIN_EXE_evojump"))
-        .args(["simulate", "--genomes", path.to_str().unwrap()])
-        .env("RAYON_NUM_THREADS", "1")
-        .output()
-        .expect("the binary runs");
+    let output = simulate_on(&path, "1");
     rejected(&output, "line 601");
     rejected(&output, "n_h");
     // Lines are parsed in parallel: of two bad lines in one round (two threads, rounds of
-    // 152), the first in the file is the one named, however the threads' work interleaves.
+    // 150), the first in the file is the one named, however the threads' work interleaves.
     let mut lines = vec!["{\"y_b0\": 0.12}"; 600];
     lines[19] = "{\"y_b0\": 0.12, \"n_h\": -3}";
     lines[129] = "{\"y_b0\": 0.12, \"bar\": 2}";
     std::fs::write(&path, lines.join("\n") + "\n").unwrap();
     for _ in 0..5 {
-        let output = Command::new(env!("CARGO_BIN_EXE_evojump"))
-            .args(["simulate", "--genomes", path.to_str().unwrap()])
-            .env("RAYON_NUM_THREADS", "2")
-            .output()
-            .expect("the binary runs");
+        let output = simulate_on(&path, "2");
         rejected(&output, "line 20");
         rejected(&output, "n_h");
     }

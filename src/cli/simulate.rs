@@ -193,8 +193,8 @@ fn run_batch(
     // buffer stays near the cache. Only the results (128 bytes a line) are kept, and written
     // once every line has been read: a bad line prints nothing on stdout (the first bad line
     // in file order is reported, after the rounds before it have run). Parsing and writing
-    // run on every thread: done on one, they took 16 % of a two-thread run (about 40 of 267 ms on
-    // those genomes), a share that grows with the threads.
+    // run on every thread: done on one, they took 16 % of a two-thread run (about 40 of
+    // 267 ms on those genomes), a share that grows with the threads.
     const MAX_CHUNK: usize = 2048;
     let lines: Vec<(usize, &str)> = text
         .lines()
