@@ -257,7 +257,7 @@ pub(crate) fn acos_positive<V: Real>(d: V, k: &Constants<V>, skip_far: bool) -> 
 fn acos_signed<V: Real>(d: V, signed: bool, k: &Constants<V>) -> V {
     let zero = V::splat(0.0);
     let a = if signed { d.abs() } else { d };
-    let (small, x, u) = asin_kernel(d, a, k);
+    let (small, x, u) = asin_kernel(d, a, k, true);
     let far = (x + u) * k.two;
     if !signed {
         return V::select(small, k.frac_pi_2 - (x + u), far);
@@ -280,7 +280,7 @@ pub(crate) fn asin_with<V: Real>(d: V, k: &Constants<V>) -> V {
     let r = if V::all(small) {
         a + asin_poly(d * d, a, k)
     } else {
-        let (small, x, u) = asin_kernel(d, a, k);
+        let (small, x, u) = asin_kernel(d, a, k, false);
         V::select(small, x + u, k.frac_pi_2 - (x + u) * k.two)
     };
     V::select(d.lt(V::splat(0.0)), -r, r)
@@ -289,11 +289,24 @@ pub(crate) fn asin_with<V: Real>(d: V, k: &Constants<V>) -> V {
 /// SLEEF's asin kernel of `d` with |d| = `a`: whether |d| < ½, and x and u with
 /// asin x = x + u, where x = |d| if so, else √((1 − |d|)/2); u = x³·P(x²), P of degree 11 in
 /// x² (Estrin's scheme, short dependency chains).
+///
+/// Neither choice needs a blend (three micro-operations on recent Intel cores) where the
+/// caller is `acos`:
+/// - x² = min(d², (1 − |d|)/2), the same value: d² < ¼ ≤ (1 − |d|)/2 as computed where
+///   |d| < ½, the reverse where |d| > ½, both ¼ at ½, and NaN (or negative, past 1) where
+///   the far branch's value is;
+/// - x = √x², where √(d²) = |d| exactly in binary floating point unless d² underflows
+///   (|d| < 1.5·10⁻¹⁵⁴). There x + u < 10⁻¹⁵³, and `acos` takes π/2 − (x + u) = π/2 all
+///   the same. `asin` returns x + u itself, so for it (`for_acos` false) x is |d| by a blend.
 #[inline(always)]
-fn asin_kernel<V: Real>(d: V, a: V, k: &Constants<V>) -> (V::Mask, V, V) {
+fn asin_kernel<V: Real>(d: V, a: V, k: &Constants<V>, for_acos: bool) -> (V::Mask, V, V) {
     let small = a.lt(k.half);
-    let x2 = V::select(small, d * d, (k.one - a) * k.half);
-    let x = V::select(small, a, x2.sqrt());
+    let x2 = (d * d).min_lt((k.one - a) * k.half);
+    let x = if for_acos {
+        x2.sqrt()
+    } else {
+        V::select(small, a, x2.sqrt())
+    };
     (small, x, asin_poly(x2, x, k))
 }
 
@@ -699,6 +712,61 @@ mod tests {
         assert_eq!(super::asin_with(1.0, &k), std::f64::consts::FRAC_PI_2);
         assert_eq!(super::asin_with(-1.0, &k), -std::f64::consts::FRAC_PI_2);
         assert!(super::asin_with(1.5, &k).is_nan() && super::asin_with(f64::NAN, &k).is_nan());
+    }
+
+    /// The blend-free x² and x of `asin_kernel` (for `acos`) give `acos` the bits of SLEEF's
+    /// blended form: a dense grid, every value within a few ulp of ½ and of 1, tiny
+    /// arguments down to the subnormals (where √(d²) ≠ |d|), the infinities and NaN.
+    #[test]
+    fn acos_without_blends_is_the_blended_acos() {
+        let k = super::Constants::new();
+        // SLEEF's form: both choices by a select.
+        let blended = |d: f64| {
+            let a = d.abs();
+            let small = a < 0.5;
+            let x2 = if small { d * d } else { (1.0 - a) * 0.5 };
+            let x = if small { a } else { x2.sqrt() };
+            let u = super::asin_poly(x2, x, &k);
+            let r = if small {
+                std::f64::consts::FRAC_PI_2
+                    - (if d < 0.0 { -x } else { x } + if d < 0.0 { -u } else { u })
+            } else {
+                (x + u) * 2.0
+            };
+            if !small && d < 0.0 {
+                std::f64::consts::PI - r
+            } else {
+                r
+            }
+        };
+        let mut cases = vec![f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 0.0, -0.0];
+        for edge in [0.5, 1.0] {
+            let (mut up, mut down) = (edge, edge);
+            for _ in 0..1000 {
+                cases.extend([up, down]);
+                (up, down) = (up.next_up(), down.next_down());
+            }
+        }
+        let n = 400_000;
+        cases.extend((0..=n).map(|i| -1.0 + 2.0 * f64::from(i) / f64::from(n)));
+        let mut tiny = 0.25;
+        while tiny > 0.0 {
+            cases.push(tiny);
+            tiny /= 3.0;
+        }
+        for d in cases.iter().flat_map(|&d| [d, -d]) {
+            let (got, want) = (acos(d), blended(d));
+            assert!(
+                got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                "acos({d:e}) = {got:e}, blended {want:e}"
+            );
+            if d >= 0.0 {
+                let positive = super::acos_positive(d, &k, false);
+                assert!(
+                    positive.to_bits() == want.to_bits() || (positive.is_nan() && want.is_nan())
+                );
+            }
+        }
     }
 
     #[test]
