@@ -670,20 +670,27 @@ pub(super) fn run<
             (i_h, tau_t, y_ddot, omega_h_dot, s.omega_h)
         } else {
             let (alpha, alpha_prime) = (pose.alpha, pose.alpha_prime);
-            let (n_h, n2_j, n2_b) = (hip.ratio, consts.n2_j, consts.n2_b);
+            let (n_h, n2_b) = (hip.ratio, consts.n2_b);
             let y_dot = s.y_dot;
             let w_h = n_h * alpha * y_dot;
             // Eq. 8–10 with T_m = K·i and C = −n_h²·J·α'. (A macro, not a closure: a
             // closure is compiled without the kernel's target features.)
+            // 1/M = 1/(m_b + η·n_h²·J·α²) of the gearbox's direction. It depends on ẏ only
+            // through η, so the symmetric variant computes it for both directions, off the
+            // ẏ → ÿ chain, and selects.
+            macro_rules! inv_mass {
+                ($eta_n2_j:expr) => {
+                    one / (consts.body_mass + $eta_n2_j * alpha * alpha)
+                };
+            }
+            // Eq. 8–10 with T_m = K·i and C = −n_h²·J·α'. (A macro, not a closure: a
+            // closure is compiled without the kernel's target features.)
             macro_rules! rigid {
-                // η, η·n_h²·J and η·n_h of the gearbox's direction.
-                ($i_h:expr, $eta:expr, $eta_n2_j:expr, $eta_n:expr) => {{
-                    let (i_h, eta, eta_n2_j, eta_n): (V, V, V, V) = ($i_h, $eta, $eta_n2_j, $eta_n);
+                // η, 1/M and η·n_h of the gearbox's direction.
+                ($i_h:expr, $eta:expr, $inv_mass:expr, $eta_n:expr) => {{
+                    let (i_h, eta, inv_mass, eta_n): (V, V, V, V) = ($i_h, $eta, $inv_mass, $eta_n);
                     let torque = hip.torque_constant * i_h;
-                    let mass = consts.body_mass + eta_n2_j * alpha * alpha;
                     let coriolis = consts.neg_n2_j * alpha_prime;
-                    // 1/M depends only on the pose and η: computed off the ẏ → ÿ chain.
-                    let inv_mass = one / mass;
                     let y_ddot = (alpha
                         * eta
                         * (n_h * torque + coriolis * y_dot * y_dot - alpha * n2_b * y_dot)
@@ -703,21 +710,31 @@ pub(super) fn run<
                 let (y_ddot_f, tau_t_f) = rigid!(
                     i_h,
                     hip.eta_forward,
-                    consts.eta_n2_j_forward,
+                    inv_mass!(consts.eta_n2_j_forward),
                     consts.eta_n_forward
                 );
-                let (y_ddot_b, tau_t_b) =
-                    rigid!(i_h, hip.eta_back, consts.eta_n2_j_back, consts.eta_n_back);
+                let (y_ddot_b, tau_t_b) = rigid!(
+                    i_h,
+                    hip.eta_back,
+                    inv_mass!(consts.eta_n2_j_back),
+                    consts.eta_n_back
+                );
                 let back = (w_h * tau_t_f).lt(zero);
                 let y_ddot = V::select(back, y_ddot_b, y_ddot_f);
                 let tau_t = V::select(back, tau_t_b, tau_t_f);
                 (i_h, tau_t, y_ddot, zero, alpha * y_dot)
             } else {
+                // Both directions' 1/M first: they need only the pose.
+                let (inv_mass_f, inv_mass_b) = (
+                    inv_mass!(consts.eta_n2_j_forward),
+                    inv_mass!(consts.eta_n2_j_back),
+                );
                 let (i_h, forward_h) = hip.symmetric(i_h_cmd, state.sign_h, w_h);
-                // Two products rather than two more selects: a blend costs more than a
-                // multiply.
+                // η·n_h a product rather than another select: a blend costs more than a
+                // multiply. (η_f·n_h²·J is eta_n2_j_forward to the bit, and so for η_b.)
                 let eta = V::select_flip(forward_h, hip.eta_forward, hip.eta_back, hip.eta_flip);
-                let (y_ddot, tau_t) = rigid!(i_h, eta, eta * n2_j, eta * n_h);
+                let inv_mass = V::select(forward_h, inv_mass_f, inv_mass_b);
+                let (y_ddot, tau_t) = rigid!(i_h, eta, inv_mass, eta * n_h);
                 (i_h, tau_t, y_ddot, zero, alpha * y_dot)
             }
         };
