@@ -673,14 +673,13 @@ pub(super) fn run<
             let (n_h, n2_b) = (hip.ratio, consts.n2_b);
             let y_dot = s.y_dot;
             let w_h = n_h * alpha * y_dot;
-            // Eq. 8–10 with T_m = K·i and C = −n_h²·J·α'. (A macro, not a closure: a
+            // 1/M = 1/(m_b + η·n_h²·J·α²) of the gearbox's direction, with `one` for its
+            // 1. It depends on ẏ only through η, so the symmetric variant computes it for
+            // both directions, off the ẏ → ÿ chain, and selects. (Macros, not closures: a
             // closure is compiled without the kernel's target features.)
-            // 1/M = 1/(m_b + η·n_h²·J·α²) of the gearbox's direction. It depends on ẏ only
-            // through η, so the symmetric variant computes it for both directions, off the
-            // ẏ → ÿ chain, and selects.
             macro_rules! inv_mass {
-                ($eta_n2_j:expr) => {
-                    one / (consts.body_mass + $eta_n2_j * alpha * alpha)
+                ($eta_n2_j:expr, $one:expr) => {
+                    $one / (consts.body_mass + $eta_n2_j * alpha * alpha)
                 };
             }
             // Eq. 8–10 with T_m = K·i and C = −n_h²·J·α'. (A macro, not a closure: a
@@ -710,13 +709,13 @@ pub(super) fn run<
                 let (y_ddot_f, tau_t_f) = rigid!(
                     i_h,
                     hip.eta_forward,
-                    inv_mass!(consts.eta_n2_j_forward),
+                    inv_mass!(consts.eta_n2_j_forward, one),
                     consts.eta_n_forward
                 );
                 let (y_ddot_b, tau_t_b) = rigid!(
                     i_h,
                     hip.eta_back,
-                    inv_mass!(consts.eta_n2_j_back),
+                    inv_mass!(consts.eta_n2_j_back, one),
                     consts.eta_n_back
                 );
                 let back = (w_h * tau_t_f).lt(zero);
@@ -724,10 +723,13 @@ pub(super) fn run<
                 let tau_t = V::select(back, tau_t_b, tau_t_f);
                 (i_h, tau_t, y_ddot, zero, alpha * y_dot)
             } else {
-                // Both directions' 1/M first: they need only the pose.
+                // Both directions' 1/M first: they need only the pose. One 1 comes from the
+                // opaque table: given the same numerator LLVM turns a select of two
+                // divisions into a division of a select, the division back on the ẏ chain
+                // (0.95 × the time with the two divisions, `scripts/kernel-ab` on Zen 3).
                 let (inv_mass_f, inv_mass_b) = (
-                    inv_mass!(consts.eta_n2_j_forward),
-                    inv_mass!(consts.eta_n2_j_back),
+                    inv_mass!(consts.eta_n2_j_forward, one),
+                    inv_mass!(consts.eta_n2_j_back, k.one()),
                 );
                 let (i_h, forward_h) = hip.symmetric(i_h_cmd, state.sign_h, w_h);
                 // η·n_h a product rather than another select: a blend costs more than a

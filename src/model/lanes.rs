@@ -212,6 +212,12 @@ impl<V: Real> Constants<V> {
         }
     }
 
+    /// 1, read from the table: a value the optimiser does not know to be 1 (see the type).
+    #[inline(always)]
+    pub(crate) fn one(&self) -> V {
+        self.one
+    }
+
     /// `self`, behind a reference whose target the optimiser does not know (see the type).
     #[inline(always)]
     pub(crate) fn opaque(&self) -> &Self {
