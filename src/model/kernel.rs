@@ -623,8 +623,14 @@ pub(super) fn run<
             pose = pose_at::<V, LINKS>(s.y, &consts, k);
             pose
         };
-        // Written so that a NaN state counts as collapsed.
-        let valid = s.y.gt(zero) & pose.fold.gt(c_collapse);
+        // Written so that a NaN state counts as collapsed. For the centred pose fold =
+        // c = y·(0.5/l) with 0.5/l > 0, so c > 10⁻³ already implies y > 0 (and is false
+        // for a NaN y): one compare fewer, the same truth.
+        let valid = if LINKS == 2 {
+            pose.fold.gt(c_collapse)
+        } else {
+            s.y.gt(zero) & pose.fold.gt(c_collapse)
+        };
         let extended = pose.reach.ge(c_extended);
 
         // 2. Commanded currents (steps, `t >= t_j`), torques and accelerations.

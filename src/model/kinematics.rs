@@ -273,7 +273,8 @@ pub(crate) fn centred<V: Real>(y: V, half_inv_l: V, k: &lanes::Constants<V>) -> 
         fold: c,
         theta_t: gamma,
         theta_s: -gamma,
-        psi: V::splat(std::f64::consts::PI) - V::splat(2.0) * gamma,
+        // 2γ as a sum: the same bits, on an adder rather than a multiplier.
+        psi: V::splat(std::f64::consts::PI) - (gamma + gamma),
         alpha,
         beta: -alpha,
         // −(α²·C_d + β²)/S with β² = α²: −α²·2c²/(2cs) = −α²·c/s.

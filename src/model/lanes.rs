@@ -180,8 +180,7 @@ const ACOS: [f64; 12] = [
     0.166_666_666_666_649_754_3,
 ];
 
-/// The constants of `acos` and `asin` as lanes: their coefficients, then ½, 1, 2, π/2
-/// and π.
+/// The constants of `acos` and `asin` as lanes: their coefficients, then ½, 1, π/2 and π.
 ///
 /// The kernel keeps one table in memory and hands the functions a reference the compiler
 /// cannot see through ([`Constants::opaque`]): each coefficient is then an operand read from
@@ -193,7 +192,6 @@ pub(crate) struct Constants<V> {
     acos: [V; 12],
     half: V,
     one: V,
-    two: V,
     frac_pi_2: V,
     pi: V,
 }
@@ -206,7 +204,6 @@ impl<V: Real> Constants<V> {
             acos: ACOS.map(V::splat),
             half: V::splat(0.5),
             one: V::splat(1.0),
-            two: V::splat(2.0),
             frac_pi_2: V::splat(std::f64::consts::FRAC_PI_2),
             pi: V::splat(std::f64::consts::PI),
         }
@@ -264,7 +261,8 @@ fn acos_signed<V: Real>(d: V, signed: bool, k: &Constants<V>) -> V {
     let zero = V::splat(0.0);
     let a = if signed { d.abs() } else { d };
     let (small, x, u) = asin_kernel(d, a, k, true);
-    let far = (x + u) * k.two;
+    // 2·(x + u) as a sum: the same bits, on an adder rather than a multiplier.
+    let far = (x + u) + (x + u);
     if !signed {
         return V::select(small, k.frac_pi_2 - (x + u), far);
     }
@@ -287,7 +285,7 @@ pub(crate) fn asin_with<V: Real>(d: V, k: &Constants<V>) -> V {
         a + asin_poly(d * d, a, k)
     } else {
         let (small, x, u) = asin_kernel(d, a, k, false);
-        V::select(small, x + u, k.frac_pi_2 - (x + u) * k.two)
+        V::select(small, x + u, k.frac_pi_2 - ((x + u) + (x + u)))
     };
     V::select(d.lt(V::splat(0.0)), -r, r)
 }
