@@ -259,8 +259,6 @@ pub(crate) fn offset<V: Real>(
 pub(crate) fn centred<V: Real>(y: V, half_inv_l: V, k: &lanes::Constants<V>) -> PoseV<V> {
     let one = V::splat(1.0);
     let c = y * half_inv_l;
-    // c = y/2l > 0 in every valid state, and an invalid state's pose is never used.
-    let gamma = lanes::acos_positive(c, k, true);
     // θ_s = −θ_t, cos θ_t = c, sin θ_t = s, S = 2cs, C_d = 2c² − 1. One division gives
     // both 1/s and 1/c.
     let s = (one - c * c).sqrt();
@@ -268,6 +266,11 @@ pub(crate) fn centred<V: Real>(y: V, half_inv_l: V, k: &lanes::Constants<V>) -> 
     let inv_s = c * inv_sc;
     let inv_c = s * inv_sc;
     let alpha = -half_inv_l * inv_s;
+    // c = y/2l > 0 in every valid state, and an invalid state's pose is never used.
+    // Written after α, whose square root and division are the longer chain (the next
+    // step's ÿ needs α sooner than γ): the core issues the older of two ready operations
+    // first, and `acos`'s own square root would otherwise hold the divider.
+    let gamma = lanes::acos_positive(c, k, true);
     PoseV {
         reach: c,
         fold: c,
