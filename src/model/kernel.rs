@@ -750,14 +750,11 @@ pub(super) fn run<
         let f_x = pose.fx_t * tau_t + pose.fx_s * tau_s;
 
         // 3. The end of a stance: liftoff, an invalid pose, or t_max.
-        // As bits: the masks known early (from the pose and k) are combined with the late
-        // one (f_y, at the end of the ÿ chain) in integer registers, so that only its
-        // compare and its move to a register wait in the vector scheduler for ÿ.
-        let liftoff = V::bits(s.k.ge(one)) & V::bits(f_y.le(zero));
+        let liftoff = s.k.ge(one) & f_y.le(zero);
         let timeout = s.k.gt(consts.last_step);
         let invalid = !valid | extended;
         if V::bits(!(invalid | timeout)) & 1 != 0 {
-            recorder.record(s.k.lane(0) as u32, liftoff & 1 != 0, || Sample {
+            recorder.record(s.k.lane(0) as u32, V::bits(liftoff) & 1 != 0, || Sample {
                 t: t.lane(0),
                 y: s.y.lane(0),
                 y_dot: s.y_dot.lane(0),
@@ -775,7 +772,7 @@ pub(super) fn run<
                 i_k: i_k.lane(0),
             });
         }
-        let ended = V::bits(invalid | timeout) | liftoff;
+        let ended = V::bits(invalid | liftoff | timeout);
         if ended != 0 {
             let masks = Ended {
                 lanes: ended,
