@@ -107,13 +107,11 @@ lane_struct! {
         body_mass,
         /// m_b·g, N.
         weight,
-        /// n_h²·J_h.
-        n2_j,
         /// n_h²·B_h.
         n2_b,
         /// Products of the rigid hip's constants, hoisted out of the loop (each the same
-        /// rounding as in the loop): η_f·n_h²·J_h, η_b·n_h²·J_h, η_f·n_h, η_b·n_h, J_h·n_h,
-        /// −n_h²·J_h.
+        /// rounding as in the loop): η_f·n_h²·J_h, η_b·n_h²·J_h (of 1/M, both directions),
+        /// η_f·n_h, η_b·n_h, J_h·n_h, −n_h²·J_h.
         eta_n2_j_forward, eta_n2_j_back, eta_n_forward, eta_n_back, j_n, neg_n2_j,
         /// Whether the amplifier regenerates (the electrical energy sums P, not max(P, 0)):
         /// a mask kept as a lane ([`Real::mask_of`]).
@@ -271,7 +269,6 @@ impl Consts<f64> {
             k_t,
             body_mass: robot.m_b,
             weight: robot.m_b * G,
-            n2_j,
             n2_b: hip.ratio * hip.ratio * hip.damping,
             eta_n2_j_forward: hip.eta_forward * n2_j,
             eta_n2_j_back: hip.eta_back * n2_j,
@@ -732,7 +729,7 @@ pub(super) fn run<
                 // Both directions' 1/M first: they need only the pose. One 1 comes from the
                 // opaque table: given the same numerator LLVM turns a select of two
                 // divisions into a division of a select, the division back on the ẏ chain
-                // (0.95 × the time with the two divisions, `scripts/kernel-ab` on Zen 3).
+                // (0.95–0.98 × the time with the two divisions, `scripts/kernel-ab` on Zen 3).
                 let (inv_mass_f, inv_mass_b) = (
                     inv_mass!(consts.eta_n2_j_forward, one),
                     inv_mass!(consts.eta_n2_j_back, k.one()),

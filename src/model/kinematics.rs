@@ -268,8 +268,7 @@ pub(crate) fn centred<V: Real>(y: V, half_inv_l: V, k: &lanes::Constants<V>) -> 
     let alpha = -half_inv_l * inv_s;
     // c = y/2l > 0 in every valid state, and an invalid state's pose is never used.
     // Written after α, whose square root and division are the longer chain (the next
-    // step's ÿ needs α sooner than γ): the core issues the older of two ready operations
-    // first, and `acos`'s own square root would otherwise hold the divider.
+    // step's ÿ needs α sooner than γ); no difference beyond noise was measured.
     let gamma = lanes::acos_positive(c, k, true);
     PoseV {
         reach: c,
