@@ -90,6 +90,9 @@ lane_struct! {
         l_t, l_s,
         /// 0.5/l_t (the centred kinematics of equal links).
         half_inv_l,
+        /// The rest of [`kinematics::EqualOffset`]: x_f0², −x_f0·(0.5/l_t), (0.5/l_t)²,
+        /// 1 − (0.5/l_t)²·x_f0².
+        x_f2, neg_x_f_h, half_inv_l2, one_minus_h2_x_f2,
         /// The rest of [`kinematics::Links`]: l_t² − l_s², 0.5/l_s, 1/l_t, 1/l_s,
         /// 1/(l_t + l_s), |l_t − l_s|.
         link_k, half_inv_ls, inv_lt, inv_ls, inv_total, link_gap,
@@ -99,6 +102,9 @@ lane_struct! {
         last_step,
         /// μ, Ψ_min, θ_max, θ_min.
         mu, psi_min, theta_max, theta_min,
+        /// The knee stop and the thigh's limit as the equal-link offset pose compares them
+        /// (see the loop): (1 − cos Ψ_min)/2, cos θ_max, sin θ_max.
+        stop_c2, cos_theta_max, sin_theta_max,
         /// Knee spring K_s, N·m/rad.
         k_s,
         /// Hip spring K_t, N·m/rad (unused for the rigid hip).
@@ -247,6 +253,7 @@ impl Consts<f64> {
     /// A leg's constants; n_h²·J and n_h²·B come from its hip drive.
     pub(super) fn new(x_f0: f64, k_s: f64, k_t: f64, robot: &Robot, hip: &Drive<f64>) -> Self {
         let links = kinematics::Links::new(robot.l_t, robot.l_s);
+        let equal = kinematics::EqualOffset::new(robot.l_t, x_f0);
         let n2_j = hip.ratio * hip.ratio * hip.inertia;
         Consts {
             link_k: links.k,
@@ -258,13 +265,20 @@ impl Consts<f64> {
             x_f0,
             l_t: robot.l_t,
             l_s: robot.l_s,
-            half_inv_l: 0.5 / robot.l_t,
+            half_inv_l: equal.h,
+            x_f2: equal.x_f2,
+            neg_x_f_h: equal.neg_x_f_h,
+            half_inv_l2: equal.h2,
+            one_minus_h2_x_f2: equal.one_minus_h2_x_f2,
             dt: robot.dt,
             last_step: f64::from(robot.steps()),
             mu: robot.mu,
             psi_min: robot.psi_min,
             theta_max: robot.theta_max,
             theta_min: robot.theta_min,
+            stop_c2: (1.0 - robot.psi_min.cos()) / 2.0,
+            cos_theta_max: robot.theta_max.cos(),
+            sin_theta_max: robot.theta_max.sin(),
             k_s,
             k_t,
             body_mass: robot.m_b,
@@ -545,11 +559,39 @@ pub(super) fn links(x_f0: f64, l_t: f64, l_s: f64) -> u8 {
     }
 }
 
-/// The pose at height `y` of the lanes' legs ([`links`]'s `LINKS`).
+/// Whether the pose of [`pose_at`] is [`kinematics::offset_equal`]'s, whose `fold` and
+/// `reach` are c² and which has no ψ, and no θ_t to spare (see the loop's penalty clocks).
+const fn squared_pose(links: u8, sea: bool) -> bool {
+    links == 1 && !sea
+}
+
+/// The pose at height `y` of the lanes' legs ([`links`]'s `LINKS`, the hip an SEA or not).
+///
+/// The offset foot on equal links has two forms. With a rigid hip the pose needs θ_s alone
+/// and runs in the step before (`ahead`): [`kinematics::offset_equal`], with one square
+/// root, one division and one [`angle_of`](super::lanes::angle_of) on its chain, is
+/// 0.92 × the time of the φ ± γ form (`scripts/kernel-ab`, Zen 3, AVX2). With an SEA hip
+/// the pose needs both angles within its own step, and two `angle_of` were 1.12 × the
+/// time of φ ± γ, where φ's `asin` and γ's `acos` run side by side: it keeps that form.
 #[inline(always)]
-fn pose_at<V: Real, const LINKS: u8>(y: V, consts: &Consts<V>, k: &Constants<V>) -> PoseV<V> {
+fn pose_at<V: Real, const LINKS: u8, const SEA: bool>(
+    y: V,
+    consts: &Consts<V>,
+    k: &Constants<V>,
+) -> PoseV<V> {
     if LINKS == 2 {
         kinematics::centred(y, consts.half_inv_l, k)
+    } else if squared_pose(LINKS, SEA) {
+        let leg = kinematics::EqualOffset {
+            x_f: consts.x_f0,
+            x_f2: consts.x_f2,
+            neg_x_f_h: consts.neg_x_f_h,
+            h: consts.half_inv_l,
+            h2: consts.half_inv_l2,
+            one_minus_h2_x_f2: consts.one_minus_h2_x_f2,
+            l: consts.l_t,
+        };
+        kinematics::offset_equal(y, &leg, k)
     } else {
         let links = kinematics::Links {
             k: consts.link_k,
@@ -593,7 +635,16 @@ pub(super) fn run<
     let mut state = State::<V>::gather(&lanes.prepared().map(|p| &p.initial));
 
     let (zero, one) = (V::splat(0.0), V::splat(1.0));
-    let (c_collapse, c_extended) = (V::splat(C_COLLAPSE), V::splat(C_EXTENDED));
+    // The equal-link offset pose of a rigid hip has c² for `fold` and `reach`, not c.
+    let squared = squared_pose(LINKS, SEA);
+    let (c_collapse, c_extended) = if squared {
+        (
+            V::splat(kinematics::C2_COLLAPSE),
+            V::splat(kinematics::C2_EXTENDED),
+        )
+    } else {
+        (V::splat(C_COLLAPSE), V::splat(C_EXTENDED))
+    };
     let constants = Constants::<V>::new();
     let k = constants.opaque();
     // 1. Kinematics; an invalid state ends the stance (below). Where `ahead`, a step's
@@ -606,7 +657,7 @@ pub(super) fn run<
     // values for the sixteen AVX2 registers that way and was 4–8 % slower: it keeps the
     // pose in its own step.
     let ahead = LINKS == 2 || !SEA;
-    let mut pose = pose_at::<V, LINKS>(state.y, &consts, k);
+    let mut pose = pose_at::<V, LINKS, SEA>(state.y, &consts, k);
 
     loop {
         let s = state;
@@ -615,9 +666,9 @@ pub(super) fn run<
         let y_min = s.y.min_lt(s.y_min);
         let y_next = s.y + dt * s.y_dot;
         let pose_next = if ahead {
-            pose_at::<V, LINKS>(y_next, &consts, k)
+            pose_at::<V, LINKS, SEA>(y_next, &consts, k)
         } else {
-            pose = pose_at::<V, LINKS>(s.y, &consts, k);
+            pose = pose_at::<V, LINKS, SEA>(s.y, &consts, k);
             pose
         };
         // Written so that a NaN state counts as collapsed. For the centred pose fold =
@@ -787,15 +838,32 @@ pub(super) fn run<
             (state, consts, hip, knee) = next;
             // The other lanes repeat this step: same inputs, same bits (the refilled lanes
             // need their pose).
-            pose = pose_at::<V, LINKS>(state.y, &consts, k);
+            pose = pose_at::<V, LINKS, SEA>(state.y, &consts, k);
             continue;
         }
 
         // 4. Penalty clocks and energy over [t, t + Δt).
         state.y_min = y_min;
         state.slip = s.slip + V::keep(f_x.abs().gt(consts.mu * f_y), dt);
-        state.stop = s.stop + V::keep(pose.psi.lt(consts.psi_min), dt);
-        state.thigh = s.thigh + V::keep(pose.theta_t.gt(consts.theta_max), dt);
+        // [`kinematics::offset_equal`]'s pose compares without ψ and θ_t (the rigid hip
+        // then needs no θ_t at all, and the compiler drops it): with γ = (π − ψ)/2 in
+        // (0, π/2) and c = cos γ, ψ < Ψ_min ⇔ c² < cos²((π − Ψ_min)/2) = (1 − cos Ψ_min)/2;
+        // and as θ_t ∈ (−π/2, π) where y > 0 and θ_max ∈ (0, π], θ_t > θ_max ⇔ sin θ_t > 0
+        // and sin(θ_t − θ_max) > 0. The same truths, the boundaries moved by an ulp or so.
+        let (stopped, thigh_over) = if squared {
+            let past_max = pose.sin_t * consts.cos_theta_max - pose.cos_t * consts.sin_theta_max;
+            (
+                pose.fold.lt(consts.stop_c2),
+                pose.sin_t.gt(zero) & past_max.gt(zero),
+            )
+        } else {
+            (
+                pose.psi.lt(consts.psi_min),
+                pose.theta_t.gt(consts.theta_max),
+            )
+        };
+        state.stop = s.stop + V::keep(stopped, dt);
+        state.thigh = s.thigh + V::keep(thigh_over, dt);
         state.shank = s.shank + V::keep(pose.theta_s.lt(consts.theta_min), dt);
         state.energy = s.energy + dt * (tau_t * hip_rate + tau_s * s.omega_k);
         if ENERGY {

@@ -48,12 +48,14 @@ impl Pose {
     }
 }
 
+/// `collapse` and `extended` are the thresholds of `fold` and `reach`: [`C_COLLAPSE`] and
+/// [`C_EXTENDED`], or their squares where the pose gives c² ([`offset_equal`]).
 #[inline(always)]
-fn classify(y: f64, reach: f64, fold: f64) -> Result<(), Invalid> {
+fn classify(y: f64, reach: f64, fold: f64, collapse: f64, extended: f64) -> Result<(), Invalid> {
     // Written so that a NaN state counts as collapsed.
-    if !(y > 0.0 && fold > C_COLLAPSE) {
+    if !(y > 0.0 && fold > collapse) {
         Err(Invalid::Collapsed)
-    } else if reach >= C_EXTENDED {
+    } else if reach >= extended {
         Err(Invalid::Extended)
     } else {
         Ok(())
@@ -76,11 +78,18 @@ pub(crate) struct PoseV<V> {
     pub(crate) alpha_prime: V,
     pub(crate) fx_t: V,
     pub(crate) fx_s: V,
+    /// sin θ_t and cos θ_t.
+    pub(crate) sin_t: V,
+    pub(crate) cos_t: V,
 }
 
 impl PoseV<f64> {
     fn classified(self, y: f64) -> Result<Pose, Invalid> {
-        classify(y, self.reach, self.fold)?;
+        self.classified_by(y, C_COLLAPSE, C_EXTENDED)
+    }
+
+    fn classified_by(self, y: f64, collapse: f64, extended: f64) -> Result<Pose, Invalid> {
+        classify(y, self.reach, self.fold, collapse, extended)?;
         Ok(Pose {
             theta_t: self.theta_t,
             theta_s: self.theta_s,
@@ -121,6 +130,8 @@ pub(crate) fn general(l: f64, x_f: f64, y: f64) -> PoseV<f64> {
         alpha_prime: -(alpha * alpha * cos_d + beta * beta) / sin_d,
         fx_t: -sin_s / l_s,
         fx_s: sin_t / l_s,
+        sin_t,
+        cos_t,
     }
 }
 
@@ -249,8 +260,108 @@ pub(crate) fn offset<V: Real>(
         alpha_prime: (beta * sin_s * links.inv_lt - alpha * cos_d * (alpha - beta)) * inv_sin_d,
         fx_t: -sin_s * t_inv,
         fx_s: sin_t * s_inv,
+        sin_t,
+        cos_t,
     }
 }
+
+/// What [`offset_equal`] needs of equal links l and a foot offset x_f, per lane.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct EqualOffset<V> {
+    /// x_f, m.
+    pub(crate) x_f: V,
+    /// x_f², m².
+    pub(crate) x_f2: V,
+    /// −x_f/2l.
+    pub(crate) neg_x_f_h: V,
+    /// 1/2l, 1/m.
+    pub(crate) h: V,
+    /// 1/4l² (as (1/2l)²), 1/m².
+    pub(crate) h2: V,
+    /// 1 − x_f²/4l² (as 1 − h2·x_f²).
+    pub(crate) one_minus_h2_x_f2: V,
+    /// l, m.
+    pub(crate) l: V,
+}
+
+impl EqualOffset<f64> {
+    pub(crate) fn new(l: f64, x_f: f64) -> EqualOffset<f64> {
+        let h = 0.5 / l;
+        EqualOffset {
+            x_f,
+            x_f2: x_f * x_f,
+            neg_x_f_h: -x_f * h,
+            h,
+            h2: h * h,
+            one_minus_h2_x_f2: 1.0 - h * h * (x_f * x_f),
+            l,
+        }
+    }
+}
+
+/// The unclassified pose of equal links l with the foot offset, over lanes: algebraic in
+/// c² = d²/4l² (d² = x_f² + y²), with one square root, one division and no inverse
+/// trigonometry but [`angle_of`](lanes::angle_of), once for θ_s and once for θ_t (the
+/// kernel's rigid hip needs no θ_t, and the compiler drops it there).
+///
+/// With γ the angle at the hip between the thigh and the line to the foot, c = cos γ = d/2l
+/// and s = sin γ, the products of the addition formulas simplify: c·sin φ = −x_f/2l,
+/// c·cos φ = y/2l, s·cos φ = y·w and s·sin φ = −x_f·w with w = s/d. One square root gives
+/// s·d = √(s²·d²) with s² = 1 − c², one division 1/(s·d), and w = s²/(s·d). Then
+/// 1/(l·S) = 1/(2l·s·c) = 1/(s·d), C_d = c² − s², and α, β, α' and the rows of J⁻ᵀ are
+/// [`offset`]'s with l_t = l_s = l.
+///
+/// `reach` and `fold` are c² here, not c: the kernel compares them with the thresholds
+/// squared ([`C2_COLLAPSE`], [`C2_EXTENDED`]), which spares the square root c would take.
+/// These are the model's formulas with other roundings: results agree with [`offset`]'s
+/// (and libm's) to a few ulp.
+#[inline(always)]
+pub(crate) fn offset_equal<V: Real>(
+    y: V,
+    leg: &EqualOffset<V>,
+    k: &lanes::Constants<V>,
+) -> PoseV<V> {
+    let one = V::splat(1.0);
+    // The square root and the division side by side, and every product they do not need
+    // before them: the pose's chain is the step's (`ahead` in the kernel).
+    let d2 = leg.x_f2 + y * y;
+    let c2 = leg.h2 * d2;
+    let s2 = leg.one_minus_h2_x_f2 - leg.h2 * y * y;
+    let s2d2 = s2 * d2;
+    // 1/(s·d) = √(s²d²)/(s²d²), and s·cos φ = y·s²/(s·d), s·sin φ = −x_f·s²/(s·d).
+    let t_inv = s2d2.sqrt() * (one / s2d2);
+    let (ys2, xs2) = (y * s2, leg.x_f * s2);
+    let (yw, xw) = (ys2 * t_inv, xs2 * t_inv);
+    let yh = y * leg.h;
+    let sin_t = leg.neg_x_f_h + yw;
+    let cos_t = yh + xw;
+    let sin_s = leg.neg_x_f_h - yw;
+    let cos_s = yh - xw;
+    let cos_d = c2 - s2;
+    let alpha = -cos_s * t_inv;
+    let beta = cos_t * t_inv;
+    let theta_t = lanes::angle_of(sin_t, cos_t, k);
+    let theta_s = lanes::angle_of(sin_s, cos_s, k);
+    PoseV {
+        reach: c2,
+        fold: c2,
+        theta_t,
+        theta_s,
+        psi: V::splat(std::f64::consts::PI) - (theta_t - theta_s),
+        alpha,
+        beta,
+        alpha_prime: (beta * sin_s - leg.l * alpha * cos_d * (alpha - beta)) * t_inv,
+        fx_t: -sin_s * t_inv,
+        fx_s: sin_t * t_inv,
+        sin_t,
+        cos_t,
+    }
+}
+
+/// [`C_COLLAPSE`]² and [`C_EXTENDED`]²: the thresholds of [`offset_equal`]'s c².
+pub(crate) const C2_COLLAPSE: f64 = C_COLLAPSE * C_COLLAPSE;
+/// See [`C2_COLLAPSE`].
+pub(crate) const C2_EXTENDED: f64 = C_EXTENDED * C_EXTENDED;
 
 /// The unclassified pose of equal links with the foot under the hip (x_f = 0), over lanes:
 /// algebraic in c = y/2l with one [`acos`](lanes::acos_with), one square root and one
@@ -284,6 +395,8 @@ pub(crate) fn centred<V: Real>(y: V, half_inv_l: V, k: &lanes::Constants<V>) -> 
         // (s·τ_t + s·τ_s)/(l·2cs) = (τ_t + τ_s)/(2lc).
         fx_t: half_inv_l * inv_c,
         fx_s: half_inv_l * inv_c,
+        sin_t: s,
+        cos_t: c,
     }
 }
 
@@ -304,17 +417,16 @@ pub fn pose_of(l_t: f64, l_s: f64, x_f: f64, y: f64) -> Result<Pose, Invalid> {
 }
 
 /// The pose as the kernel computes it at every step of a leg that is not the trig-free
-/// centred case (unequal links, or the foot offset): algebraic, with our own `asin` and
-/// `acos`. Equal to [`pose_of`] to rounding.
+/// centred case: for equal links with the foot offset [`offset_equal`]'s (one square root,
+/// one division, our own `angle_of`), for any other leg [`offset`]'s (our own `asin` and
+/// `acos`). Equal to [`pose_of`] to rounding.
 pub fn pose_algebraic(l_t: f64, l_s: f64, x_f: f64, y: f64) -> Result<Pose, Invalid> {
-    offset(
-        x_f,
-        y,
-        &Links::new(l_t, l_s),
-        false,
-        &lanes::Constants::new(),
-    )
-    .classified(y)
+    let k = &lanes::Constants::new();
+    if l_t == l_s && x_f != 0.0 {
+        offset_equal(y, &EqualOffset::new(l_t, x_f), k).classified_by(y, C2_COLLAPSE, C2_EXTENDED)
+    } else {
+        offset(x_f, y, &Links::new(l_t, l_s), false, k).classified(y)
+    }
 }
 
 /// The prototype's pose with the foot under the hip (x_f = 0): algebraic in c = y/2l, one

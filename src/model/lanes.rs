@@ -7,7 +7,7 @@
 //! [`acos_with`] and [`asin_with`] are written from those operations for the same
 //! reason: libm's `acos` and `asin` are scalar calls with no vector form.
 
-use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+use std::ops::{Add, BitAnd, BitOr, BitXor, Div, Mul, Neg, Not, Sub};
 
 /// The widest lane type's width.
 pub(crate) const MAX_LANES: usize = 8;
@@ -25,6 +25,7 @@ pub(crate) trait Real:
     type Mask: Copy
         + BitAnd<Output = Self::Mask>
         + BitOr<Output = Self::Mask>
+        + BitXor<Output = Self::Mask>
         + Not<Output = Self::Mask>;
     /// Number of lanes (at most [`MAX_LANES`]).
     const LANES: usize;
@@ -180,7 +181,8 @@ const ACOS: [f64; 12] = [
     0.166_666_666_666_649_754_3,
 ];
 
-/// The constants of `acos` and `asin` as lanes: their coefficients, then ½, 1, π/2 and π.
+/// The constants of `acos`, `asin` and [`angle_of`] as lanes: their coefficients, then ½, 1,
+/// 2, 4, √½, π/4, π/2 and π.
 ///
 /// The kernel keeps one table in memory and hands the functions a reference the compiler
 /// cannot see through ([`Constants::opaque`]): each coefficient is then an operand read from
@@ -192,6 +194,10 @@ pub(crate) struct Constants<V> {
     acos: [V; 12],
     half: V,
     one: V,
+    two: V,
+    four: V,
+    frac_1_sqrt_2: V,
+    frac_pi_4: V,
     frac_pi_2: V,
     pi: V,
 }
@@ -204,6 +210,10 @@ impl<V: Real> Constants<V> {
             acos: ACOS.map(V::splat),
             half: V::splat(0.5),
             one: V::splat(1.0),
+            two: V::splat(2.0),
+            four: V::splat(4.0),
+            frac_1_sqrt_2: V::splat(std::f64::consts::FRAC_1_SQRT_2),
+            frac_pi_4: V::splat(std::f64::consts::FRAC_PI_4),
             frac_pi_2: V::splat(std::f64::consts::FRAC_PI_2),
             pi: V::splat(std::f64::consts::PI),
         }
@@ -290,6 +300,36 @@ pub(crate) fn asin_with<V: Real>(d: V, k: &Constants<V>) -> V {
     V::select(d.lt(V::splat(0.0)), -r, r)
 }
 
+/// The angle of a unit vector, atan2(`sin`, `cos`) ∈ [−π, π], for `sin` and `cos` whose
+/// squares sum to 1 to rounding (as the kernel's algebraic sines and cosines do), within
+/// 4 ulp of libm's `atan2` (what it returns for a NaN is unspecified: the kernel discards an
+/// invalid state's pose). No division and no square root: the vector is folded into the
+/// first octant, where its angle ω ∈ [0, π/4] is asin of the smaller coordinate `lo`; from
+/// ω = π/6 (lo = ½) it is turned back by π/4 first, sin(ω − π/4) = (lo − hi)·√½, so that
+/// asin's argument stays below ½, where SLEEF's asin is its polynomial alone (and the
+/// turned angles, ω ≥ π/6, are large enough that the turn's roundings stay within an ulp
+/// or two of them). Unfolding the octant (across the diagonal, the vertical and the
+/// horizontal) makes the angle n·π/4 ± asin, n a whole number: n and the sign come from
+/// the signs and the fold alone, beside the polynomial, and one addition ends the chain.
+#[inline(always)]
+pub(crate) fn angle_of<V: Real>(sin: V, cos: V, k: &Constants<V>) -> V {
+    let zero = V::splat(0.0);
+    let (a, b) = (sin.abs(), cos.abs());
+    let (lo, hi) = (a.min_lt(b), a.max_gt(b));
+    let turn = lo.ge(k.half);
+    let v = V::select(turn, (lo - hi) * k.frac_1_sqrt_2, lo);
+    let r = v + asin_poly(v * v, v, k);
+    // ω = n·π/4 + r with n = 1 where turned; π/2 − ω across the diagonal (steep), π − that
+    // across the vertical (cos < 0), its negative across the horizontal (sin < 0).
+    let (steep, west, south) = (a.gt(b), cos.lt(zero), sin.lt(zero));
+    let n = V::keep(turn, k.one);
+    let n = V::select(steep, k.two - n, n);
+    let n = V::select(west, k.four - n, n);
+    let n = V::select(south, -n, n);
+    let sign = V::splat(-0.0);
+    n * k.frac_pi_4 + V::select_flip(steep ^ west ^ south, -r, r, sign)
+}
+
 /// SLEEF's asin kernel of `d` with |d| = `a`: whether |d| < ½, and x and u with
 /// asin x = x + u, where x = |d| if so, else √((1 − |d|)/2); u = x³·P(x²), P of degree 11 in
 /// x² (Estrin's scheme, short dependency chains).
@@ -345,7 +385,7 @@ fn poly4<V: Real>(x: V, x2: V, [c3, c2, c1, c0]: [V; 4]) -> V {
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod avx2 {
     use std::arch::x86_64::*;
-    use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+    use std::ops::{Add, BitAnd, BitOr, BitXor, Div, Mul, Neg, Not, Sub};
 
     use super::Real;
 
@@ -375,6 +415,7 @@ pub(crate) mod avx2 {
     binary!(Div, div, _mm256_div_pd, F64x4);
     binary!(BitAnd, bitand, _mm256_and_pd, M64x4);
     binary!(BitOr, bitor, _mm256_or_pd, M64x4);
+    binary!(BitXor, bitxor, _mm256_xor_pd, M64x4);
 
     impl Neg for F64x4 {
         type Output = F64x4;
@@ -505,7 +546,7 @@ pub(crate) mod avx2 {
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod avx512 {
     use std::arch::x86_64::*;
-    use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+    use std::ops::{Add, BitAnd, BitOr, BitXor, Div, Mul, Neg, Not, Sub};
 
     use super::Real;
 
@@ -546,6 +587,13 @@ pub(crate) mod avx512 {
         #[inline(always)]
         fn bitor(self, other: M64x8) -> M64x8 {
             M64x8(self.0 | other.0)
+        }
+    }
+    impl BitXor for M64x8 {
+        type Output = M64x8;
+        #[inline(always)]
+        fn bitxor(self, other: M64x8) -> M64x8 {
+            M64x8(self.0 ^ other.0)
         }
     }
     impl Not for M64x8 {
@@ -716,6 +764,121 @@ mod tests {
         assert_eq!(super::asin_with(1.0, &k), std::f64::consts::FRAC_PI_2);
         assert_eq!(super::asin_with(-1.0, &k), -std::f64::consts::FRAC_PI_2);
         assert!(super::asin_with(1.5, &k).is_nan() && super::asin_with(f64::NAN, &k).is_nan());
+    }
+
+    /// Unit vectors (libm's sine and cosine of an angle) around the whole turn: a dense grid,
+    /// the octants' edges and the turn at ω = π/6 with their neighbours, and angles near
+    /// each axis down to 10⁻³⁰⁰.
+    fn unit_vectors() -> Vec<(f64, f64)> {
+        use std::f64::consts::PI;
+        let n = 400_000;
+        let mut angles: Vec<f64> = (0..=n)
+            .map(|i| -PI + 2.0 * PI * f64::from(i) / f64::from(n))
+            .collect();
+        for k in -12..=12 {
+            for edge in [f64::from(k) * PI / 4.0, f64::from(k) * PI / 6.0] {
+                let (mut up, mut down) = (edge, edge);
+                for _ in 0..200 {
+                    angles.extend([up, down]);
+                    (up, down) = (up.next_up(), down.next_down());
+                }
+            }
+        }
+        for axis in [0.0, PI / 2.0, PI, -PI / 2.0] {
+            let mut tiny = 0.1;
+            while tiny > 1e-300 {
+                angles.extend([axis + tiny, axis - tiny]);
+                tiny /= 7.0;
+            }
+        }
+        angles
+            .into_iter()
+            .filter(|a| a.abs() <= PI)
+            .map(|a| (a.sin(), a.cos()))
+            .collect()
+    }
+
+    #[test]
+    fn angle_of_is_within_a_few_ulp_of_libm_atan2() {
+        let k = super::Constants::new();
+        let mut worst = (0, 0.0, 0.0);
+        for (sin, cos) in unit_vectors() {
+            let (got, want) = (super::angle_of(sin, cos, &k), sin.atan2(cos));
+            let e = if got.signum() == want.signum() {
+                ulps(got, want)
+            } else {
+                u64::from(got != 0.0 || want != 0.0) * u64::MAX
+            };
+            if e > worst.0 {
+                worst = (e, sin, cos);
+            }
+        }
+        assert!(
+            worst.0 <= 4,
+            "angle_of off by {} ulp at ({:e}, {:e})",
+            worst.0,
+            worst.1,
+            worst.2
+        );
+        assert_eq!(super::angle_of(0.0, 1.0, &k).to_bits(), 0);
+        assert_eq!(super::angle_of(1.0, 0.0, &k), std::f64::consts::FRAC_PI_2);
+        assert_eq!(super::angle_of(-1.0, 0.0, &k), -std::f64::consts::FRAC_PI_2);
+        assert_eq!(super::angle_of(0.0, -1.0, &k), std::f64::consts::PI);
+    }
+
+    /// Angles of a chunk of unit vectors, one width's lanes at a time.
+    type Angles<'a> = &'a dyn Fn(&[(f64, f64)]) -> Vec<f64>;
+
+    /// `angle_of` in AVX2's and AVX-512's lanes gives the scalar bits.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn angle_of_lanes_equal_scalar_bits() {
+        use super::Real;
+        let k = super::Constants::new();
+        let cases = unit_vectors();
+        let check = |width: &str, lanes: usize, angles: Angles| {
+            for chunk in cases.chunks_exact(lanes) {
+                for (got, &(sin, cos)) in angles(chunk).into_iter().zip(chunk) {
+                    assert_eq!(
+                        got.to_bits(),
+                        super::angle_of(sin, cos, &k).to_bits(),
+                        "{width} at ({sin:e}, {cos:e})"
+                    );
+                }
+            }
+        };
+        if std::arch::is_x86_feature_detected!("avx2") {
+            use super::avx2::F64x4;
+            #[target_feature(enable = "avx2")]
+            fn four(chunk: &[(f64, f64)]) -> Vec<f64> {
+                let (sin, cos) = (
+                    F64x4::from_fn(|i| chunk[i].0),
+                    F64x4::from_fn(|i| chunk[i].1),
+                );
+                let angle = super::angle_of(sin, cos, &super::Constants::new());
+                (0..4).map(|i| angle.lane(i)).collect()
+            }
+            // SAFETY: AVX2 was detected above.
+            check("AVX2", 4, &|chunk| unsafe { four(chunk) });
+        } else {
+            eprintln!("skipped: this CPU has no avx2");
+        }
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            use super::avx512::F64x8;
+            #[target_feature(enable = "avx512f")]
+            fn eight(chunk: &[(f64, f64)]) -> Vec<f64> {
+                let (sin, cos) = (
+                    F64x8::from_fn(|i| chunk[i].0),
+                    F64x8::from_fn(|i| chunk[i].1),
+                );
+                let angle = super::angle_of(sin, cos, &super::Constants::new());
+                (0..8).map(|i| angle.lane(i)).collect()
+            }
+            // SAFETY: AVX-512F was detected above.
+            check("AVX-512", 8, &|chunk| unsafe { eight(chunk) });
+        } else {
+            eprintln!("skipped: this CPU has no avx512f");
+        }
     }
 
     /// The blend-free x² and x of `asin_kernel` (for `acos`) give `acos` the bits of SLEEF's
