@@ -549,8 +549,9 @@ type Refilled<V> = (State<V>, Consts<V>, Drive<V>, Drive<V>);
 
 /// The kinematics a leg's links and foot allow, as the kernel's `LINKS`: 2 for equal links with
 /// the foot under the hip (the trig-free centred form), 1 for equal links with the foot
-/// offset (one `acos` serves the hip and the foot: c_t = c_s, the bits of the general form on
-/// the same leg), 0 for any other.
+/// offset ([`pose_at`]: `offset_equal` for a rigid hip; for an SEA hip one `acos` serves the
+/// hip and the foot, c_t = c_s, the bits of the general form on the same leg), 0 for any
+/// other.
 pub(super) fn links(x_f0: f64, l_t: f64, l_s: f64) -> u8 {
     match (l_t == l_s, x_f0 == 0.0) {
         (true, true) => 2,
