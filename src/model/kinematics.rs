@@ -328,10 +328,11 @@ pub(crate) fn offset_equal<V: Real>(
     let c2 = leg.h2 * d2;
     let s2 = leg.one_minus_h2_x_f2 - leg.h2 * y * y;
     let s2d2 = s2 * d2;
-    // 1/(s·d) = √(s²d²)/(s²d²), and s·cos φ = y·s²/(s·d), s·sin φ = −x_f·s²/(s·d).
-    let t_inv = s2d2.sqrt() * (one / s2d2);
-    let (ys2, xs2) = (y * s2, leg.x_f * s2);
-    let (yw, xw) = (ys2 * t_inv, xs2 * t_inv);
+    // 1/(s·d) = √(s²d²)/(s²d²), and s·cos φ = y·s²/(s·d), s·sin φ = −x_f·s²/(s·d), each
+    // a product of the square root and what the division gives beside it.
+    let (root, inv) = (s2d2.sqrt(), one / s2d2);
+    let t_inv = root * inv;
+    let (yw, xw) = (root * (y * s2 * inv), root * (leg.x_f * s2 * inv));
     let yh = y * leg.h;
     let sin_t = leg.neg_x_f_h + yw;
     let cos_t = yh + xw;

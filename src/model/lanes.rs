@@ -306,28 +306,35 @@ pub(crate) fn asin_with<V: Real>(d: V, k: &Constants<V>) -> V {
 /// invalid state's pose). No division and no square root: the vector is folded into the
 /// first octant, where its angle ω ∈ [0, π/4] is asin of the smaller coordinate `lo`; from
 /// ω = π/6 (lo = ½) it is turned back by π/4 first, sin(ω − π/4) = (lo − hi)·√½, so that
-/// asin's argument stays below ½, where SLEEF's asin is its polynomial alone (and the
-/// turned angles, ω ≥ π/6, are large enough that the turn's roundings stay within an ulp
-/// or two of them). Unfolding the octant (across the diagonal, the vertical and the
-/// horizontal) makes the angle n·π/4 ± asin, n a whole number: n and the sign come from
-/// the signs and the fold alone, beside the polynomial, and one addition ends the chain.
+/// asin's argument v stays below ½, where SLEEF's asin is v + u, u its polynomial term
+/// (and the turned angles, ω ≥ π/6, are large enough that the turn's roundings stay within
+/// an ulp or two of them). Unfolding the octant (across the diagonal, the vertical and the
+/// horizontal) makes the angle n·π/4 ± (v + u), n a whole number; n, the sign and
+/// n·π/4 ± v come from the fold and the signs alone, beside the polynomial, and
+/// (n·π/4 ± v) ± u is the one addition after it.
+///
+/// The polynomial is the kernel's longest chain (`kinematics::offset_equal`), so every
+/// operation that can wait beside it does: v², which it needs first, is lo² or, turned,
+/// (lo − hi)²/2 = ½ − lo·hi (lo² + hi² = 1 to rounding; v² only feeds the small term u),
+/// both without waiting for v.
 #[inline(always)]
 pub(crate) fn angle_of<V: Real>(sin: V, cos: V, k: &Constants<V>) -> V {
     let zero = V::splat(0.0);
     let (a, b) = (sin.abs(), cos.abs());
     let (lo, hi) = (a.min_lt(b), a.max_gt(b));
     let turn = lo.ge(k.half);
+    let v2 = V::select(turn, k.half - lo * hi, lo * lo);
     let v = V::select(turn, (lo - hi) * k.frac_1_sqrt_2, lo);
-    let r = v + asin_poly(v * v, v, k);
-    // ω = n·π/4 + r with n = 1 where turned; π/2 − ω across the diagonal (steep), π − that
-    // across the vertical (cos < 0), its negative across the horizontal (sin < 0).
+    // ω = n·π/4 + v + u with n = 1 where turned; π/2 − ω across the diagonal (steep), π −
+    // that across the vertical (cos < 0), its negative across the horizontal (sin < 0).
     let (steep, west, south) = (a.gt(b), cos.lt(zero), sin.lt(zero));
     let n = V::keep(turn, k.one);
     let n = V::select(steep, k.two - n, n);
     let n = V::select(west, k.four - n, n);
     let n = V::select(south, -n, n);
-    let sign = V::splat(-0.0);
-    n * k.frac_pi_4 + V::select_flip(steep ^ west ^ south, -r, r, sign)
+    // ±v, and u of ±v: u is odd in v, so its sign follows.
+    let v = V::select_flip(steep ^ west ^ south, -v, v, V::splat(-0.0));
+    (n * k.frac_pi_4 + v) + asin_poly(v2, v, k)
 }
 
 /// SLEEF's asin kernel of `d` with |d| = `a`: whether |d| < ½, and x and u with
