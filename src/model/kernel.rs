@@ -276,7 +276,7 @@ impl Consts<f64> {
             psi_min: robot.psi_min,
             theta_max: robot.theta_max,
             theta_min: robot.theta_min,
-            stop_c2: (1.0 - robot.psi_min.cos()) / 2.0,
+            stop_c2: kinematics::knee_stop_c2(robot.psi_min),
             cos_theta_max: robot.theta_max.cos(),
             sin_theta_max: robot.theta_max.sin(),
             k_s,
@@ -847,15 +847,17 @@ pub(super) fn run<
         state.y_min = y_min;
         state.slip = s.slip + V::keep(f_x.abs().gt(consts.mu * f_y), dt);
         // [`kinematics::offset_equal`]'s pose compares without ψ and θ_t (the rigid hip
-        // then needs no θ_t at all, and the compiler drops it): with γ = (π − ψ)/2 in
-        // (0, π/2) and c = cos γ, ψ < Ψ_min ⇔ c² < cos²((π − Ψ_min)/2) = (1 − cos Ψ_min)/2;
-        // and as θ_t ∈ (−π/2, π) where y > 0 and θ_max ∈ (0, π], θ_t > θ_max ⇔ sin θ_t > 0
-        // and sin(θ_t − θ_max) > 0. The same truths, the boundaries moved by an ulp or so.
+        // then needs no θ_t at all, and the compiler drops it): the same truths, the
+        // boundaries moved by an ulp or so.
         let (stopped, thigh_over) = if squared {
-            let past_max = pose.sin_t * consts.cos_theta_max - pose.cos_t * consts.sin_theta_max;
             (
                 pose.fold.lt(consts.stop_c2),
-                pose.sin_t.gt(zero) & past_max.gt(zero),
+                kinematics::past_theta_max(
+                    pose.sin_t,
+                    pose.cos_t,
+                    consts.cos_theta_max,
+                    consts.sin_theta_max,
+                ),
             )
         } else {
             (

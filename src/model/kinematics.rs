@@ -359,6 +359,23 @@ pub(crate) fn offset_equal<V: Real>(
     }
 }
 
+/// θ_t > θ_max from sin θ_t and cos θ_t (no angle), with θ_max ∈ (0, π] given by its
+/// cosine and sine, for θ_t ∈ (−π/2, π) — every valid state of equal links: θ_t = φ + γ with
+/// φ ∈ (−π/2, π/2) where y > 0 and γ ∈ (0, π/2) where 0 < c < 1. It is sin θ_t > 0 and
+/// sin(θ_t − θ_max) > 0: where θ_t > θ_max, θ_t ∈ (0, π) and θ_t − θ_max ∈ (0, π); where
+/// sin θ_t > 0, θ_t ∈ (0, π), so θ_t − θ_max ∈ (−π, π) and its sine's sign is its own.
+#[inline(always)]
+pub(crate) fn past_theta_max<V: Real>(sin_t: V, cos_t: V, cos_max: V, sin_max: V) -> V::Mask {
+    let zero = V::splat(0.0);
+    sin_t.gt(zero) & (sin_t * cos_max - cos_t * sin_max).gt(zero)
+}
+
+/// The c² below which the knee is past its stop: with γ = (π − Ψ)/2 ∈ (0, π/2) and
+/// c = cos γ, Ψ < Ψ_min ⇔ γ > (π − Ψ_min)/2 ⇔ c² < cos²((π − Ψ_min)/2) = (1 − cos Ψ_min)/2.
+pub(crate) fn knee_stop_c2(psi_min: f64) -> f64 {
+    (1.0 - psi_min.cos()) / 2.0
+}
+
 /// [`C_COLLAPSE`]² and [`C_EXTENDED`]²: the thresholds of [`offset_equal`]'s c².
 pub(crate) const C2_COLLAPSE: f64 = C_COLLAPSE * C_COLLAPSE;
 /// See [`C2_COLLAPSE`].
@@ -435,4 +452,85 @@ pub fn pose_algebraic(l_t: f64, l_s: f64, x_f: f64, y: f64) -> Result<Pose, Inva
 /// transcendental function. Equal to [`pose`]`(0, y)` to rounding.
 pub fn pose_centred(y: f64) -> Result<Pose, Invalid> {
     centred(y, 0.5 / L, &lanes::Constants::new()).classified(y)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::f64::consts::PI;
+
+    /// A grid of `n` + 1 points over [a, b].
+    fn grid(a: f64, b: f64, n: u32) -> impl Iterator<Item = f64> {
+        (0..=n).map(move |i| a + (b - a) * f64::from(i) / f64::from(n))
+    }
+
+    /// The rigid hip's offset pose gives libm's form of the paper's formulas (`general`) to
+    /// rounding, over the feet and heights of valid states.
+    #[test]
+    fn the_equal_link_offset_pose_is_the_general_pose_to_rounding() {
+        let l = crate::model::params::L;
+        let k = crate::model::lanes::Constants::new();
+        let mut checked = 0;
+        for x_f in grid(-0.2, 0.2, 80).filter(|x| *x != 0.0) {
+            let leg = super::EqualOffset::new(l, x_f);
+            for y in grid(1e-3, 2.0 * l, 400) {
+                let want = super::general(l, x_f, y);
+                let c = want.reach;
+                if !(c > 2e-3 && c < 0.999) {
+                    continue;
+                }
+                let got = super::offset_equal(y, &leg, &k);
+                let close = |name: &str, a: f64, b: f64, scale: f64| {
+                    assert!(
+                        (a - b).abs() <= 1e-11 * scale.max(b.abs()),
+                        "x_f {x_f}, y {y}: {name} {a} vs {b}"
+                    );
+                };
+                close("c²", got.reach, c * c, 1.0);
+                close("θ_t", got.theta_t, want.theta_t, 1.0);
+                close("θ_s", got.theta_s, want.theta_s, 1.0);
+                close("α", got.alpha, want.alpha, 1.0);
+                close("β", got.beta, want.beta, 1.0);
+                close("α'", got.alpha_prime, want.alpha_prime, 1.0);
+                close("fx_t", got.fx_t, want.fx_t, 1.0);
+                close("fx_s", got.fx_s, want.fx_s, 1.0);
+                checked += 1;
+            }
+        }
+        assert!(checked > 10_000, "only {checked}");
+    }
+
+    #[test]
+    fn the_thigh_limit_without_the_angle_is_the_angle_compare() {
+        let mut checked = 0;
+        for theta_max in grid(1e-3, PI, 300).chain([PI / 2.0, PI]) {
+            let (cos_max, sin_max) = (theta_max.cos(), theta_max.sin());
+            for theta_t in grid(-PI / 2.0 + 1e-9, PI - 1e-9, 2000) {
+                if (theta_t - theta_max).abs() < 1e-12 {
+                    continue;
+                }
+                let past = super::past_theta_max(theta_t.sin(), theta_t.cos(), cos_max, sin_max);
+                assert_eq!(
+                    past,
+                    theta_t > theta_max,
+                    "θ_t {theta_t}, θ_max {theta_max}"
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked > 500_000);
+    }
+
+    #[test]
+    fn the_knee_stop_on_c_squared_is_the_angle_compare() {
+        for psi_min in grid(0.0, PI - 1e-3, 300) {
+            let stop = super::knee_stop_c2(psi_min);
+            for c in grid(1e-4, 1.0 - 1e-6, 3000) {
+                let psi = PI - 2.0 * c.acos();
+                if (psi - psi_min).abs() < 1e-12 {
+                    continue;
+                }
+                assert_eq!(c * c < stop, psi < psi_min, "c {c}, Ψ_min {psi_min}");
+            }
+        }
+    }
 }
