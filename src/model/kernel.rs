@@ -571,8 +571,8 @@ const fn squared_pose(links: u8, sea: bool) -> bool {
 /// The offset foot on equal links has two forms. With a rigid hip the pose needs θ_s alone
 /// and runs in the step before (`ahead`): [`kinematics::offset_equal`], with one square
 /// root, one division and one [`angle_of`](super::lanes::angle_of) on its chain, is
-/// 0.92 × the time of the φ ± γ form (`scripts/kernel-ab`, Zen 3, AVX2). With an SEA hip
-/// the pose needs both angles within its own step, and two `angle_of` were 1.12 × the
+/// 0.85 × the time of the φ ± γ form (`scripts/kernel-ab`, Zen 3, AVX2). With an SEA hip
+/// the pose needs both angles within its own step, and two `angle_of` were 1.09–1.12 × the
 /// time of φ ± γ, where φ's `asin` and γ's `acos` run side by side: it keeps that form.
 #[inline(always)]
 fn pose_at<V: Real, const LINKS: u8, const SEA: bool>(
