@@ -436,7 +436,8 @@ pub fn pose_of(l_t: f64, l_s: f64, x_f: f64, y: f64) -> Result<Pose, Invalid> {
 
 /// The pose as the kernel computes it at every step of a leg that is not the trig-free
 /// centred case: for equal links with the foot offset [`offset_equal`]'s (one square root,
-/// one division, our own `angle_of`), for any other leg [`offset`]'s (our own `asin` and
+/// one division, our own `angle_of`: the kernel's for a rigid hip; with an SEA hip it steps
+/// with [`offset`]'s equal-link form), for any other leg [`offset`]'s (our own `asin` and
 /// `acos`). Equal to [`pose_of`] to rounding.
 pub fn pose_algebraic(l_t: f64, l_s: f64, x_f: f64, y: f64) -> Result<Pose, Invalid> {
     let k = &lanes::Constants::new();
