@@ -4,8 +4,9 @@
 //! Every operation here is an IEEE-754 operation that rounds the same in a vector lane as in a
 //! scalar register (add, sub, mul, div, sqrt, compare, select, sign flips; never a fused
 //! multiply-add), so one jump gives the same bits whichever lane width computes it.
-//! [`acos_with`] and [`asin_with`] are written from those operations for the same
-//! reason: libm's `acos` and `asin` are scalar calls with no vector form.
+//! [`acos_with`], [`asin_with`] and [`angle_of`] (an atan2 of unit vectors) are written
+//! from those operations for the same reason: libm's `acos`, `asin` and `atan2` are scalar
+//! calls with no vector form.
 
 use std::ops::{Add, BitAnd, BitOr, BitXor, Div, Mul, Neg, Not, Sub};
 
