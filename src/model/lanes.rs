@@ -855,38 +855,26 @@ mod tests {
                 }
             }
         };
-        if std::arch::is_x86_feature_detected!("avx2") {
-            use super::avx2::F64x4;
-            #[target_feature(enable = "avx2")]
-            fn four(chunk: &[(f64, f64)]) -> Vec<f64> {
-                let (sin, cos) = (
-                    F64x4::from_fn(|i| chunk[i].0),
-                    F64x4::from_fn(|i| chunk[i].1),
-                );
-                let angle = super::angle_of(sin, cos, &super::Constants::new());
-                (0..4).map(|i| angle.lane(i)).collect()
-            }
-            // SAFETY: AVX2 was detected above.
-            check("AVX2", 4, &|chunk| unsafe { four(chunk) });
-        } else {
-            eprintln!("skipped: this CPU has no avx2");
+        // Each width's lanes over a chunk, where its CPU feature is present.
+        macro_rules! width {
+            ($feature:tt, $name:literal, $ty:ty, $n:literal) => {
+                if std::arch::is_x86_feature_detected!($feature) {
+                    #[target_feature(enable = $feature)]
+                    fn lanes(chunk: &[(f64, f64)]) -> Vec<f64> {
+                        let sin = <$ty>::from_fn(|i| chunk[i].0);
+                        let cos = <$ty>::from_fn(|i| chunk[i].1);
+                        let angle = super::angle_of(sin, cos, &super::Constants::new());
+                        (0..$n).map(|i| angle.lane(i)).collect()
+                    }
+                    // SAFETY: the feature was detected above.
+                    check($name, $n, &|chunk| unsafe { lanes(chunk) });
+                } else {
+                    eprintln!("skipped: this CPU has no {}", $feature);
+                }
+            };
         }
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            use super::avx512::F64x8;
-            #[target_feature(enable = "avx512f")]
-            fn eight(chunk: &[(f64, f64)]) -> Vec<f64> {
-                let (sin, cos) = (
-                    F64x8::from_fn(|i| chunk[i].0),
-                    F64x8::from_fn(|i| chunk[i].1),
-                );
-                let angle = super::angle_of(sin, cos, &super::Constants::new());
-                (0..8).map(|i| angle.lane(i)).collect()
-            }
-            // SAFETY: AVX-512F was detected above.
-            check("AVX-512", 8, &|chunk| unsafe { eight(chunk) });
-        } else {
-            eprintln!("skipped: this CPU has no avx512f");
-        }
+        width!("avx2", "AVX2", super::avx2::F64x4, 4);
+        width!("avx512f", "AVX-512", super::avx512::F64x8, 8);
     }
 
     /// The blend-free x² and x of `asin_kernel` (for `acos`) give `acos` the bits of SLEEF's
