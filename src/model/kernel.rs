@@ -105,6 +105,9 @@ lane_struct! {
         /// The knee stop and the thigh's limit as the equal-link offset pose compares them
         /// (see the loop): (1 − cos Ψ_min)/2, cos θ_max, sin θ_max.
         stop_c2, cos_theta_max, sin_theta_max,
+        /// The knee stop and the shank's limit as the centred pose compares them, on γ = θ_t
+        /// (see the loop): [`kinematics::centred_stop_gamma`], −θ_min.
+        stop_gamma, neg_theta_min,
         /// Knee spring K_s, N·m/rad.
         k_s,
         /// Hip spring K_t, N·m/rad (unused for the rigid hip).
@@ -192,17 +195,14 @@ impl<V: Real> Drive<V> {
         // The torque's sign is +1 above the limit, −1 below it, else the command's, and the
         // gearbox drives forward where speed·sign ≥ 0. For ±1 that product is ±speed
         // exactly, so the product with the chosen sign need not be on the speed's
-        // dependency chain: either the limits' masks choose among the compares of speed,
-        // −speed and speed·sign with 0 (mask logic: the faster where masks are vectors, 3–6 %
-        // on AVX2), or they choose among those values, compared once (the faster on AVX-512,
-        // whose mask logic runs on one port). The same truth either way.
+        // dependency chain: the limits' masks choose among speed, −speed and speed·sign,
+        // compared once. (The other formulation, the masks choosing among the three
+        // compares with 0, was 3–6 % faster on Sapphire Rapids, where a 4-lane blend is
+        // three micro-operations, and 3.5 % slower on Zen 3, where it is one: 0.964 and
+        // 0.965 × its time on three-trial `profile1` and `profile1-noslip` runs. Zen 3 is
+        // the machine kind, so this one stays.)
         let commanded = speed * sign;
-        let forward = if V::VECTOR_MASKS {
-            let below = (low & speed.le(zero)) | (!low & commanded.ge(zero));
-            (high & speed.ge(zero)) | (!high & below)
-        } else {
-            V::select(high, speed, V::select(low, -speed, commanded)).ge(zero)
-        };
+        let forward = V::select(high, speed, V::select(low, -speed, commanded)).ge(zero);
         (current, forward)
     }
 
@@ -277,6 +277,8 @@ impl Consts<f64> {
             theta_max: robot.theta_max,
             theta_min: robot.theta_min,
             stop_c2: kinematics::knee_stop_c2(robot.psi_min),
+            stop_gamma: kinematics::centred_stop_gamma(robot.psi_min),
+            neg_theta_min: -robot.theta_min,
             cos_theta_max: robot.theta_max.cos(),
             sin_theta_max: robot.theta_max.sin(),
             k_s,
@@ -607,6 +609,18 @@ fn pose_at<V: Real, const LINKS: u8, const SEA: bool>(
     }
 }
 
+/// `x + β·τ` of the pose of [`links`]'s `LINKS`. The centred pose has β = −α, and there
+/// `x − α·τ` is the same bits (IEEE negation is exact, so (−α)·τ = −(α·τ) and x + (−y) =
+/// x − y): β need not be a value of its own, computed and carried from step to step.
+#[inline(always)]
+fn plus_beta<V: Real, const LINKS: u8>(x: V, pose: &PoseV<V>, tau: V) -> V {
+    if LINKS == 2 {
+        x - pose.alpha * tau
+    } else {
+        x + pose.beta * tau
+    }
+}
+
 /// Simulate `legs` (all of one kind: [`links`], hip SEA or rigid, variant printed or not)
 /// into `out`, `V::LANES` at a time. `recorder` sees lane 0 (use it with one leg).
 /// `ENERGY` accumulates the electrical energy, copper loss and peak power; without it (a
@@ -699,8 +713,13 @@ pub(super) fn run<
         }
         let (i_h_cmd, i_k_cmd) = (state.i_h_cmd, state.i_k_cmd);
 
-        // Knee SEA (Eq. 2).
-        let tau_s = consts.k_s * (s.theta_k - pose.theta_s);
+        // Knee SEA (Eq. 2). The centred pose's θ_s is −θ_t, and θ_k + θ_t is θ_k − θ_s to
+        // the bit (x − y is x + (−y)): θ_s need not be a value of its own.
+        let tau_s = if LINKS == 2 {
+            consts.k_s * (s.theta_k + pose.theta_t)
+        } else {
+            consts.k_s * (s.theta_k - pose.theta_s)
+        };
         let w_k = knee.ratio * s.omega_k;
         let (i_k, forward_k) = if PRINTED {
             (knee.printed_limit(i_k_cmd, w_k), (w_k * tau_s).ge(zero))
@@ -720,8 +739,8 @@ pub(super) fn run<
                 hip.symmetric(i_h_cmd, state.sign_h, w_h)
             };
             let omega_h_dot = hip.sea_acceleration(i_h, w_h, tau_t, forward_h);
-            let y_ddot =
-                (pose.alpha * tau_t + pose.beta * tau_s - consts.weight) / consts.body_mass;
+            let y_ddot = (plus_beta::<V, LINKS>(pose.alpha * tau_t, &pose, tau_s) - consts.weight)
+                / consts.body_mass;
             (i_h, tau_t, y_ddot, omega_h_dot, s.omega_h)
         } else {
             let (alpha, alpha_prime) = (pose.alpha, pose.alpha_prime);
@@ -745,11 +764,13 @@ pub(super) fn run<
                     let (i_h, eta, inv_mass, eta_n): (V, V, V, V) = ($i_h, $eta, $inv_mass, $eta_n);
                     let torque = hip.torque_constant * i_h;
                     let coriolis = consts.neg_n2_j * alpha_prime;
-                    let y_ddot = (alpha
-                        * eta
-                        * (n_h * torque + coriolis * y_dot * y_dot - alpha * n2_b * y_dot)
-                        + pose.beta * tau_s
-                        - consts.weight)
+                    let y_ddot = (plus_beta::<V, LINKS>(
+                        alpha
+                            * eta
+                            * (n_h * torque + coriolis * y_dot * y_dot - alpha * n2_b * y_dot),
+                        &pose,
+                        tau_s,
+                    ) - consts.weight)
                         * inv_mass;
                     let tau_t = eta_n
                         * (torque
@@ -795,7 +816,7 @@ pub(super) fn run<
                 (i_h, tau_t, y_ddot, zero, alpha * y_dot)
             }
         };
-        let f_y = pose.alpha * tau_t + pose.beta * tau_s;
+        let f_y = plus_beta::<V, LINKS>(pose.alpha * tau_t, &pose, tau_s);
         let f_x = pose.fx_t * tau_t + pose.fx_s * tau_s;
 
         // 3. The end of a stance: liftoff, an invalid pose, or t_max.
@@ -859,15 +880,27 @@ pub(super) fn run<
                     consts.sin_theta_max,
                 ),
             )
+        } else if LINKS == 2 {
+            // The centred pose's Ψ = π − 2γ and θ_s = −γ compared as γ = θ_t against
+            // bounds made per leg: the same truths to the bit, without Ψ or θ_s.
+            (
+                pose.theta_t.ge(consts.stop_gamma),
+                pose.theta_t.gt(consts.theta_max),
+            )
         } else {
             (
                 pose.psi.lt(consts.psi_min),
                 pose.theta_t.gt(consts.theta_max),
             )
         };
+        let shank_under = if LINKS == 2 {
+            pose.theta_t.gt(consts.neg_theta_min)
+        } else {
+            pose.theta_s.lt(consts.theta_min)
+        };
         state.stop = s.stop + V::keep(stopped, dt);
         state.thigh = s.thigh + V::keep(thigh_over, dt);
-        state.shank = s.shank + V::keep(pose.theta_s.lt(consts.theta_min), dt);
+        state.shank = s.shank + V::keep(shank_under, dt);
         state.energy = s.energy + dt * (tau_t * hip_rate + tau_s * s.omega_k);
         if ENERGY {
             // Armature power of each motor, P = i·(R·i + K·w): what the amplifier draws.
@@ -1005,8 +1038,7 @@ mod tests {
         cases
     }
 
-    /// The gearbox direction is the literal product's truth in every lane width, whichever of
-    /// its two formulations the width uses (`Real::VECTOR_MASKS`).
+    /// The gearbox direction is the literal product's truth in every lane width.
     #[test]
     fn the_gearbox_direction_is_the_literal_one_at_every_width() {
         let robot = Robot::PROTOTYPE;

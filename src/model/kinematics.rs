@@ -376,6 +376,34 @@ pub(crate) fn knee_stop_c2(psi_min: f64) -> f64 {
     (1.0 - psi_min.cos()) / 2.0
 }
 
+/// The knee stop of [`centred`]'s pose as a bound on γ = θ_t: the least γ ≥ 0 at which its
+/// Ψ = π − (γ + γ) is below Ψ_min, so that `γ >= centred_stop_gamma(Ψ_min)` is the truth of
+/// `Ψ < Ψ_min` to the bit for every γ ≥ 0 and NaN (NaN where no γ is past the stop). The
+/// compare is monotone in γ (the doubling is exact, π − x falls with x), so the bound is
+/// found by bisection on the bits of the non-negative doubles, once per leg: the loop then
+/// compares γ, with no Ψ to compute.
+pub(crate) fn centred_stop_gamma(psi_min: f64) -> f64 {
+    let stopped = |gamma: f64| std::f64::consts::PI - (gamma + gamma) < psi_min;
+    if stopped(0.0) {
+        return 0.0;
+    }
+    if !stopped(f64::INFINITY) {
+        return f64::NAN;
+    }
+    // stopped(lo) is false, stopped(hi) true; for non-negative doubles the bits' order is
+    // the numbers' order.
+    let (mut lo, mut hi) = (0.0f64.to_bits(), f64::INFINITY.to_bits());
+    while hi - lo > 1 {
+        let mid = lo + (hi - lo) / 2;
+        if stopped(f64::from_bits(mid)) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    f64::from_bits(hi)
+}
+
 /// [`C_COLLAPSE`]² and [`C_EXTENDED`]²: the thresholds of [`offset_equal`]'s c².
 pub(crate) const C2_COLLAPSE: f64 = C_COLLAPSE * C_COLLAPSE;
 /// See [`C2_COLLAPSE`].
@@ -519,6 +547,39 @@ mod tests {
             }
         }
         assert!(checked > 500_000);
+    }
+
+    /// `γ >= centred_stop_gamma(Ψ_min)` is `π − (γ + γ) < Ψ_min` to the bit: on a grid of
+    /// Ψ_min (with the ends, beyond them and NaN), at γ around each bound, on a grid of γ
+    /// and at the special values.
+    #[test]
+    fn the_centred_knee_stop_on_gamma_is_the_psi_compare() {
+        let stopped = |gamma: f64, psi_min: f64| PI - (gamma + gamma) < psi_min;
+        let mut limits: Vec<f64> = grid(-1.0, PI + 1.0, 2000).collect();
+        limits.extend([0.0, -0.0, PI, PI.next_up(), PI.next_down(), f64::INFINITY]);
+        limits.extend([f64::NEG_INFINITY, f64::NAN, 1e-300, -1e-300]);
+        for psi_min in limits {
+            let bound = super::centred_stop_gamma(psi_min);
+            let mut gammas: Vec<f64> = grid(0.0, PI, 4000).collect();
+            gammas.extend([0.0, -0.0, 1e-300, f64::MAX, f64::INFINITY, f64::NAN]);
+            if bound.is_finite() {
+                let mut g = bound;
+                for _ in 0..4 {
+                    g = g.next_down().max(0.0);
+                }
+                for _ in 0..8 {
+                    gammas.push(g);
+                    g = g.next_up();
+                }
+            }
+            for gamma in gammas {
+                assert_eq!(
+                    gamma >= bound,
+                    stopped(gamma, psi_min),
+                    "γ {gamma:e}, Ψ_min {psi_min:e}, bound {bound:e}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -30,10 +30,6 @@ pub(crate) trait Real:
         + Not<Output = Self::Mask>;
     /// Number of lanes (at most [`MAX_LANES`]).
     const LANES: usize;
-    /// Whether masks are vectors whose `&`, `|` and `!` are plain vector logic that any of
-    /// the vector ports runs (AVX2), rather than `bool`s or AVX-512's mask registers (whose
-    /// logic runs on one port): it picks the cheaper of two equal formulations in the kernel.
-    const VECTOR_MASKS: bool = false;
     /// Every lane `x`.
     fn splat(x: f64) -> Self;
     /// Lane `i` is `f(i)`.
@@ -460,7 +456,6 @@ pub(crate) mod avx2 {
     impl Real for F64x4 {
         type Mask = M64x4;
         const LANES: usize = 4;
-        const VECTOR_MASKS: bool = true;
 
         #[inline(always)]
         fn splat(x: f64) -> F64x4 {
