@@ -419,10 +419,14 @@ fn batches_of_mixed_robots_equal_single_jumps_bitwise() {
             ..Robot::PROTOTYPE
         },
     ];
+    // Enough legs of each kind (the links, the foot, the hip) that every lane of the widest
+    // lane group is refilled several times, the SEA hip on every other round of the robots.
     let mut legs = Vec::new();
-    for (i, robot) in robots.iter().cycle().take(37).enumerate() {
+    for (i, robot) in robots.iter().cycle().take(160).enumerate() {
         let x = i as f64;
         let genome = Genome {
+            rho: u8::from((i / 4) % 2 == 1),
+            k_t: if (i / 4) % 2 == 1 { 150.0 } else { 0.0 },
             x_f0: if i % 3 == 0 {
                 0.0
             } else {
@@ -438,7 +442,7 @@ fn batches_of_mixed_robots_equal_single_jumps_bitwise() {
             legs.push(leg);
         }
     }
-    assert!(legs.len() > 30);
+    assert!(legs.len() > 140, "{} legs", legs.len());
     let single: Vec<String> = legs.iter().map(|l| jump_bits(&l.simulate())).collect();
     for lanes in [Lanes::Auto, Lanes::Four, Lanes::Scalar] {
         let batch: Vec<String> = simulate_batch_with(&legs, lanes)

@@ -1,8 +1,8 @@
 //! The stance's Euler loop (`docs/model.md`, "Dynamics" and "One jump"), written once over [`Real`] lanes.
 //!
 //! With `V = f64` it simulates one jump (and can record it); with four AVX2 lanes it simulates
-//! four jumps in lock-step, and a lane whose jump ends is refilled with the next leg of the
-//! batch, so the lanes stay busy until the batch runs dry. Branches become per-lane masks and
+//! four jumps in lock-step (eight, as two groups of four, for the kinds where that is faster:
+//! [`run_avx2`]), and a lane whose jump ends is refilled with the next leg of the batch, so the lanes stay busy until the batch runs dry. Branches become per-lane masks and
 //! selects; the rare events (a current step, the end of a jump) leave the vector path for a
 //! scalar one. Every lane computes exactly the operations the scalar loop computes, so a jump
 //! gives the same bits in any lane width (tests/model_reference.rs checks it).
@@ -930,7 +930,18 @@ pub(super) fn run<
     }
 }
 
-/// [`run`] on four AVX2 lanes.
+/// [`run`] on AVX2 lanes: four, or two groups of four stepped as one ([`Pair`]) for the
+/// kinds whose step that measured faster on Zen 3 (`scripts/kernel-ab`, one thread; the same
+/// bits either way): the rigid hip with the foot offset on equal links (0.90 × the time of
+/// one group, and 0.94 on three-trial one-thread `run --preset profile1-noslip`) and unequal
+/// links (0.97). Their pose's chain — a square root and a division, then `angle_of`, or
+/// `asin` and `acos` — is long, and a second group's independent step fills the reorder
+/// window while one waits on it. The centred pose's step is shorter, and there two groups
+/// were no faster (profile1-like 0.99, actuator-like 1.00 with `simulate`; three-trial
+/// `run --preset profile1` 1.02, where a generation's batch of 150 legs ends with more idle
+/// lanes at eight than at four); nor with an SEA hip and the foot offset (1.005).
+///
+/// [`Pair`]: super::lanes::pair::Pair
 ///
 /// # Safety
 /// The CPU must support AVX2.
@@ -945,7 +956,12 @@ pub(super) unsafe fn run_avx2<
     legs: &[&Leg],
     out: &mut [Jump],
 ) {
-    run::<super::lanes::avx2::F64x4, ENERGY, LINKS, SEA, PRINTED, ()>(legs, out, &mut ());
+    use super::lanes::{avx2::F64x4, pair::Pair};
+    if squared_pose(LINKS, SEA) || LINKS == 0 {
+        run::<Pair<F64x4>, ENERGY, LINKS, SEA, PRINTED, ()>(legs, out, &mut ());
+    } else {
+        run::<F64x4, ENERGY, LINKS, SEA, PRINTED, ()>(legs, out, &mut ());
+    }
 }
 
 /// [`run`] on eight AVX-512 lanes.
