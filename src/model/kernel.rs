@@ -503,14 +503,20 @@ fn end_lanes<V: Real, const ENERGY: bool>(
     ended: &Ended,
     t: &V,
     y_min: &V,
-    mut state: State<V>,
+    state: State<V>,
     consts: &Consts<V>,
     lanes: &mut Lanes,
     out: &mut [Jump],
 ) -> Option<Refilled<V>> {
+    // Lane by lane as scalar structs, and back into lanes once at the end: replacing one
+    // lane of a vector in place goes through memory, a store of the vector, one of the
+    // lane and a load of the vector that must wait for both, for every field of every lane
+    // refilled (`end_lanes` took 1.5–2.7 % of a one-thread `simulate` run that way).
+    let mut each: [State<f64>; MAX_LANES] =
+        std::array::from_fn(|i| state.lane(i.min(V::LANES - 1)));
     for i in (0..V::LANES).filter(|i| ended.lanes & (1 << i) != 0) {
         let bit = 1 << i;
-        let lane = state.lane(i);
+        let lane = &each[i];
         let dt = consts.dt.lane(i);
         let (reason, t, y_min) = if ended.timeout & bit != 0 {
             (
@@ -528,20 +534,20 @@ fn end_lanes<V: Real, const ENERGY: bool>(
         };
         if lanes.active[i] {
             let leg_length = consts.l_t.lane(i) + consts.l_s.lane(i);
-            out[lanes.slot[i]] = finish(reason, t, &lane, y_min, dt, leg_length, ENERGY);
+            out[lanes.slot[i]] = finish(reason, t, lane, y_min, dt, leg_length, ENERGY);
         }
         if let Some(next) = lanes.refill(i) {
-            state.set_lane(i, &next.initial);
+            each[i] = next.initial;
         }
     }
     let leader = (0..V::LANES).find(|&i| lanes.active[i])?;
-    let led = state.lane(leader);
     for i in 0..V::LANES {
         if !lanes.active[i] {
             lanes.shadow(i, leader);
-            state.set_lane(i, &led);
+            each[i] = each[leader];
         }
     }
+    let state = State::gather(&std::array::from_fn(|i| &each[i]));
     let (consts, hip, knee) = gather::<V>(lanes);
     Some((state, consts, hip, knee))
 }
