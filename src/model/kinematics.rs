@@ -380,8 +380,9 @@ pub(crate) fn knee_stop_c2(psi_min: f64) -> f64 {
 /// Ψ = π − (γ + γ) is below Ψ_min, so that `γ >= centred_stop_gamma(Ψ_min)` is the truth of
 /// `Ψ < Ψ_min` to the bit for every γ ≥ 0 and NaN (NaN where no γ is past the stop). The
 /// compare is monotone in γ (the doubling is exact, π − x falls with x), so the bound is
-/// found by bisection on the bits of the non-negative doubles, once per leg: the loop then
-/// compares γ, with no Ψ to compute.
+/// found once per leg, a few ulps from (π − Ψ_min)/2 (by bisection on the bits of the
+/// non-negative doubles where that guess is no number to start from): the loop then compares
+/// γ, with no Ψ to compute.
 pub(crate) fn centred_stop_gamma(psi_min: f64) -> f64 {
     let stopped = |gamma: f64| std::f64::consts::PI - (gamma + gamma) < psi_min;
     if stopped(0.0) {
@@ -389,6 +390,18 @@ pub(crate) fn centred_stop_gamma(psi_min: f64) -> f64 {
     }
     if !stopped(f64::INFINITY) {
         return f64::NAN;
+    }
+    // From here on stopped(0) is false, so the bound is above 0 and a walk down stops there.
+    let guess = (std::f64::consts::PI - psi_min) / 2.0;
+    if guess.is_finite() && guess > 0.0 {
+        let mut gamma = guess;
+        for _ in 0..64 {
+            match (stopped(gamma), stopped(gamma.next_down())) {
+                (true, false) => return gamma,
+                (true, true) => gamma = gamma.next_down(),
+                (false, _) => gamma = gamma.next_up(),
+            }
+        }
     }
     // stopped(lo) is false, stopped(hi) true; for non-negative doubles the bits' order is
     // the numbers' order.
