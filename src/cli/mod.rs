@@ -1,6 +1,7 @@
 //! The subcommands: `simulate`, `run` and `reproduce` (local, no database), `serve` and
 //! `worker`.
 
+mod genome_line;
 pub mod reproduce;
 pub mod run;
 pub mod serve;

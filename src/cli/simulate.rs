@@ -9,8 +9,12 @@ use crate::config::SimulateArgs;
 use crate::model::{self, Genome, Leg, NamedRobot, Robot, RobotInput, Trajectory, Variant};
 use crate::problem::{Evaluation, mode, published};
 
-/// Parse one genome from JSON; the error names the field.
+/// Parse one genome from JSON; the error names the field. The usual flat line is read by
+/// [`genome_line`](super::genome_line), to the same genome; any other by the general parser.
 pub fn parse_genome(text: &str) -> Result<Genome, UsageError> {
+    if let Some(genome) = super::genome_line::parse(text) {
+        return Ok(genome);
+    }
     crate::json::parse(text.as_bytes())
         .map_err(|e| UsageError::field(e.field, format!("invalid genome JSON: {}", e.message)))
 }
