@@ -459,6 +459,37 @@ fn batches_of_mixed_robots_equal_single_jumps_bitwise() {
     assert!(short.end_time_s <= 0.3 + 1e-12, "{short:?}");
 }
 
+/// A batch long enough that the AVX2 kernel steps two lane groups as one for the centred
+/// rigid hip too (`kernel::run_avx2`'s long batches: some 1 370 of these legs are of that
+/// kind) gives each leg its own jump's bits.
+#[test]
+fn long_batches_equal_single_jumps_bitwise() {
+    let legs: Vec<Leg> = (0..2000)
+        .map(|i| {
+            let x = f64::from(i);
+            let genome = Genome {
+                x_f0: if i % 5 == 0 { 0.02 } else { 0.0 },
+                rho: u8::from(i % 7 == 0),
+                k_t: if i % 7 == 0 { 150.0 } else { 0.0 },
+                i_h: Some(vec![1.0 - x % 4.0, -7.5]),
+                t_h: vec![0.05 + 0.003 * (x % 17.0)],
+                i_k: Some(vec![2.0 + x % 3.0, 12.0]),
+                t_k: vec![0.06 + 0.002 * (x % 13.0)],
+                ..Genome::prototype(0.1 + 0.0007 * (x % 101.0))
+            };
+            Leg::new(&genome, Variant::Default).unwrap()
+        })
+        .collect();
+    let single: Vec<String> = legs.iter().map(|l| jump_bits(&l.simulate())).collect();
+    for lanes in [Lanes::Auto, Lanes::Four] {
+        let batch: Vec<String> = simulate_batch_with(&legs, lanes)
+            .iter()
+            .map(jump_bits)
+            .collect();
+        assert_eq!(batch, single, "{lanes:?}");
+    }
+}
+
 #[test]
 fn a_heavier_body_and_a_longer_shank_change_the_jump() {
     let genome = Genome {

@@ -942,10 +942,12 @@ pub(super) fn run<
 /// one group, and 0.94 on three-trial one-thread `run --preset profile1-noslip`) and unequal
 /// links (0.97). Their pose's chain — a square root and a division, then `angle_of`, or
 /// `asin` and `acos` — is long, and a second group's independent step fills the reorder
-/// window while one waits on it. The centred pose's step is shorter, and there two groups
-/// were no faster (profile1-like 0.99, actuator-like 1.00 with `simulate`; three-trial
-/// `run --preset profile1` 1.02, where a generation's batch of 150 legs ends with more idle
-/// lanes at eight than at four); nor with an SEA hip and the foot offset (1.005).
+/// window while one waits on it. The centred rigid hip gains less (profile1-like 0.953,
+/// crouch-like 0.943 with `simulate`; 0.980 on a one-thread `run --preset profile1` with
+/// populations of 3 000), less than a short batch's end costs at eight lanes (three-trial
+/// `run --preset profile1`, batches of 150 legs: 1.016; `actuator` 1.101): it takes two
+/// groups only on long batches. The centred SEA hip (actuator-like 0.991) and the SEA hip
+/// with the foot offset (1.005) keep one.
 ///
 /// [`Pair`]: super::lanes::pair::Pair
 ///
@@ -963,7 +965,12 @@ pub(super) unsafe fn run_avx2<
     out: &mut [Jump],
 ) {
     use super::lanes::{avx2::F64x4, pair::Pair};
-    if squared_pose(LINKS, SEA) || LINKS == 0 {
+    // A batch's end leaves lanes idle while its last jumps finish, about half a jump each,
+    // twice as many at eight lanes: on a search's batches of some 150 legs that cost more
+    // than the centred rigid hip gains (below), on `simulate`'s long ones it does not.
+    const LONG_BATCH: usize = 1024;
+    let long = legs.len() >= LONG_BATCH;
+    if squared_pose(LINKS, SEA) || LINKS == 0 || (LINKS == 2 && !SEA && long) {
         run::<Pair<F64x4>, ENERGY, LINKS, SEA, PRINTED, ()>(legs, out, &mut ());
     } else {
         run::<F64x4, ENERGY, LINKS, SEA, PRINTED, ()>(legs, out, &mut ());
