@@ -237,9 +237,9 @@ fn run_batch(
             .map(|jumps| {
                 let mut text = Vec::with_capacity(jumps.len() * 512);
                 for jump in jumps {
-                    write_json_line(&mut text, &Evaluation::of(jump, args.enforce_slip))?;
+                    write_evaluation_line(&mut text, &Evaluation::of(jump, args.enforce_slip));
                 }
-                Ok(text)
+                Ok::<_, UsageError>(text)
             })
             .collect::<Result<Vec<Vec<u8>>, UsageError>>()?;
         for text in &texts {
@@ -249,6 +249,71 @@ fn run_batch(
     }
     out.flush()
         .map_err(|e| UsageError::field(None, format!("cannot write stdout: {e}")))
+}
+
+/// One [`Evaluation`] as `serde_json` writes it, and a newline, into `out`: the same bytes
+/// (a test holds it to `serde_json::to_vec`), the keys written whole rather than through the
+/// serializer's escaping, and the numbers by `serde_json`'s own formatter (`CompactFormatter`,
+/// null where not finite).
+fn write_evaluation_line(out: &mut Vec<u8>, value: &Evaluation) {
+    use serde_json::ser::{CompactFormatter, Formatter};
+    // Every field by name, so that a field added to `Evaluation` does not compile here
+    // until it is written.
+    let Evaluation {
+        height,
+        foot_clearance,
+        fitness,
+        liftoff_time,
+        liftoff_height,
+        liftoff_velocity,
+        y_min,
+        slip_fraction,
+        energy_used,
+        energy_elec,
+        energy_copper,
+        power_peak,
+        end_reason,
+        penalties,
+        mode,
+    } = value;
+    let crate::problem::PenaltyReport {
+        slip,
+        knee_stop,
+        thigh_max,
+        shank_min,
+    } = penalties;
+    let number = |out: &mut Vec<u8>, key: &[u8], x: Option<f64>| {
+        out.extend_from_slice(key);
+        match x {
+            // Writing into a `Vec` cannot fail.
+            Some(x) if x.is_finite() => drop(CompactFormatter.write_f64(out, x)),
+            _ => out.extend_from_slice(b"null"),
+        }
+    };
+    number(out, b"{\"height\":", Some(*height));
+    number(out, b",\"foot_clearance\":", Some(*foot_clearance));
+    number(out, b",\"fitness\":", Some(*fitness));
+    number(out, b",\"liftoff_time\":", *liftoff_time);
+    number(out, b",\"liftoff_height\":", *liftoff_height);
+    number(out, b",\"liftoff_velocity\":", *liftoff_velocity);
+    number(out, b",\"y_min\":", Some(*y_min));
+    number(out, b",\"slip_fraction\":", Some(*slip_fraction));
+    number(out, b",\"energy_used\":", Some(*energy_used));
+    number(out, b",\"energy_elec\":", Some(*energy_elec));
+    number(out, b",\"energy_copper\":", Some(*energy_copper));
+    number(out, b",\"power_peak\":", Some(*power_peak));
+    out.extend_from_slice(b",\"end_reason\":");
+    drop(serde_json::to_writer(&mut *out, end_reason));
+    number(out, b",\"penalties\":{\"slip\":", Some(*slip));
+    number(out, b",\"knee_stop\":", Some(*knee_stop));
+    number(out, b",\"thigh_max\":", Some(*thigh_max));
+    number(out, b",\"shank_min\":", Some(*shank_min));
+    out.push(b'}');
+    if let Some(mode) = mode {
+        out.extend_from_slice(b",\"mode\":");
+        drop(serde_json::to_writer(&mut *out, mode));
+    }
+    out.extend_from_slice(b"}\n");
 }
 
 fn write_json_line(out: &mut impl Write, value: &Evaluation) -> Result<(), UsageError> {
@@ -262,4 +327,98 @@ fn print_json_line(value: &Evaluation) -> Result<(), UsageError> {
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     write_json_line(&mut out, value)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::write_evaluation_line;
+    use crate::problem::{Evaluation, JumpMode, PenaltyReport};
+
+    /// The fast writer gives `serde_json`'s bytes, on numbers of every kind (zeros of both
+    /// signs, subnormals, the extremes, non-finite ones, which JSON writes as null), absent
+    /// liftoff values, every end reason and one that needs escaping, with and without a mode.
+    #[test]
+    fn the_evaluation_line_is_serde_jsons() {
+        let special = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.5,
+            5e-324,
+            -2.2250738585072014e-308,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            0.1 + 0.2,
+            123456789.0,
+            1e21,
+            1e-7,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let reasons = [
+            "liftoff",
+            "extension",
+            "collapse",
+            "timeout",
+            "odd \"one\"\n",
+        ];
+        let modes = [
+            None,
+            Some(JumpMode::Crouch),
+            Some(JumpMode::Countermovement),
+            Some(JumpMode::Catapult),
+            Some(JumpMode::None),
+        ];
+        for case in 0..5000 {
+            let mut x = || {
+                let r = next();
+                match r % 3 {
+                    0 => special[(r >> 8) as usize % special.len()],
+                    1 => f64::from_bits(r.rotate_left(29) ^ 0x5555_5555_5555_5555),
+                    _ => (r >> 11) as f64 / (1u64 << 53) as f64 * 10.0 - 5.0,
+                }
+            };
+            // Absent where the value's own bits say so (a third of the time).
+            let maybe = |x: f64| (!x.to_bits().is_multiple_of(3)).then_some(x);
+            let value = Evaluation {
+                height: x(),
+                foot_clearance: x(),
+                fitness: x(),
+                liftoff_time: maybe(x()),
+                liftoff_height: maybe(x()),
+                liftoff_velocity: maybe(x()),
+                y_min: x(),
+                slip_fraction: x(),
+                energy_used: x(),
+                energy_elec: x(),
+                energy_copper: x(),
+                power_peak: x(),
+                end_reason: reasons[case % reasons.len()].to_owned(),
+                penalties: PenaltyReport {
+                    slip: x(),
+                    knee_stop: x(),
+                    thigh_max: x(),
+                    shank_min: x(),
+                },
+                mode: modes[(case / 5) % modes.len()],
+            };
+            let mut fast = Vec::new();
+            write_evaluation_line(&mut fast, &value);
+            let mut expected = serde_json::to_vec(&value).expect("an evaluation serialises");
+            expected.push(b'\n');
+            assert_eq!(
+                String::from_utf8_lossy(&fast),
+                String::from_utf8_lossy(&expected),
+                "case {case}"
+            );
+        }
+    }
 }
