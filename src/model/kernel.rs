@@ -1,10 +1,11 @@
 //! The stance's Euler loop (`docs/model.md`, "Dynamics" and "One jump"), written once over [`Real`] lanes.
 //!
 //! With `V = f64` it simulates one jump (and can record it); with four AVX2 lanes it simulates
-//! four jumps in lock-step (eight, as two groups of four, for the kinds where that is faster:
-//! [`run_avx2`]), and a lane whose jump ends is refilled with the next leg of the batch, so the lanes stay busy until the batch runs dry. Branches become per-lane masks and
-//! selects; the rare events (a current step, the end of a jump) leave the vector path for a
-//! scalar one. Every lane computes exactly the operations the scalar loop computes, so a jump
+//! four jumps in lock-step (eight, as two groups of four, where that is faster: [`run_avx2`]),
+//! and a lane whose jump ends is refilled with the next leg of the batch, so the lanes stay
+//! busy until the batch runs dry. Branches become per-lane masks and selects; the rare
+//! events (a current step, the end of a jump) leave the vector path for a scalar one. Every
+//! lane computes exactly the operations the scalar loop computes, so a jump
 //! gives the same bits in any lane width (tests/model_reference.rs checks it).
 
 use super::genome::Profile;
@@ -648,6 +649,8 @@ pub(super) fn run<
     R: Recorder,
 {
     debug_assert_eq!(legs.len(), out.len());
+    // The lanes' bookkeeping holds `MAX_LANES` (a wider lane type does not compile).
+    const { assert!(V::LANES <= MAX_LANES) };
     if legs.is_empty() {
         return;
     }
