@@ -10,11 +10,7 @@ use crate::model::Genome;
 
 /// The genome on `line`, or `None` where the general parser must decide.
 pub(super) fn parse(line: &str) -> Option<Genome> {
-    let mut reader = Reader {
-        text: line,
-        bytes: line.as_bytes(),
-        at: 0,
-    };
+    let mut reader = Reader { text: line, at: 0 };
     let mut genome = Genome {
         y_b0: f64::NAN,
         ..Genome::prototype(0.0)
@@ -23,10 +19,7 @@ pub(super) fn parse(line: &str) -> Option<Genome> {
     reader.skip_space();
     reader.expect(b'{')?;
     reader.skip_space();
-    if reader.peek()? == b'}' {
-        // No y_b0: the general parser names it.
-        return None;
-    }
+    // (`{}` fails at its first key: the general parser names the missing y_b0.)
     loop {
         let key = reader.key()?;
         reader.skip_space();
@@ -60,7 +53,7 @@ pub(super) fn parse(line: &str) -> Option<Genome> {
     }
     reader.skip_space();
     // y_b0 is required; anything after the object is for the general parser to report.
-    (seen & 1 != 0 && reader.at == reader.bytes.len()).then_some(genome)
+    (seen & 1 != 0 && reader.at == reader.text.len()).then_some(genome)
 }
 
 /// The keys read here, `y_b0` first (the one without a default).
@@ -70,13 +63,16 @@ const FIELDS: [&[u8]; 11] = [
 
 struct Reader<'a> {
     text: &'a str,
-    bytes: &'a [u8],
     at: usize,
 }
 
 impl<'a> Reader<'a> {
+    fn bytes(&self) -> &'a [u8] {
+        self.text.as_bytes()
+    }
+
     fn peek(&self) -> Option<u8> {
-        self.bytes.get(self.at).copied()
+        self.bytes().get(self.at).copied()
     }
 
     fn next(&mut self) -> Option<u8> {
@@ -102,7 +98,7 @@ impl<'a> Reader<'a> {
         let start = self.at;
         loop {
             match self.next()? {
-                b'"' => return Some(&self.bytes[start..self.at - 1]),
+                b'"' => return Some(&self.bytes()[start..self.at - 1]),
                 b'\\' => return None,
                 _ => {}
             }
