@@ -15,38 +15,76 @@ use super::params::{C_COLLAPSE, C_EXTENDED, G};
 use super::robot::{Motor, Robot};
 use super::sim::{EndReason, Jump, Leg, Recorder, Sample};
 
-/// Declares a struct of lanes `Name<V>` with `gather` (lane i from the i-th scalar struct) and
-/// `lane` / `set_lane` (one lane as the scalar struct).
+/// Declares a struct of lanes `Name<V>` and its columns `Name<Columns>`: every field's lanes as an array in memory, where one lane
+/// is read or written as a scalar struct without a round trip through a vector
+/// (`from_columns`, `columns`, `column`, `set_column`, `copy_column`).
 macro_rules! lane_struct {
     ($(#[$meta:meta])* $name:ident { $($(#[$field_meta:meta])* $field:ident),* $(,)? }) => {
         $(#[$meta])*
-        #[derive(Debug, Clone, Copy)]
+        #[derive(Debug, Clone, Copy, Default)]
         pub(super) struct $name<V> {
             $($(#[$field_meta])* pub(super) $field: V,)*
         }
 
         impl<V: Real> $name<V> {
-            /// Lane `i` from `lanes[i]`.
+            /// The lanes from their columns.
             #[inline(always)]
-            fn gather(lanes: &[&$name<f64>; MAX_LANES]) -> $name<V> {
-                $name { $($field: V::from_fn(|i| lanes[i].$field),)* }
+            fn from_columns(columns: &$name<Columns>) -> $name<V> {
+                $name { $($field: V::from_fn(|i| columns.$field[i]),)* }
             }
 
+            /// The lanes as columns (past `V::LANES`, copies of the last lane).
+            #[allow(dead_code, reason = "not every lane struct is read lane by lane")]
+            #[inline(always)]
+            fn columns(&self) -> $name<Columns> {
+                $name {
+                    $($field: Columns(std::array::from_fn(|i| self.$field.lane(i.min(V::LANES - 1)))),)*
+                }
+            }
+        }
+
+        impl $name<Columns> {
             /// Lane `i` as a scalar struct.
             #[allow(dead_code, reason = "not every lane struct is read lane by lane")]
             #[inline(always)]
-            fn lane(&self, i: usize) -> $name<f64> {
-                $name { $($field: self.$field.lane(i),)* }
+            fn column(&self, i: usize) -> $name<f64> {
+                $name { $($field: self.$field[i],)* }
             }
 
             /// Replace lane `i`.
-            #[allow(dead_code, reason = "not every lane struct is written lane by lane")]
             #[inline(always)]
-            fn set_lane(&mut self, i: usize, value: &$name<f64>) {
-                $(self.$field = self.$field.with_lane(i, value.$field);)*
+            fn set_column(&mut self, i: usize, value: &$name<f64>) {
+                $(self.$field[i] = value.$field;)*
+            }
+
+            /// Make lane `to` a copy of lane `from`.
+            #[inline(always)]
+            fn copy_column(&mut self, to: usize, from: usize) {
+                $(self.$field[to] = self.$field[from];)*
             }
         }
     };
+}
+
+/// One field's lanes in memory (see [`lane_struct`]), aligned so that no group of lanes
+/// read as a vector straddles a cache line.
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(64))]
+struct Columns([f64; MAX_LANES]);
+
+impl std::ops::Index<usize> for Columns {
+    type Output = f64;
+    #[inline(always)]
+    fn index(&self, i: usize) -> &f64 {
+        &self.0[i]
+    }
+}
+
+impl std::ops::IndexMut<usize> for Columns {
+    #[inline(always)]
+    fn index_mut(&mut self, i: usize) -> &mut f64 {
+        &mut self.0[i]
+    }
 }
 
 lane_struct! {
@@ -391,9 +429,26 @@ fn finish(
     }
 }
 
-/// Which leg each lane simulates, and where each lane is in its profiles.
+/// A jump handed from one lane type to another mid-stance ([`run_from`]): its leg, where it
+/// is in its profiles, and its state at the start of a step that is still to run.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct InFlight {
+    slot: usize,
+    hip_step: usize,
+    knee_step: usize,
+    state: State<f64>,
+}
+
+/// Which leg each lane simulates, where each lane is in its profiles, and the lanes' legs'
+/// constants as columns: a lane refilled writes its own (one scalar struct), and the loop
+/// reads them back as vectors ([`Lanes::constants`]), where gathering every lane's from its
+/// leg (as many loads and inserts as lanes, for every field) cost the offset foot's
+/// eight-lane kernel 2 % of a search.
 struct Lanes<'a> {
     legs: &'a [&'a Leg],
+    /// Jumps to resume before the next leg is loaded, and how many of them are taken.
+    pending: &'a [InFlight],
+    resumed: usize,
     /// The leg index of each lane.
     slot: [usize; MAX_LANES],
     /// Whether the lane's result is wanted (an idle lane shadows an active one).
@@ -402,50 +457,98 @@ struct Lanes<'a> {
     knee_step: [usize; MAX_LANES],
     /// The next leg to load.
     next: usize,
+    /// The constants of each lane's leg.
+    consts: Box<Consts<Columns>>,
+    hip: Box<Drive<Columns>>,
+    knee: Box<Drive<Columns>>,
 }
 
 impl<'a> Lanes<'a> {
-    fn new(legs: &'a [&'a Leg], lanes: usize) -> Lanes<'a> {
-        let mut slot = [0; MAX_LANES];
-        let mut active = [false; MAX_LANES];
-        for i in 0..lanes.min(legs.len()) {
-            slot[i] = i;
-            active[i] = true;
-        }
-        Lanes {
+    /// The first `lanes` jumps of `pending`, then of `legs` from `from` on, in lanes, and
+    /// each lane's state; `None` when there is no jump at all. Idle lanes shadow lane 0.
+    fn new(
+        legs: &'a [&'a Leg],
+        pending: &'a [InFlight],
+        from: usize,
+        lanes: usize,
+    ) -> Option<(Lanes<'a>, State<Columns>)> {
+        let mut this = Lanes {
             legs,
-            slot,
-            active,
+            pending,
+            resumed: 0,
+            slot: [0; MAX_LANES],
+            active: [false; MAX_LANES],
             hip_step: [0; MAX_LANES],
             knee_step: [0; MAX_LANES],
-            next: lanes.min(legs.len()),
+            next: from,
+            consts: Box::default(),
+            hip: Box::default(),
+            knee: Box::default(),
+        };
+        let mut states = State::<Columns>::default();
+        for i in 0..lanes {
+            match this.refill(i) {
+                Some(state) => states.set_column(i, &state),
+                None if i == 0 => return None,
+                None => {
+                    this.shadow(i, 0);
+                    states.copy_column(i, 0);
+                }
+            }
         }
+        Some((this, states))
     }
 
-    fn prepared(&self) -> [&'a Prepared; MAX_LANES] {
-        self.slot.map(|slot| &self.legs[slot].prepared)
+    /// Whether every jump has been loaded into a lane.
+    fn dry(&self) -> bool {
+        self.resumed >= self.pending.len() && self.next >= self.legs.len()
     }
 
-    /// Load the next leg into lane `i`; `None` (and the lane idle) when none is left.
-    fn refill(&mut self, i: usize) -> Option<&'a Prepared> {
-        if self.next >= self.legs.len() {
+    /// The lanes' legs' constants. (A function, not a closure, so that it is inlined into
+    /// the vector kernel and compiled with its target features.)
+    #[inline(always)]
+    fn constants<V: Real>(&self) -> (Consts<V>, Drive<V>, Drive<V>) {
+        (
+            Consts::from_columns(&self.consts),
+            Drive::from_columns(&self.hip),
+            Drive::from_columns(&self.knee),
+        )
+    }
+
+    /// Load the next jump into lane `i` (a pending one first, else the next leg from its
+    /// start) and return its state; `None` (and the lane idle) when none is left.
+    fn refill(&mut self, i: usize) -> Option<State<f64>> {
+        let (slot, hip_step, knee_step, state) = if let Some(jump) = self.pending.get(self.resumed)
+        {
+            self.resumed += 1;
+            (jump.slot, jump.hip_step, jump.knee_step, jump.state)
+        } else if self.next < self.legs.len() {
+            self.next += 1;
+            let slot = self.next - 1;
+            (slot, 0, 0, self.legs[slot].prepared.initial)
+        } else {
             self.active[i] = false;
             return None;
-        }
-        self.slot[i] = self.next;
-        self.next += 1;
-        self.hip_step[i] = 0;
-        self.knee_step[i] = 0;
-        Some(&self.legs[self.slot[i]].prepared)
+        };
+        self.active[i] = true;
+        (self.slot[i], self.hip_step[i], self.knee_step[i]) = (slot, hip_step, knee_step);
+        let prepared = &self.legs[slot].prepared;
+        self.consts.set_column(i, &prepared.consts);
+        self.hip.set_column(i, &prepared.hip);
+        self.knee.set_column(i, &prepared.knee);
+        Some(state)
     }
 
-    /// Make idle lane `i` a copy of lane `leader` (its leg and profile position; the caller
-    /// copies the state). An idle lane computes what its leader computes, so it ends when
-    /// the leader does and never on its own.
+    /// Make idle lane `i` a copy of lane `leader` (its leg, its constants and its profile
+    /// position; the caller copies the state). An idle lane computes what its leader
+    /// computes, so it ends when the leader does and never on its own.
     fn shadow(&mut self, i: usize, leader: usize) {
         self.slot[i] = self.slot[leader];
         self.hip_step[i] = self.hip_step[leader];
         self.knee_step[i] = self.knee_step[leader];
+        self.consts.copy_column(i, leader);
+        self.hip.copy_column(i, leader);
+        self.knee.copy_column(i, leader);
     }
 
     /// Advance lane `i`'s profiles to time `t` (`t >= t_j` switches to step j + 1): the hip's
@@ -465,18 +568,6 @@ impl<'a> Lanes<'a> {
     }
 }
 
-/// The per-lane constants of the legs the lanes hold. (A function, not a closure, so that it
-/// is inlined into the vector kernel and compiled with its target features.)
-#[inline(always)]
-fn gather<V: Real>(lanes: &Lanes) -> (Consts<V>, Drive<V>, Drive<V>) {
-    let prepared = lanes.prepared();
-    (
-        Consts::gather(&prepared.map(|p| &p.consts)),
-        Drive::gather(&prepared.map(|p| &p.hip)),
-        Drive::gather(&prepared.map(|p| &p.knee)),
-    )
-}
-
 /// Which lanes ended at a step, and how (bit i for lane i).
 struct Ended {
     lanes: u32,
@@ -486,9 +577,10 @@ struct Ended {
 }
 
 /// The lanes in `ended` end their jumps at time `t`: write each active lane's [`Jump`], load
-/// the next legs, make every idle lane shadow an active one and gather the constants anew.
-/// Returns the lanes' new state, or `None` when no lane is active any more (the batch is
-/// done).
+/// the next jumps, make every idle lane shadow an active one and read the constants anew.
+/// Returns the lanes' new state; [`After::Done`] when no lane is active any more (the batch
+/// is done), and [`After::Handoff`] with the active lanes' jumps when every jump is loaded
+/// and at most `handoff` lanes are active.
 ///
 /// The state goes in and out by value, and the loop passes copies made on the cold path
 /// (`black_box`): a loop variable whose address reaches a call lives in memory, every field
@@ -500,6 +592,10 @@ struct Ended {
 /// whole state in memory. (It needs no target feature: it moves lanes, it computes none.)
 #[cold]
 #[inline(never)]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the loop's locals, passed as they are"
+)]
 fn end_lanes<V: Real, const ENERGY: bool>(
     ended: &Ended,
     t: &V,
@@ -508,16 +604,16 @@ fn end_lanes<V: Real, const ENERGY: bool>(
     consts: &Consts<V>,
     lanes: &mut Lanes,
     out: &mut [Jump],
-) -> Option<Refilled<V>> {
-    // Lane by lane as scalar structs, and back into lanes once at the end: replacing one
-    // lane of a vector in place goes through memory, a store of the vector, one of the
-    // lane and a load of the vector that must wait for both, for every field of every lane
-    // refilled (`end_lanes` took 1.5–2.7 % of a one-thread `simulate` run that way).
-    let mut each: [State<f64>; MAX_LANES] =
-        std::array::from_fn(|i| state.lane(i.min(V::LANES - 1)));
+    handoff: usize,
+) -> After<V> {
+    // As columns, a lane read and written as a scalar struct: replacing one lane of a
+    // vector in place goes through memory, a store of the vector, one of the lane and a
+    // load of the vector that must wait for both, for every field of every lane refilled
+    // (`end_lanes` took 1.5–2.7 % of a one-thread `simulate` run that way).
+    let mut each = state.columns();
     for i in (0..V::LANES).filter(|i| ended.lanes & (1 << i) != 0) {
         let bit = 1 << i;
-        let lane = &each[i];
+        let lane = each.column(i);
         let dt = consts.dt.lane(i);
         let (reason, t, y_min) = if ended.timeout & bit != 0 {
             (
@@ -535,26 +631,43 @@ fn end_lanes<V: Real, const ENERGY: bool>(
         };
         if lanes.active[i] {
             let leg_length = consts.l_t.lane(i) + consts.l_s.lane(i);
-            out[lanes.slot[i]] = finish(reason, t, lane, y_min, dt, leg_length, ENERGY);
+            out[lanes.slot[i]] = finish(reason, t, &lane, y_min, dt, leg_length, ENERGY);
         }
         if let Some(next) = lanes.refill(i) {
-            each[i] = next.initial;
+            each.set_column(i, &next);
         }
     }
-    let leader = (0..V::LANES).find(|&i| lanes.active[i])?;
+    let busy = || (0..V::LANES).filter(|&i| lanes.active[i]);
+    let Some(leader) = busy().next() else {
+        return After::Done;
+    };
+    if lanes.dry() && busy().count() <= handoff {
+        let jumps = busy().map(|i| InFlight {
+            slot: lanes.slot[i],
+            hip_step: lanes.hip_step[i],
+            knee_step: lanes.knee_step[i],
+            state: each.column(i),
+        });
+        return After::Handoff(jumps.collect());
+    }
     for i in 0..V::LANES {
         if !lanes.active[i] {
             lanes.shadow(i, leader);
-            each[i] = each[leader];
+            each.copy_column(i, leader);
         }
     }
-    let state = State::gather(&std::array::from_fn(|i| &each[i]));
-    let (consts, hip, knee) = gather::<V>(lanes);
-    Some((state, consts, hip, knee))
+    After::Go(State::from_columns(&each))
 }
 
-/// What [`end_lanes`] hands back to the loop: the state and the lanes' constants.
-type Refilled<V> = (State<V>, Consts<V>, Drive<V>, Drive<V>);
+/// What [`end_lanes`] hands back to the loop.
+enum After<V> {
+    /// Go on with this state (and the lanes' legs' constants, [`Lanes::constants`]).
+    Go(State<V>),
+    /// Every jump has ended.
+    Done,
+    /// Stop, and hand these jumps on.
+    Handoff(Vec<InFlight>),
+}
 
 /// The kinematics a leg's links and foot allow, as the kernel's `LINKS`: 2 for equal links with
 /// the foot under the hip (the trig-free centred form), 1 for equal links with the foot
@@ -648,15 +761,42 @@ pub(super) fn run<
 ) where
     R: Recorder,
 {
+    let rest = run_from::<V, ENERGY, LINKS, SEA, PRINTED, R>(legs, out, recorder, &[], 0, 0);
+    debug_assert!(rest.is_empty());
+}
+
+/// [`run`] of `legs[from..]` that first resumes the jumps `pending` (of `legs`, results into
+/// `out` at their legs' places), and that stops once every jump is loaded and at most
+/// `handoff` lanes are still busy: it returns their jumps, for a narrower lane type to
+/// finish ([`run_avx2`]). A jump's bits do not depend on the lanes it steps in, nor on
+/// being handed over: an [`InFlight`] holds all of its state between steps.
+#[inline(always)]
+pub(super) fn run_from<
+    V: Real,
+    const ENERGY: bool,
+    const LINKS: u8,
+    const SEA: bool,
+    const PRINTED: bool,
+    R,
+>(
+    legs: &[&Leg],
+    out: &mut [Jump],
+    recorder: &mut R,
+    pending: &[InFlight],
+    from: usize,
+    handoff: usize,
+) -> Vec<InFlight>
+where
+    R: Recorder,
+{
     debug_assert_eq!(legs.len(), out.len());
     // The lanes' bookkeeping holds `MAX_LANES` (a wider lane type does not compile).
     const { assert!(V::LANES <= MAX_LANES) };
-    if legs.is_empty() {
-        return;
-    }
-    let mut lanes = Lanes::new(legs, V::LANES);
-    let (mut consts, mut hip, mut knee) = gather::<V>(&lanes);
-    let mut state = State::<V>::gather(&lanes.prepared().map(|p| &p.initial));
+    let Some((mut lanes, first)) = Lanes::new(legs, pending, from, V::LANES) else {
+        return Vec::new();
+    };
+    let (mut consts, mut hip, mut knee) = lanes.constants::<V>();
+    let mut state = State::<V>::from_columns(&first);
 
     let (zero, one) = (V::splat(0.0), V::splat(1.0));
     // The equal-link offset pose of a rigid hip has c² for `fold` and `reach`, not c.
@@ -860,13 +1000,16 @@ pub(super) fn run<
                 timeout: V::bits(timeout),
             };
             // Copies made here, on the cold path: see `end_lanes`.
-            let (t, y_min, handoff) = std::hint::black_box((t, y_min, state));
-            let Some(next) =
-                end_lanes::<V, ENERGY>(&masks, &t, &y_min, handoff, &consts, &mut lanes, out)
-            else {
-                return;
+            let (t, y_min, handover) = std::hint::black_box((t, y_min, state));
+            let next = end_lanes::<V, ENERGY>(
+                &masks, &t, &y_min, handover, &consts, &mut lanes, out, handoff,
+            );
+            state = match next {
+                After::Go(next) => next,
+                After::Done => return Vec::new(),
+                After::Handoff(jumps) => return jumps,
             };
-            (state, consts, hip, knee) = next;
+            (consts, hip, knee) = lanes.constants::<V>();
             // The other lanes repeat this step: same inputs, same bits (the refilled lanes
             // need their pose).
             pose = pose_at::<V, LINKS, SEA>(state.y, &consts, k);
@@ -952,6 +1095,11 @@ pub(super) fn run<
 /// groups only on long batches. The centred SEA hip (actuator-like 0.991) and the SEA hip
 /// with the foot offset (1.005) keep one.
 ///
+/// A pair hands its jumps to one group once every leg is loaded and at most four lanes are
+/// busy ([`run_from`]), so that a batch's end idles four lanes at most, not eight: 0.974 ×
+/// the time of `run --preset profile1-noslip` without the handoff (Zen 5 at AVX2 width,
+/// three rounds of A, B, B, A).
+///
 /// [`Pair`]: super::lanes::pair::Pair
 ///
 /// # Safety
@@ -974,13 +1122,52 @@ pub(super) unsafe fn run_avx2<
     const LONG_BATCH: usize = 1024;
     let long = legs.len() >= LONG_BATCH;
     if squared_pose(LINKS, SEA) || LINKS == 0 || (LINKS == 2 && !SEA && long) {
-        run::<Pair<F64x4>, ENERGY, LINKS, SEA, PRINTED, ()>(legs, out, &mut ());
+        // SAFETY: the caller's contract.
+        let rest = unsafe {
+            avx2_run_from::<Pair<F64x4>, ENERGY, LINKS, SEA, PRINTED>(
+                legs,
+                out,
+                &[],
+                0,
+                F64x4::LANES,
+            )
+        };
+        // SAFETY: the same.
+        unsafe {
+            avx2_run_from::<F64x4, ENERGY, LINKS, SEA, PRINTED>(legs, out, &rest, legs.len(), 0)
+        };
     } else {
         run::<F64x4, ENERGY, LINKS, SEA, PRINTED, ()>(legs, out, &mut ());
     }
 }
 
-/// [`run`] on eight AVX-512 lanes.
+/// [`run_from`] on AVX2 lanes of type `V`, its loop a function of its own.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+unsafe fn avx2_run_from<
+    V: Real,
+    const ENERGY: bool,
+    const LINKS: u8,
+    const SEA: bool,
+    const PRINTED: bool,
+>(
+    legs: &[&Leg],
+    out: &mut [Jump],
+    pending: &[InFlight],
+    from: usize,
+    handoff: usize,
+) -> Vec<InFlight> {
+    run_from::<V, ENERGY, LINKS, SEA, PRINTED, ()>(legs, out, &mut (), pending, from, handoff)
+}
+
+/// [`run`] on eight AVX-512 lanes. (Handing a batch's last four jumps to four AVX2 lanes, as
+/// [`run_avx2`]'s pair does, gained nothing here: 1.000 and 0.997 × the time of `run
+/// --preset profile1` and `profile1-noslip` on Zen 5, whose 512-bit step costs what a
+/// 256-bit one does.)
 ///
 /// # Safety
 /// The CPU must support AVX-512F.
@@ -1099,8 +1286,11 @@ mod tests {
             ($name:ident, $feature:literal, $ty:ty, $n:literal) => {
                 #[target_feature(enable = $feature)]
                 fn $name(drive: &Drive<f64>, chunk: &[Case]) -> [Got; $n] {
-                    let drives = [drive; crate::model::lanes::MAX_LANES];
-                    let lanes = Drive::<$ty>::gather(&drives);
+                    let mut columns = Drive::<super::Columns>::default();
+                    for i in 0..crate::model::lanes::MAX_LANES {
+                        columns.set_column(i, drive);
+                    }
+                    let lanes = Drive::<$ty>::from_columns(&columns);
                     let (current, forward) = lanes.symmetric(
                         <$ty>::from_fn(|i| chunk[i].0),
                         <$ty>::from_fn(|i| chunk[i].1),
@@ -1138,6 +1328,77 @@ mod tests {
             });
         } else {
             eprintln!("skipped: this CPU has no avx512f");
+        }
+    }
+
+    /// Jumps handed from one lane type to another mid-stance ([`super::run_from`]), at every
+    /// handoff size and with more jumps pending than the next type has lanes, end as they do
+    /// alone, to the bit.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn handed_over_jumps_equal_single_jumps_bitwise() {
+        use super::{InFlight, Jump, Leg, avx2_run_from, run_from};
+        use crate::model::genome::Genome;
+        use crate::model::genome::Variant;
+        use crate::model::lanes::{avx2::F64x4, pair::Pair};
+        if !is_x86_feature_detected!("avx2") {
+            eprintln!("skipped: this CPU has no AVX2");
+            return;
+        }
+        // Equal links with the foot offset and a rigid hip (the kernel's `LINKS` = 1), of
+        // different lengths so that the jumps end at different steps.
+        let legs: Vec<Leg> = (0..37)
+            .map(|i| {
+                let x = f64::from(i);
+                let genome = Genome {
+                    x_f0: 0.004 * (x % 9.0 - 4.0) + 0.001,
+                    i_h: Some(vec![1.0 - x % 4.0, -7.5]),
+                    t_h: vec![0.05 + 0.003 * (x % 17.0)],
+                    i_k: Some(vec![2.0 + x % 3.0, 12.0]),
+                    t_k: vec![0.06 + 0.002 * (x % 13.0)],
+                    ..Genome::prototype(0.1 + 0.0007 * (x % 101.0))
+                };
+                Leg::new(&genome, Variant::Default).unwrap()
+            })
+            .collect();
+        let legs: Vec<&Leg> = legs.iter().collect();
+        assert!(legs.iter().all(|leg| leg.kind() == 1));
+        let alone: Vec<String> = legs
+            .iter()
+            .map(|leg| {
+                let mut out = [Jump::UNSET];
+                super::run::<f64, true, 1, false, false, ()>(&[leg], &mut out, &mut ());
+                format!("{:?}", out[0])
+            })
+            .collect();
+        for handoff in 0..=8 {
+            let mut out = vec![Jump::UNSET; legs.len()];
+            // SAFETY: the CPU has AVX2 (checked above).
+            let rest: Vec<InFlight> = unsafe {
+                avx2_run_from::<Pair<F64x4>, true, 1, false, false>(
+                    &legs,
+                    &mut out,
+                    &[],
+                    0,
+                    handoff,
+                )
+            };
+            assert!(rest.len() <= handoff, "{handoff}: {} handed on", rest.len());
+            // SAFETY: as above.
+            let rest = unsafe {
+                avx2_run_from::<F64x4, true, 1, false, false>(&legs, &mut out, &rest, legs.len(), 2)
+            };
+            let rest = run_from::<f64, true, 1, false, false, ()>(
+                &legs,
+                &mut out,
+                &mut (),
+                &rest,
+                legs.len(),
+                0,
+            );
+            assert!(rest.is_empty());
+            let got: Vec<String> = out.iter().map(|jump| format!("{jump:?}")).collect();
+            assert_eq!(got, alone, "handoff at {handoff} busy lanes");
         }
     }
 }

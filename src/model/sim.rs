@@ -363,7 +363,7 @@ impl Leg {
     /// What the kernel is monomorphised over, as an index: [`kernel::links`] of the leg's
     /// links and foot (0 any, 1 equal links, 2 equal links with the foot centred), + 3 for a
     /// hip SEA, + 6 for variant `as_printed` (see [`by_kind!`]).
-    fn kind(&self) -> usize {
+    pub(super) fn kind(&self) -> usize {
         let consts = &self.prepared.consts;
         usize::from(kernel::links(consts.x_f0, consts.l_t, consts.l_s))
             + 3 * usize::from(self.rho == 1)
