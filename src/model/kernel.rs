@@ -15,9 +15,10 @@ use super::params::{C_COLLAPSE, C_EXTENDED, G};
 use super::robot::{Motor, Robot};
 use super::sim::{EndReason, Jump, Leg, Recorder, Sample};
 
-/// Declares a struct of lanes `Name<V>` and its columns `Name<Columns>`: every field's lanes as an array in memory, where one lane
-/// is read or written as a scalar struct without a round trip through a vector
-/// (`from_columns`, `columns`, `column`, `set_column`, `copy_column`).
+/// Declares a struct of lanes `Name<V>` and its columns `Name<Columns>`: every field's lanes
+/// as an array in memory, where one lane is read or written as a scalar struct without a
+/// round trip through a vector (`from_columns`, `columns`, `column`, `set_column`,
+/// `copy_column`).
 macro_rules! lane_struct {
     ($(#[$meta:meta])* $name:ident { $($(#[$field_meta:meta])* $field:ident),* $(,)? }) => {
         $(#[$meta])*
@@ -457,7 +458,8 @@ struct Lanes<'a> {
     knee_step: [usize; MAX_LANES],
     /// The next leg to load.
     next: usize,
-    /// The constants of each lane's leg.
+    /// The constants of each lane's leg. (Boxed: held in the struct itself, 6 KB of it, the
+    /// loop compiled slower, `simulate` on offset rigid-hip genomes 0.27 s against 0.26.)
     consts: Box<Consts<Columns>>,
     hip: Box<Drive<Columns>>,
     knee: Box<Drive<Columns>>,
