@@ -217,8 +217,11 @@ pub(crate) fn offset<V: Real>(
     };
     // φ = atan2(−x_f, y) = asin(sin φ) for y > 0, as in every valid state (an invalid
     // state's pose is never used). (asin shares acos's polynomial and, unlike atan2, needs
-    // no division.)
-    let phi = lanes::asin_with(sin_phi, k);
+    // no division.) On equal links its table is made opaque once more: sharing each
+    // coefficient's read with γ's `acos`, the loop held the coefficients in registers and
+    // spilled other values (`scripts/kernel-ab`, offset SEA-hip genomes: 0.965 at AVX2
+    // width, 0.991 at AVX-512; on unequal links, with a third `acos`, 1.002 and 1.012).
+    let phi = lanes::asin_with(sin_phi, if equal { k.opaque() } else { k });
     let theta_t = phi + gamma_t;
     let theta_s = phi - gamma_s;
     let sin_t = sin_phi * c_t + cos_phi * s_t;
