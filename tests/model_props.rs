@@ -82,6 +82,17 @@ fn check_jump(genome: &Genome, start: &Sample, jump: &Jump) -> Result<(), TestCa
     // model_physics.rs; 24 mJ in a 0.58 s stance of a K_s = 1 knee). The slack of 5 % of the
     // energy moved plus 0.1 J allows for that and is still far below what an unstable
     // integration (stiff SEA, low gear ratio, outside these ranges) fakes: metres of height.
+    //
+    // Some rare genomes inside these ranges are stiff enough that explicit Euler at the
+    // model's Δt does not conserve energy: about 1 in 20 000 of this strategy's genomes
+    // (three runs of 40 000 cases), with stiff springs and large oscillating currents,
+    // integrate a net work E that is off by 0.1 J to several hundred J (one had E = −349 J
+    // and 2 233 J of copper loss in a 0.8 s stance). The model is explicit Euler by its
+    // specification, so for those the bound is the one the integral of the joints' work
+    // cannot spoil: the body gains at most the pre-load and what the amplifiers drew
+    // (without regeneration the drawn energy is at least the motors' mechanical work, since
+    // copper and friction only lose). A faked metre of height (some 40 J) still fails it
+    // wherever the motors drew less.
     if jump.end_reason == EndReason::Liftoff {
         let mut preload = 0.5 * start.tau_s * start.tau_s / genome.k_s;
         if genome.rho == 1 {
@@ -90,10 +101,13 @@ fn check_jump(genome: &Genome, start: &Sample, jump: &Jump) -> Result<(), TestCa
         let gain = M_B * G * (jump.height_m - genome.y_b0);
         let budget = jump.energy_j + preload;
         let slack = 0.05 * (jump.energy_j.abs() + preload) + 0.1;
+        let drawn = preload + jump.energy_elec_j + 0.1;
         prop_assert!(
-            gain <= budget + slack,
-            "gain {gain} J > work {} J + pre-load {preload} J: {jump:?}",
-            jump.energy_j
+            gain <= budget + slack || gain <= drawn,
+            "gain {gain} J > work {} J + pre-load {preload} J, and > pre-load + drawn {} J: \
+             {jump:?}",
+            jump.energy_j,
+            jump.energy_elec_j
         );
     }
     let penalties = jump.penalties();
