@@ -9,45 +9,32 @@
 //! release) locks no job row after it — a claim that starts a queued job marks it running
 //! in a statement of its own, after its transaction. So a cancel that meets a finishing
 //! trial waits for it instead of deadlocking (`tests/store.rs` races them).
+//!
+//! The reads and the statements whose text both engines share are in `store::sql`; this
+//! file holds what PostgreSQL does its own way: the row locks, `SKIP LOCKED` claims, the
+//! database clock, multi-row inserts and `= ANY` over an array of ids.
 
+use std::str::FromStr;
+use std::sync::LazyLock;
 use std::time::Duration;
 
 use async_trait::async_trait;
-use sqlx::postgres::{PgConnectOptions, PgPoolOptions, PgRow};
-use sqlx::{PgPool, QueryBuilder, Row};
-use std::str::FromStr;
+use sqlx::postgres::{PgConnectOptions, PgPoolOptions};
+use sqlx::{PgPool, Postgres, QueryBuilder, Row};
 
-use super::Series;
+use super::sql::{self, Clock, Reads, genome_json, lease_ms};
 use super::{
-    CancelOutcome, Claim, GenerationRow, GenerationWrite, JobRow, JobStatus, NewJob, Store,
-    StoreError, StoreStats, StoredCheckpoint, TrialFailure, TrialRow, TrialStatus, TrialTotals,
-    WriteOutcome, genome_from, genome_json, mode_from,
+    CancelOutcome, Claim, GenerationWrite, JobRow, NewJob, Store, StoreError, TrialFailure,
+    TrialTotals, WriteOutcome,
 };
-use crate::ga::{FrontPoint, GenerationRecord};
 
 /// The database clock in Unix milliseconds.
 const NOW: &str = "(EXTRACT(EPOCH FROM clock_timestamp()) * 1000)::BIGINT";
 
-const JOB_COLUMNS: &str = "id, name, summary, spec, seed, trials, generations, population, \
-                           status, error, created_at, started_at, finished_at";
-const TRIAL_COLUMNS: &str = "job_id, trial, status, lease_owner, lease_expires_at, attempt, \
-                             generations_done, evaluations, best_fitness, best_genome, \
-                             best_generation, started_at, finished_at, failures, error, \
-                             hypervolume";
+/// Statements' "now": the database's clock.
+const CLOCK: Clock = Clock::Database(NOW);
 
-/// End a job none of whose trials is pending or running any more: `failed` (naming the
-/// first failed trial's reason and how many failed) if any trial failed, else `done`.
-/// $1 = job. Run with the job row locked.
-const END_SETTLED_JOB: &str = "UPDATE jobs SET \
-    status = CASE WHEN EXISTS (SELECT 1 FROM trials WHERE job_id = $1 AND status = 'failed') \
-        THEN 'failed' ELSE 'done' END, \
-    error = (SELECT 'trial ' || t.trial || ' failed: ' || COALESCE(t.error, 'no reason') \
-        || ' (' || (SELECT COUNT(*) FROM trials f WHERE f.job_id = $1 AND f.status = 'failed') \
-        || ' of ' || jobs.trials || ' trials failed)' \
-        FROM trials t WHERE t.job_id = $1 AND t.status = 'failed' ORDER BY t.trial LIMIT 1), \
-    finished_at = (EXTRACT(EPOCH FROM clock_timestamp()) * 1000)::BIGINT \
-    WHERE id = $1 AND status IN ('queued', 'running') \
-    AND NOT EXISTS (SELECT 1 FROM trials WHERE job_id = $1 AND status IN ('pending', 'running'))";
+static END_SETTLED_JOB: LazyLock<String> = LazyLock::new(|| sql::end_settled_job(NOW));
 
 /// The PostgreSQL store.
 #[derive(Debug, Clone)]
@@ -55,11 +42,7 @@ pub struct PostgresStore {
     pool: PgPool,
 }
 
-super::row_decoders!(PgRow);
-
-fn lease_ms(lease: Duration) -> i64 {
-    lease.as_millis().min(i64::MAX as u128) as i64
-}
+type Shared<'p> = Reads<'p, Postgres>;
 
 impl PostgresStore {
     /// Connect to `url` (`postgres://…`) and run the migrations.
@@ -85,70 +68,30 @@ impl PostgresStore {
 
     /// Lock the trial row for this transaction and check the claim still holds.
     async fn fence(tx: &mut sqlx::PgConnection, claim: &Claim) -> Result<WriteOutcome, StoreError> {
-        let row = sqlx::query(
-            "SELECT t.status AS trial_status, t.attempt, j.status AS job_status \
-             FROM trials t JOIN jobs j ON j.id = t.job_id \
-             WHERE t.job_id = $1 AND t.trial = $2 FOR UPDATE OF t",
-        )
-        .bind(claim.job_id)
-        .bind(i64::from(claim.trial))
-        .fetch_optional(&mut *tx)
-        .await?;
-        let Some(row) = row else {
-            return Ok(WriteOutcome::LeaseLost);
-        };
-        let job_status: String = row.try_get("job_status")?;
-        if job_status == "cancelled" || job_status == "failed" {
-            return Ok(WriteOutcome::Cancelled);
-        }
-        let trial_status: String = row.try_get("trial_status")?;
-        let attempt: i64 = row.try_get("attempt")?;
-        if trial_status != "running" || attempt != i64::from(claim.attempt) {
-            return Ok(WriteOutcome::LeaseLost);
-        }
-        Ok(WriteOutcome::Written)
-    }
-
-    /// End a queued or running job with `status` and cancel its unfinished trials, inside
-    /// the caller's transaction.
-    async fn finish_job(
-        tx: &mut sqlx::PgConnection,
-        id: i64,
-        status: &str,
-        error: Option<&str>,
-    ) -> Result<(), StoreError> {
-        sqlx::query(&format!(
-            "UPDATE jobs SET status = $2, error = COALESCE($3, error), finished_at = {NOW} \
-             WHERE id = $1 AND status IN ('queued', 'running')"
-        ))
-        .bind(id)
-        .bind(status)
-        .bind(error)
-        .execute(&mut *tx)
-        .await?;
-        sqlx::query(&format!(
-            "UPDATE trials SET status = 'cancelled', lease_owner = NULL, lease_expires_at = NULL, \
-             finished_at = {NOW} WHERE job_id = $1 AND status IN ('pending', 'running')"
-        ))
-        .bind(id)
-        .execute(&mut *tx)
-        .await?;
-        Ok(())
+        let row = sqlx::query(&format!("{} FOR UPDATE OF t", sql::FENCE))
+            .bind(claim.job_id)
+            .bind(i64::from(claim.trial))
+            .fetch_optional(&mut *tx)
+            .await?;
+        let row = row
+            .map(|row| -> Result<_, StoreError> {
+                Ok((row.try_get(0)?, row.try_get(1)?, row.try_get(2)?))
+            })
+            .transpose()?;
+        Ok(sql::fence_outcome(row, claim))
     }
 }
 
 #[async_trait]
 impl Store for PostgresStore {
-    async fn ping(&self) -> Result<(), StoreError> {
-        sqlx::query("SELECT 1").execute(&self.pool).await?;
-        Ok(())
-    }
+    sql::shared_reads!();
 
     async fn create_job(&self, job: &NewJob) -> Result<JobRow, StoreError> {
         let mut tx = self.pool.begin().await?;
         let row = sqlx::query(&format!(
             "INSERT INTO jobs (name, summary, spec, seed, trials, generations, population, \
-             created_at) VALUES ($1, $2, $3, $4, $5, $6, $7, {NOW}) RETURNING {JOB_COLUMNS}"
+             created_at) VALUES ($1, $2, $3, $4, $5, $6, $7, {NOW}) RETURNING {}",
+            sql::JOB_COLUMNS
         ))
         .bind(&job.name)
         .bind(&job.summary)
@@ -159,7 +102,7 @@ impl Store for PostgresStore {
         .bind(i64::from(job.population))
         .fetch_one(&mut *tx)
         .await?;
-        let created = job_from(&row)?;
+        let created = Shared::job_from(&row)?;
         sqlx::query(
             "INSERT INTO trials (job_id, trial) SELECT $1, i FROM generate_series(0, $2 - 1) AS i",
         )
@@ -171,116 +114,18 @@ impl Store for PostgresStore {
         Ok(created)
     }
 
-    async fn job(&self, id: i64) -> Result<Option<JobRow>, StoreError> {
-        let row = sqlx::query(&format!("SELECT {JOB_COLUMNS} FROM jobs WHERE id = $1"))
-            .bind(id)
-            .fetch_optional(&self.pool)
-            .await?;
-        row.as_ref().map(job_from).transpose()
-    }
-
-    async fn list_jobs(
-        &self,
-        status: Option<JobStatus>,
-        limit: u32,
-        offset: u64,
-    ) -> Result<(Vec<JobRow>, u64), StoreError> {
-        let status = status.map(JobStatus::as_str);
-        let rows = sqlx::query(&format!(
-            "SELECT {JOB_COLUMNS} FROM jobs WHERE ($1::TEXT IS NULL OR status = $1) \
-             ORDER BY id DESC LIMIT $2 OFFSET $3"
-        ))
-        .bind(status)
-        .bind(i64::from(limit))
-        .bind(offset.min(i64::MAX as u64) as i64)
-        .fetch_all(&self.pool)
-        .await?;
-        let total: i64 =
-            sqlx::query_scalar("SELECT COUNT(*) FROM jobs WHERE ($1::TEXT IS NULL OR status = $1)")
-                .bind(status)
-                .fetch_one(&self.pool)
-                .await?;
-        let jobs = rows.iter().map(job_from).collect::<Result<_, _>>()?;
-        Ok((jobs, total as u64))
-    }
-
-    async fn trials(&self, job_id: i64) -> Result<Vec<TrialRow>, StoreError> {
-        let rows = sqlx::query(&format!(
-            "SELECT {TRIAL_COLUMNS} FROM trials WHERE job_id = $1 ORDER BY trial"
-        ))
-        .bind(job_id)
-        .fetch_all(&self.pool)
-        .await?;
-        rows.iter().map(trial_from).collect()
-    }
-
-    async fn generations(
-        &self,
-        job_id: i64,
-        trial: Option<u32>,
-        after: Option<u32>,
-    ) -> Result<Vec<GenerationRow>, StoreError> {
-        let rows = sqlx::query(
-            "SELECT trial, generation, best_fitness, mean_fitness, worst_fitness, diversity, \
-             mode, p_c, p_m, sigma, best_genome, evaluations, front_size, hypervolume, created_at \
-             FROM generations \
-             WHERE job_id = $1 AND ($2::BIGINT IS NULL OR trial = $2) \
-             AND ($3::BIGINT IS NULL OR generation > $3) ORDER BY trial, generation",
-        )
-        .bind(job_id)
-        .bind(trial.map(i64::from))
-        .bind(after.map(i64::from))
-        .fetch_all(&self.pool)
-        .await?;
-        rows.iter().map(generation_from).collect()
-    }
-
-    async fn generations_page(
-        &self,
-        job_id: i64,
-        after: Option<(u32, u32)>,
-        limit: u32,
-    ) -> Result<Vec<GenerationRow>, StoreError> {
-        let (trial, generation) = after.map_or((-1, -1), |(t, k)| (i64::from(t), i64::from(k)));
-        let rows = sqlx::query(
-            "SELECT trial, generation, best_fitness, mean_fitness, worst_fitness, diversity, \
-             mode, p_c, p_m, sigma, best_genome, evaluations, front_size, hypervolume, created_at \
-             FROM generations \
-             WHERE job_id = $1 AND (trial, generation) > ($2, $3) \
-             ORDER BY trial, generation LIMIT $4",
-        )
-        .bind(job_id)
-        .bind(trial)
-        .bind(generation)
-        .bind(i64::from(limit))
-        .fetch_all(&self.pool)
-        .await?;
-        rows.iter().map(generation_from).collect()
-    }
-
     async fn cancel_job(&self, id: i64) -> Result<CancelOutcome, StoreError> {
         let mut tx = self.pool.begin().await?;
-        let status: Option<String> =
-            sqlx::query_scalar("SELECT status FROM jobs WHERE id = $1 FOR UPDATE")
-                .bind(id)
-                .fetch_optional(&mut *tx)
-                .await?;
-        let Some(status) = status else {
-            return Ok(CancelOutcome::NotFound);
-        };
-        let status = JobStatus::parse(&status)
-            .ok_or_else(|| StoreError::Corrupt(format!("job status {status:?}")))?;
-        if status.is_finished() {
-            return Ok(CancelOutcome::AlreadyFinished(status));
+        let outcome = Shared::cancel_job(&mut tx, CLOCK, id, " FOR UPDATE").await?;
+        if outcome == CancelOutcome::Cancelled {
+            tx.commit().await?;
         }
-        Self::finish_job(&mut tx, id, "cancelled", None).await?;
-        tx.commit().await?;
-        Ok(CancelOutcome::Cancelled)
+        Ok(outcome)
     }
 
     async fn fail_job(&self, id: i64, error: &str) -> Result<(), StoreError> {
         let mut tx = self.pool.begin().await?;
-        Self::finish_job(&mut tx, id, "failed", Some(error)).await?;
+        Shared::finish_job(&mut tx, CLOCK, id, "failed", Some(error)).await?;
         tx.commit().await?;
         Ok(())
     }
@@ -335,39 +180,10 @@ impl Store for PostgresStore {
     }
 
     async fn heartbeat(&self, claim: &Claim, lease: Duration) -> Result<bool, StoreError> {
-        let done = sqlx::query(&format!(
-            "UPDATE trials SET lease_expires_at = {NOW} + $4 \
-             WHERE job_id = $1 AND trial = $2 AND attempt = $3 AND status = 'running'"
-        ))
-        .bind(claim.job_id)
-        .bind(i64::from(claim.trial))
-        .bind(i64::from(claim.attempt))
-        .bind(lease_ms(lease))
-        .execute(&self.pool)
-        .await?;
-        Ok(done.rows_affected() == 1)
-    }
-
-    async fn checkpoint(
-        &self,
-        job_id: i64,
-        trial: u32,
-    ) -> Result<Option<StoredCheckpoint>, StoreError> {
-        let row = sqlx::query(
-            "SELECT generation, format, state FROM checkpoints WHERE job_id = $1 AND trial = $2",
-        )
-        .bind(job_id)
-        .bind(i64::from(trial))
-        .fetch_optional(&self.pool)
-        .await?;
-        row.map(|row| -> Result<_, StoreError> {
-            Ok(StoredCheckpoint {
-                generation: row.try_get::<i64, _>("generation")? as u32,
-                format: row.try_get::<i64, _>("format")? as u32,
-                state: row.try_get("state")?,
-            })
-        })
-        .transpose()
+        let lease = Reads(&self.pool)
+            .set_lease(claim, CLOCK, lease_ms(lease), false)
+            .await?;
+        Ok(lease.rows_affected() == 1)
     }
 
     async fn write_generations(
@@ -416,11 +232,7 @@ impl Store for PostgresStore {
         // Every row of the group in one statement: one round trip, and less work for the
         // server per generation than a statement each. 16 binds per row; a group is at most
         // `MAX_COMMIT_GENERATIONS` rows, far below PostgreSQL's 65 535 binds.
-        let mut rows = QueryBuilder::new(
-            "INSERT INTO generations (job_id, trial, generation, best_fitness, mean_fitness, \
-             worst_fitness, diversity, mode, p_c, p_m, sigma, best_genome, evaluations, created_at, \
-             front_size, hypervolume) ",
-        );
+        let mut rows = QueryBuilder::new(sql::INSERT_GENERATIONS);
         rows.push_values(writes, |mut row, write| {
             let record = &write.record;
             row.push_bind(claim.job_id)
@@ -442,16 +254,14 @@ impl Store for PostgresStore {
         });
         rows.build().execute(&mut *tx).await?;
         if let Some(front) = super::group_front(writes) {
-            sqlx::query("DELETE FROM front_points WHERE job_id = $1 AND trial = $2")
+            sqlx::query(sql::DELETE_FRONT)
                 .bind(claim.job_id)
                 .bind(i64::from(claim.trial))
                 .execute(&mut *tx)
                 .await?;
             // 7 binds per row; FRONT_CAP rows fit one statement.
             if !front.is_empty() {
-                let mut insert = QueryBuilder::new(
-                    "INSERT INTO front_points (job_id, trial, point, generation, genome, fitness, cost) ",
-                );
+                let mut insert = QueryBuilder::new(sql::INSERT_FRONT_POINTS);
                 insert.push_values(front.iter().enumerate(), |mut row, (i, point)| {
                     row.push_bind(claim.job_id)
                         .push_bind(i64::from(claim.trial))
@@ -464,18 +274,14 @@ impl Store for PostgresStore {
                 insert.build().execute(&mut *tx).await?;
             }
         }
-        sqlx::query(
-            "INSERT INTO checkpoints (job_id, trial, generation, state, format) \
-             VALUES ($1, $2, $3, $4, $5) ON CONFLICT (job_id, trial) DO UPDATE SET \
-             generation = excluded.generation, state = excluded.state, format = excluded.format",
-        )
-        .bind(claim.job_id)
-        .bind(i64::from(claim.trial))
-        .bind(i64::from(last) + 1)
-        .bind(&newest.checkpoint_json)
-        .bind(i64::from(newest.checkpoint_format))
-        .execute(&mut *tx)
-        .await?;
+        sqlx::query(sql::UPSERT_CHECKPOINT)
+            .bind(claim.job_id)
+            .bind(i64::from(claim.trial))
+            .bind(i64::from(last) + 1)
+            .bind(&newest.checkpoint_json)
+            .bind(i64::from(newest.checkpoint_format))
+            .execute(&mut *tx)
+            .await?;
         for write in writes {
             let Some(evaluations) = &write.evaluations else {
                 continue;
@@ -483,9 +289,7 @@ impl Store for PostgresStore {
             let generation = i64::from(write.record.generation);
             // 6 binds per row; PostgreSQL allows 65 535 per statement.
             for (chunk_index, chunk) in evaluations.chunks(1000).enumerate() {
-                let mut insert = QueryBuilder::new(
-                    "INSERT INTO evaluations (job_id, trial, generation, individual, genome, fitness) ",
-                );
+                let mut insert = QueryBuilder::new(sql::INSERT_EVALUATIONS);
                 insert.push_values(
                     chunk.iter().enumerate(),
                     |mut row, (i, (genome, fitness))| {
@@ -514,16 +318,13 @@ impl Store for PostgresStore {
             tx.rollback().await?;
             return Ok(fence);
         }
-        sqlx::query(&format!(
-            "UPDATE trials SET status = 'done', lease_owner = NULL, lease_expires_at = NULL, \
-             finished_at = {NOW} WHERE job_id = $1 AND trial = $2 AND attempt = $3"
-        ))
-        .bind(claim.job_id)
-        .bind(i64::from(claim.trial))
-        .bind(i64::from(claim.attempt))
-        .execute(&mut *tx)
-        .await?;
-        sqlx::query(END_SETTLED_JOB)
+        sqlx::query(&sql::complete_trial(NOW))
+            .bind(claim.job_id)
+            .bind(i64::from(claim.trial))
+            .bind(i64::from(claim.attempt))
+            .execute(&mut *tx)
+            .await?;
+        sqlx::query(&END_SETTLED_JOB)
             .bind(claim.job_id)
             .execute(&mut *tx)
             .await?;
@@ -532,16 +333,9 @@ impl Store for PostgresStore {
     }
 
     async fn defer_trial(&self, claim: &Claim, delay: Duration) -> Result<(), StoreError> {
-        sqlx::query(&format!(
-            "UPDATE trials SET lease_owner = NULL, lease_expires_at = {NOW} + $4 \
-             WHERE job_id = $1 AND trial = $2 AND attempt = $3 AND status = 'running'"
-        ))
-        .bind(claim.job_id)
-        .bind(i64::from(claim.trial))
-        .bind(i64::from(claim.attempt))
-        .bind(lease_ms(delay))
-        .execute(&self.pool)
-        .await?;
+        Reads(&self.pool)
+            .set_lease(claim, CLOCK, lease_ms(delay), true)
+            .await?;
         Ok(())
     }
 
@@ -557,23 +351,17 @@ impl Store for PostgresStore {
             tx.rollback().await?;
             return Ok(TrialFailure::LeaseLost);
         }
-        let row = sqlx::query(&format!(
-            "UPDATE trials SET failures = failures + 1, error = $4, lease_owner = NULL, \
-             lease_expires_at = NULL, \
-             status = CASE WHEN failures + 1 >= $5 THEN 'failed' ELSE 'pending' END, \
-             finished_at = CASE WHEN failures + 1 >= $5 THEN {NOW} ELSE NULL END \
-             WHERE job_id = $1 AND trial = $2 AND attempt = $3 RETURNING failures, status"
-        ))
-        .bind(claim.job_id)
-        .bind(i64::from(claim.trial))
-        .bind(i64::from(claim.attempt))
-        .bind(reason)
-        .bind(i64::from(max_failures.max(1)))
-        .fetch_one(&mut *tx)
-        .await?;
+        let row = sqlx::query(&sql::count_failure(NOW))
+            .bind(claim.job_id)
+            .bind(i64::from(claim.trial))
+            .bind(i64::from(claim.attempt))
+            .bind(reason)
+            .bind(i64::from(max_failures.max(1)))
+            .fetch_one(&mut *tx)
+            .await?;
         let status: String = row.try_get("status")?;
         let outcome = if status == "failed" {
-            sqlx::query(END_SETTLED_JOB)
+            sqlx::query(&END_SETTLED_JOB)
                 .bind(claim.job_id)
                 .execute(&mut *tx)
                 .await?;
@@ -586,108 +374,17 @@ impl Store for PostgresStore {
     }
 
     async fn release_trial(&self, claim: &Claim) -> Result<(), StoreError> {
-        sqlx::query(
-            "UPDATE trials SET status = 'pending', lease_owner = NULL, lease_expires_at = NULL \
-             WHERE job_id = $1 AND trial = $2 AND attempt = $3 AND status = 'running'",
-        )
-        .bind(claim.job_id)
-        .bind(i64::from(claim.trial))
-        .bind(i64::from(claim.attempt))
-        .execute(&self.pool)
-        .await?;
-        Ok(())
+        Reads(&self.pool).release_trial(claim).await
     }
 
     async fn trial_totals(&self, job_ids: &[i64]) -> Result<Vec<(i64, TrialTotals)>, StoreError> {
-        // PostgreSQL's SUM of BIGINT is NUMERIC: cast back.
-        let rows = sqlx::query(
-            "SELECT job_id, \
-             SUM(CASE WHEN status = 'done' THEN 1 ELSE 0 END)::BIGINT AS done, \
-             SUM(CASE WHEN status = 'running' THEN 1 ELSE 0 END)::BIGINT AS running, \
-             SUM(CASE WHEN status = 'pending' THEN 1 ELSE 0 END)::BIGINT AS pending, \
-             SUM(CASE WHEN status = 'cancelled' THEN 1 ELSE 0 END)::BIGINT AS cancelled, \
-             SUM(CASE WHEN status = 'failed' THEN 1 ELSE 0 END)::BIGINT AS failed, \
-             SUM(generations_done)::BIGINT AS generations_done, \
-             SUM(evaluations)::BIGINT AS evaluations, \
-             MAX(CASE WHEN best_genome IS NOT NULL THEN best_fitness END) AS best_fitness \
-             FROM trials WHERE job_id = ANY($1) GROUP BY job_id",
-        )
+        let rows = sqlx::query(&format!(
+            "SELECT {} FROM trials WHERE job_id = ANY($1) GROUP BY job_id",
+            sql::TRIAL_TOTALS_COLUMNS
+        ))
         .bind(job_ids)
         .fetch_all(&self.pool)
         .await?;
-        rows.iter().map(totals_from).collect()
-    }
-
-    async fn series(
-        &self,
-        job_id: i64,
-        series: Series,
-        every: u32,
-        last: u32,
-    ) -> Result<Vec<(u32, u32, u64, f64)>, StoreError> {
-        let column = series.column();
-        let rows = sqlx::query(&format!(
-            "SELECT trial, generation, evaluations, {column} AS value FROM generations \
-             WHERE job_id = $1 AND (generation % $2 = 0 OR generation = $3) \
-             AND {column} IS NOT NULL ORDER BY generation, trial"
-        ))
-        .bind(job_id)
-        .bind(i64::from(every.max(1)))
-        .bind(i64::from(last))
-        .fetch_all(&self.pool)
-        .await?;
-        rows.iter()
-            .map(|row| {
-                Ok((
-                    row.try_get::<i64, _>("trial")? as u32,
-                    row.try_get::<i64, _>("generation")? as u32,
-                    row.try_get::<i64, _>("evaluations")?.max(0) as u64,
-                    row.try_get::<f64, _>("value")?,
-                ))
-            })
-            .collect()
-    }
-
-    async fn front_points(&self, job_id: i64) -> Result<Vec<(u32, FrontPoint)>, StoreError> {
-        let rows = sqlx::query(
-            "SELECT trial, point, generation, genome, fitness, cost FROM front_points \
-             WHERE job_id = $1 ORDER BY trial, point",
-        )
-        .bind(job_id)
-        .fetch_all(&self.pool)
-        .await?;
-        rows.iter().map(front_point_from).collect()
-    }
-
-    async fn stats(&self) -> Result<StoreStats, StoreError> {
-        let mut stats = StoreStats::default();
-        for row in sqlx::query("SELECT status, COUNT(*) AS n FROM jobs GROUP BY status")
-            .fetch_all(&self.pool)
-            .await?
-        {
-            let status: String = row.try_get("status")?;
-            if let Some(status) = JobStatus::parse(&status) {
-                stats
-                    .jobs
-                    .push((status, row.try_get::<i64, _>("n")? as u64));
-            }
-        }
-        for row in sqlx::query(
-            "SELECT status, COUNT(*) AS n, SUM(evaluations)::BIGINT AS e FROM trials GROUP BY status",
-        )
-        .fetch_all(&self.pool)
-        .await?
-        {
-            let status: String = row.try_get("status")?;
-            stats.evaluations += row.try_get::<Option<i64>, _>("e")?.unwrap_or(0) as u64;
-            if let Some(status) = TrialStatus::parse(&status) {
-                stats.trials.push((status, row.try_get::<i64, _>("n")? as u64));
-            }
-        }
-        let generations: i64 = sqlx::query_scalar("SELECT COUNT(*) FROM generations")
-            .fetch_one(&self.pool)
-            .await?;
-        stats.generations = generations as u64;
-        Ok(stats)
+        rows.iter().map(Shared::totals_from).collect()
     }
 }
