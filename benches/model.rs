@@ -6,8 +6,9 @@
 //! its own, scalar) and, as its throughput, integration steps per second; `lanes/<preset>/<w>`
 //! the same for 64 copies through `simulate_batch` at lane width `auto` (AVX-512: 8, AVX2: 4),
 //! `four` and `scalar`, and `lanes/<preset>/mechanical` at width `auto` without the electrical
-//! totals (what a height-only search simulates; `auto` over it is their cost); `batch/threads/<n>` reports jumps per second of GA-like chunks of 64
-//! mixed genomes through `simulate_batch` on n threads.
+//! totals (what a height-only search simulates; `auto` over it is their cost);
+//! `batch/threads/<n>` reports jumps per second of GA-like chunks of 64 mixed genomes through
+//! `simulate_batch` on n threads.
 
 use std::hint::black_box;
 

@@ -1,7 +1,7 @@
 //! The columns of a recorded trajectory, in the order every output uses (the CLI's CSV, the
 //! API's arrays): one list, kept next to [`Sample`], so callers above need not share it.
 
-use super::Sample;
+use super::jump::Sample;
 
 /// The column names of a trajectory, in order (SI units, radians).
 pub const TRAJECTORY_COLUMNS: [&str; 15] = [

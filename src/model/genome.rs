@@ -5,6 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::error::GenomeError;
 use super::robot::{MAX_T_MAX, Motor, Robot, RobotInput};
 
 /// Which reading of the paper's actuator equations to simulate (`docs/model.md`, "Variants").
@@ -128,50 +129,6 @@ impl Genome {
     }
 }
 
-/// Why a genome cannot be simulated. `field` names the offending JSON field.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{field}: {message}")]
-pub struct GenomeError {
-    /// The JSON field (e.g. `y_b0`, `t_h[1]`).
-    pub field: String,
-    /// What rule it breaks, with the value.
-    pub message: String,
-    /// Whether the rule is on one field or across several.
-    pub scope: Scope,
-}
-
-/// What a broken rule is about.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Scope {
-    /// One field alone (a bound, finiteness, an integer): a request schema can state it, so
-    /// a request that breaks it is malformed.
-    Field,
-    /// Several fields together — the leg cannot stand at its start, an SEA is too stiff for
-    /// Δt, a profile's currents and time stamps do not pair up, a time stamp lies beyond
-    /// t_max. No JSON Schema can state these: they are the model's verdict on a well-formed
-    /// leg (`POST /simulate` reports it as `rejected`, a search scores the genome 0).
-    Leg,
-}
-
-impl GenomeError {
-    /// A broken rule on one field.
-    pub(crate) fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
-        GenomeError {
-            field: field.into(),
-            message: message.into(),
-            scope: Scope::Field,
-        }
-    }
-
-    /// A broken rule across fields ([`Scope::Leg`]), named by the field it is reported on.
-    pub(crate) fn across(field: impl Into<String>, message: impl Into<String>) -> Self {
-        GenomeError {
-            scope: Scope::Leg,
-            ..GenomeError::new(field, message)
-        }
-    }
-}
-
 fn finite(field: &str, value: f64) -> Result<f64, GenomeError> {
     if value.is_finite() {
         Ok(value)
@@ -237,7 +194,7 @@ fn stable(
 }
 
 impl Checked {
-    /// The rules across the scalars ([`Scope::Leg`]): a hip SEA has a spring, and each SEA
+    /// The rules across the scalars ([`Scope::Leg`](super::Scope::Leg)): a hip SEA has a spring, and each SEA
     /// is stable at Δt.
     pub(crate) fn check_springs(&self, robot: &Robot) -> Result<(), GenomeError> {
         if self.rho == 1 && self.k_t <= 0.0 {
@@ -278,7 +235,7 @@ pub struct Profile {
 }
 
 impl Profile {
-    /// The rules on each field of one motor's profile alone ([`Scope::Field`]): counts,
+    /// The rules on each field of one motor's profile alone ([`Scope::Field`](super::Scope::Field)): counts,
     /// finite currents, time stamps in [0, the longest t_max]. A missing `currents` is the
     /// default single current.
     pub(crate) fn check_fields(
@@ -399,7 +356,7 @@ pub(crate) struct Checked {
 }
 
 impl Genome {
-    /// Check every scalar field alone ([`Scope::Field`]); the rules across them are
+    /// Check every scalar field alone ([`Scope::Field`](super::Scope::Field)); the rules across them are
     /// [`Checked::check_springs`] and the leg's pose.
     pub(crate) fn check_scalars(&self, robot: &Robot) -> Result<Checked, GenomeError> {
         let y_b0 = positive("y_b0", self.y_b0)?;

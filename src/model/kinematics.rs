@@ -218,9 +218,8 @@ pub(crate) fn offset<V: Real>(
     // φ = atan2(−x_f, y) = asin(sin φ) for y > 0, as in every valid state (an invalid
     // state's pose is never used). (asin shares acos's polynomial and, unlike atan2, needs
     // no division.) On equal links its table is made opaque once more: sharing each
-    // coefficient's read with γ's `acos`, the loop held the coefficients in registers and
-    // spilled other values (`scripts/kernel-ab`, offset SEA-hip genomes: 0.965 at AVX2
-    // width, 0.991 at AVX-512; on unequal links, with a third `acos`, 1.002 and 1.012).
+    // coefficient's read with γ's `acos`, the compiler would hold the coefficients in
+    // registers and spill other values.
     let phi = lanes::asin_with(sin_phi, if equal { k.opaque() } else { k });
     let theta_t = phi + gamma_t;
     let theta_s = phi - gamma_s;
@@ -441,7 +440,7 @@ pub(crate) fn centred<V: Real>(y: V, half_inv_l: V, k: &lanes::Constants<V>) -> 
     let alpha = -half_inv_l * inv_s;
     // c = y/2l > 0 in every valid state, and an invalid state's pose is never used.
     // Written after α, whose square root and division are the longer chain (the next
-    // step's ÿ needs α sooner than γ); no difference beyond noise was measured.
+    // step's ÿ needs α sooner than γ).
     let gamma = lanes::acos_positive(c, k, true);
     PoseV {
         reach: c,

@@ -5,7 +5,9 @@
 //! [`GenomeError`] naming the field; [`Leg::simulate`] then always returns a [`Jump`].
 
 mod columns;
+mod error;
 mod genome;
+mod jump;
 mod kernel;
 pub mod kinematics;
 mod lanes;
@@ -14,15 +16,17 @@ mod robot;
 mod sim;
 
 pub use columns::{TRAJECTORY_COLUMNS, trajectory_row};
-pub use genome::{Genome, GenomeError, Profile, Scope, Variant};
+pub use error::{GenomeError, Scope};
+pub use genome::{Genome, Profile, Variant};
 pub use genome::{MAX_OSCILLATION_STEP, MAX_PROFILE_STEPS, oscillation_step};
+pub use jump::{EndReason, Jump, Penalties, Recorder, Sample, Trajectory};
 pub use robot::{
     DT_RANGE, LINK_RANGE, MAX_T_MAX, Motor, MotorFields, MotorInput, NamedRobot, PAPER_FIT_N_H,
     Robot, RobotInput,
 };
 pub use sim::{
-    EndReason, Jump, Lanes, Leg, Penalties, Recorder, Sample, Trajectory, set_lanes,
-    simulate_batch, simulate_batch_mechanical, simulate_batch_mechanical_with, simulate_batch_with,
+    Lanes, Leg, set_lanes, simulate_batch, simulate_batch_mechanical,
+    simulate_batch_mechanical_with, simulate_batch_with,
 };
 
 /// Validate and simulate one genome: the convenience form of [`Leg::new`] + [`Leg::simulate`].

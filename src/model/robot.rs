@@ -10,7 +10,7 @@ use std::fmt;
 use serde::de::{self, MapAccess, Visitor};
 use serde::{Deserialize, Deserializer, Serialize};
 
-use super::genome::GenomeError;
+use super::error::GenomeError;
 use super::params;
 
 /// A brushless motor with its gearbox and amplifier (Table I). JSON names in brackets.
