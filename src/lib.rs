@@ -5,7 +5,8 @@
 /// PHYSICS: the leg, its actuators and one simulated jump.
 pub mod model;
 
-/// OPTIMISER: the adaptive GA, generic over a fitness function.
+/// OPTIMISERS: the paper's adaptive GA, DE, CMA-ES and MAP-Elites behind one ask/tell
+/// interface, generic over a fitness function.
 pub mod ga;
 
 /// PROBLEMS: search spaces, fitness, presets, the job spec.
@@ -23,7 +24,7 @@ pub mod json;
 /// The command line definition.
 pub mod config;
 
-/// The local subcommands `simulate` and `run`.
+/// The subcommands: `simulate`, `run`, `reproduce`, `serve` and `worker`.
 pub mod cli;
 
 /// STORAGE: the only module with SQL.

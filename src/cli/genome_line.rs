@@ -3,8 +3,8 @@
 //! them. It gives the [`Genome`] the serde parser gives, or `None` for anything else (a
 //! robot, a null, an unknown or repeated key, an escape, a number it does not read the
 //! same way for certain, text that is not JSON), and the caller then parses the line the
-//! general way, errors and all. Parsing through serde took some 4.6 % of a one-thread
-//! `simulate --genomes` run on profile1-like genomes (measured by parsing every line twice).
+//! general way, errors and all. It exists because parsing through serde is a visible share
+//! of a one-thread `simulate --genomes` run.
 
 use crate::model::Genome;
 
@@ -230,13 +230,7 @@ mod tests {
     /// robot, trailing text).
     #[test]
     fn what_the_fast_reader_takes_the_general_parser_reads_the_same() {
-        let mut state = 0x2545_f491_4f6c_dd1d_u64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = crate::cli::xorshift(0x2545_f491_4f6c_dd1d_u64);
         let spellings = [
             "0",
             "-0",

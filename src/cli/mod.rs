@@ -64,3 +64,14 @@ pub fn write_trajectory_csv(path: &Path, samples: &[Sample]) -> Result<(), csv::
     writer.flush()?;
     Ok(())
 }
+
+/// A xorshift64 stream from `state` (not 0): random test input that is the same on every run.
+#[cfg(test)]
+fn xorshift(mut state: u64) -> impl FnMut() -> u64 {
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    }
+}

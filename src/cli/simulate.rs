@@ -189,16 +189,13 @@ fn run_batch(
     };
     // The legs go through the batch kernel (vector lanes) in rounds of one chunk per thread,
     // parsed and validated just before their round runs (in parallel, into one buffer every
-    // round reuses): a leg is some 700 bytes, and holding every line's leg at once cost page
-    // faults and copies, 1–3 % of a one-thread run on 20 000 profile1-like genomes. A chunk
-    // is a quarter of a thread's share, so that a lane idles at a batch's end only four
-    // times per thread (64-leg chunks cost 8 % on one thread at AVX2 width and 16 % at
-    // AVX-512 width, on profile1-like genomes), and at most `MAX_CHUNK` legs, so that the
+    // round reuses): a leg is some 700 bytes, and holding every line's leg at once costs
+    // page faults and copies. A chunk is a quarter of a thread's share, so that a lane idles
+    // at a batch's end only four times per thread, and at most `MAX_CHUNK` legs, so that the
     // buffer stays near the cache. Only the results (128 bytes a line) are kept, and written
     // once every line has been read: a bad line prints nothing on stdout (the first bad line
     // in file order is reported, after the rounds before it have run). Parsing and writing
-    // run on every thread: done on one, they took 16 % of a two-thread run (about 40 of
-    // 267 ms on those genomes), a share that grows with the threads.
+    // run on every thread, as their share of a run grows with the threads.
     const MAX_CHUNK: usize = 2048;
     let lines: Vec<(usize, &str)> = text
         .lines()
@@ -356,13 +353,7 @@ mod tests {
             f64::INFINITY,
             f64::NEG_INFINITY,
         ];
-        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = crate::cli::xorshift(0x9e37_79b9_7f4a_7c15_u64);
         let reasons = [
             "liftoff",
             "extension",

@@ -27,11 +27,11 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-use super::optimiser::{
-    SearchState, check_budget, check_genes, decode, evaluate, mirror, scored, summarise,
-};
+use super::evaluate::{evaluate, scored, summarise};
+use super::normalised::{decode, mirror, uniform_point};
+use super::settings::{SettingsError, check_budget, check_genes};
 use super::{
-    Best, Fitness, GeneBounds, GenerationRecord, Individual, Mode, SettingsError, StepOutput,
+    Best, Fitness, GeneBounds, GenerationRecord, Individual, Mode, SearchState, StepOutput,
     TrialState, operators, trial_rng,
 };
 
@@ -296,7 +296,7 @@ impl Cmaes {
     /// A new run with λ offspring: a uniform random mean, σ₀, C = I.
     fn run(&self, lambda: u32, restarts: u32, rng: &mut ChaCha8Rng) -> CmaesState {
         let n = self.genes.len();
-        let mean = super::optimiser::uniform_point(n, rng);
+        let mean = uniform_point(n, rng);
         let mut cov = vec![0.0; n * n];
         for i in 0..n {
             cov[i * n + i] = 1.0;

@@ -10,12 +10,11 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::optimiser::{
-    Described, SearchState, check_budget, check_differential, check_genes, decode, describe,
-    evaluate, mirror, scored,
-};
+use super::evaluate::{evaluate, scored};
+use super::normalised::{Described, asking, describe, mirror, normalise, uniform_population};
+use super::settings::{SettingsError, check_budget, check_differential, check_genes};
 use super::{
-    Best, Fitness, GeneBounds, GenerationRecord, Individual, Mode, SettingsError, StepOutput,
+    Best, Fitness, GeneBounds, GenerationRecord, Individual, Mode, SearchState, StepOutput,
     TrialState, packed, trial_rng,
 };
 
@@ -130,13 +129,7 @@ impl De {
     /// Trial `trial`'s start: a uniform random population of the normalised box.
     pub fn start(&self, seed: u64, trial: u32) -> TrialState {
         let mut rng = trial_rng(seed, trial);
-        let trials: Vec<Individual> = (0..self.settings.population)
-            .map(|_| Individual {
-                genome: super::optimiser::uniform_point(self.genes.len(), &mut rng),
-                fitness: None,
-                cost: None,
-            })
-            .collect();
+        let trials = uniform_population(self.settings.population, self.genes.len(), &mut rng);
         self.state(0, trials, Vec::new(), rng, 0, None)
     }
 
@@ -149,25 +142,16 @@ impl De {
         evaluations: u64,
         best: Option<Best>,
     ) -> TrialState {
-        let population = trials
-            .iter()
-            .map(|t| Individual {
-                genome: decode(&self.genes, &t.genome),
-                fitness: None,
-                cost: None,
-            })
-            .collect();
-        TrialState {
+        let search = |trials| SearchState::De(DeState { targets, trials });
+        asking(
+            &self.genes,
+            trials,
+            search,
             generation,
-            population,
             rng,
             evaluations,
             best,
-            mode: None,
-            sigma: 0.0,
-            search: Some(SearchState::De(DeState { targets, trials })),
-            front: None,
-        }
+        )
     }
 
     /// Evaluate the trial vectors, select, record the target population, and build the next
@@ -307,26 +291,4 @@ impl De {
         }
         (next, total_step / size as f64)
     }
-}
-
-/// Normalised coordinates of decoded genomes (for a state that lost DE's part).
-pub(super) fn normalise(genes: &[GeneBounds], population: &[Individual]) -> Vec<Individual> {
-    population
-        .iter()
-        .map(|i| Individual {
-            genome: genes
-                .iter()
-                .zip(&i.genome)
-                .map(|(g, &x)| {
-                    if g.width() > 0.0 {
-                        mirror((x - g.lo) / g.width())
-                    } else {
-                        0.0
-                    }
-                })
-                .collect(),
-            fitness: None,
-            cost: None,
-        })
-        .collect()
 }

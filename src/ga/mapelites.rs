@@ -35,13 +35,15 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::de::normalise;
-use super::optimiser::{
-    Described, SearchState, check_budget, check_differential, check_genes, decode, describe,
-    evaluate_behaviours, mirror, scored, summarise, uniform_point,
+use super::evaluate::{evaluate_behaviours, scored, summarise};
+use super::normalised::{
+    Described, asking, describe, mirror, normalise, unevaluated, uniform_point, uniform_population,
+};
+use super::settings::{
+    SettingsError, check_budget, check_count, check_differential, check_fraction, check_genes,
 };
 use super::{
-    Best, Fitness, GeneBounds, GenerationRecord, Individual, Mode, SettingsError, StepOutput,
+    Best, Fitness, GeneBounds, GenerationRecord, Individual, Mode, SearchState, StepOutput,
     TrialState, packed, trial_rng,
 };
 
@@ -77,7 +79,7 @@ fn two() -> u32 {
 impl Default for MapElitesSettings {
     /// The paper's budget (150 × 200), 80 bins, F = 0.5, CR = 0.9, the last quarter refining,
     /// a tournament of two (the default of up to 12 genes; [`MapElitesSettings::for_genes`]
-    /// gives any problem's): chosen on profile4-noslip (README, "Optimisers").
+    /// gives any problem's), chosen on profile4-noslip (`docs/optimisers.md`).
     fn default() -> Self {
         MapElitesSettings {
             population: 150,
@@ -105,17 +107,7 @@ impl MapElitesSettings {
     /// so 2 up to 12 genes, 3 for 13–17, 4 from 18. The more genes, the less likely a
     /// differential child of an arbitrary elite improves on anything, and the more the
     /// archive gains from breeding its fitter elites — up to a point, past which it loses
-    /// the held stance. Measured at the paper's budget, 30 trials per seed, seeds 1–10
-    /// (trials within 1 % of the best known, of 300):
-    ///
-    /// | tournament | profile1-noslip (8 genes) | profile4-noslip (20 genes) |
-    /// | --- | --- | --- |
-    /// | 2 | 293 | 284 |
-    /// | 3 | 289 | 290 |
-    /// | 4 | 284 | 292 |
-    ///
-    /// With seeds 1–5 on profile4-noslip, a tournament of 1 (uniform, canonical MAP-Elites)
-    /// put 110 of 150, six 139 and ten 115.
+    /// the held stance (the sweep behind the clamp: `docs/optimisers.md`).
     pub fn tournament_for(genes: usize) -> u32 {
         ((genes as f64 / 5.0).round() as u32).clamp(2, 4)
     }
@@ -124,25 +116,9 @@ impl MapElitesSettings {
     pub fn validate(&self) -> Result<(), SettingsError> {
         check_budget(self.population, self.generations, "MAP-Elites")?;
         check_differential(self.f, self.cr)?;
-        if !(1..=10_000).contains(&self.bins) {
-            return Err(SettingsError::new(
-                "bins",
-                format!("must be between 1 and 10000, got {}", self.bins),
-            ));
-        }
-        if !(1..=100).contains(&self.tournament) {
-            return Err(SettingsError::new(
-                "tournament",
-                format!("must be between 1 and 100, got {}", self.tournament),
-            ));
-        }
-        if !(0.0..=1.0).contains(&self.refine) {
-            return Err(SettingsError::new(
-                "refine",
-                format!("must be in [0, 1], got {}", self.refine),
-            ));
-        }
-        Ok(())
+        check_count("bins", self.bins, 1, 10_000)?;
+        check_count("tournament", self.tournament, 1, 100)?;
+        check_fraction("refine", self.refine)
     }
 
     /// Generations that grow the archive: all but the refining ones, at least the first.
@@ -213,9 +189,7 @@ impl MapElites {
     /// Trial `trial`'s start: a uniform random population of the normalised box.
     pub fn start(&self, seed: u64, trial: u32) -> TrialState {
         let mut rng = trial_rng(seed, trial);
-        let trials = (0..self.settings.population)
-            .map(|_| unevaluated(uniform_point(self.genes.len(), &mut rng)))
-            .collect();
+        let trials = uniform_population(self.settings.population, self.genes.len(), &mut rng);
         let search = MapElitesState {
             elites: Vec::new(),
             bins: Vec::new(),
@@ -234,22 +208,18 @@ impl MapElites {
         evaluations: u64,
         best: Option<Best>,
     ) -> TrialState {
-        let population = search
-            .trials
-            .iter()
-            .map(|t| unevaluated(decode(&self.genes, &t.genome)))
-            .collect();
-        TrialState {
+        let mut search = search;
+        let trials = std::mem::take(&mut search.trials);
+        let search = move |trials| SearchState::MapElites(MapElitesState { trials, ..search });
+        asking(
+            &self.genes,
+            trials,
+            search,
             generation,
-            population,
             rng,
             evaluations,
             best,
-            mode: None,
-            sigma: 0.0,
-            search: Some(SearchState::MapElites(search)),
-            front: None,
-        }
+        )
     }
 
     /// The bin of a behaviour: [0, 1] in `bins` equal parts, NaN in the first.
@@ -519,14 +489,6 @@ fn distinct_pair(n: usize, exclude: usize, rng: &mut ChaCha8Rng) -> [usize; 2] {
         }
     };
     [r1, r2]
-}
-
-fn unevaluated(genome: Vec<f64>) -> Individual {
-    Individual {
-        genome,
-        fitness: None,
-        cost: None,
-    }
 }
 
 fn evaluated_at(genome: &[f64], fitness: f64) -> Individual {

@@ -131,16 +131,7 @@ pub fn diversity(population: &[Individual], genes: &[GeneBounds]) -> f64 {
     if size < 2 {
         return 0.0;
     }
-    let scale: Vec<f64> = genes
-        .iter()
-        .map(|g| {
-            if g.width() > 0.0 {
-                1.0 / g.width()
-            } else {
-                0.0
-            }
-        })
-        .collect();
+    let scale = inverse_widths(genes);
     // Gene-major (one row of all genomes per gene), so that the distances from one genome to
     // all later ones are summed over the genes in a loop over genomes: each distance is the
     // same sum in the same gene order as one pair at a time, so the same bits, and the
@@ -178,22 +169,27 @@ pub fn diversity(population: &[Individual], genes: &[GeneBounds]) -> f64 {
     total / (size * (size - 1) / 2) as f64
 }
 
+/// Each gene's 1/width, 0 for a degenerate range: the factors that scale genes to [0, 1].
+fn inverse_widths(genes: &[GeneBounds]) -> Vec<f64> {
+    genes
+        .iter()
+        .map(|g| {
+            if g.width() > 0.0 {
+                1.0 / g.width()
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     /// γ as defined, one pair at a time.
     fn pairwise(population: &[Individual], genes: &[GeneBounds]) -> f64 {
-        let scale: Vec<f64> = genes
-            .iter()
-            .map(|g| {
-                if g.width() > 0.0 {
-                    1.0 / g.width()
-                } else {
-                    0.0
-                }
-            })
-            .collect();
+        let scale = inverse_widths(genes);
         let normalised: Vec<Vec<f64>> = population
             .iter()
             .map(|ind| ind.genome.iter().zip(&scale).map(|(x, s)| x * s).collect())

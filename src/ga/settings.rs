@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::GeneBounds;
+
 /// Why GA settings are unusable. `field` is relative to the `ga` object of a job spec.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{field}: {message}")]
@@ -23,7 +25,7 @@ impl SettingsError {
 }
 
 /// Every number of the adaptive GA. The paper gives S, N and the trial count; the rates are
-/// ours (tuned on the presets, see the README), and all of them are settable per job.
+/// ours (tuned on the presets, `docs/optimisers.md`), and all of them are settable per job.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GaSettings {
@@ -50,12 +52,10 @@ pub struct GaSettings {
 }
 
 impl GaSettings {
-    /// The paper's S = 150, N = 200 with our defaults for the rest; γ_min = 0.05·√d.
-    ///
-    /// The rates were chosen by a sweep on the `crouch`, `profile1` and `actuator` presets
-    /// (4 trials × 60 generations × 60, seeds 1–8): σ = 0.5·range (closer to MATLAB's
-    /// Scale 1) rarely found the actuator optimum next to its cliff; σ = 0.08·range with
-    /// per-gene rates p_m1 = 0.6 > p_m2 = 0.5 found every preset's optimum within 2 %.
+    /// The paper's S = 150, N = 200 with our defaults for the rest: γ_min = 0.05·√d,
+    /// σ = 0.08·range (smaller than MATLAB's Scale 1, which steps over the actuator
+    /// optimum's cliff) and per-gene rates p_m1 = 0.6 > p_m2 = 0.5, chosen by a sweep on
+    /// the presets (`docs/optimisers.md`).
     pub fn paper(free_genes: usize) -> GaSettings {
         GaSettings {
             population: 150,
@@ -80,18 +80,8 @@ impl GaSettings {
 
     /// Check every bound; the error names the field.
     pub fn validate(&self) -> Result<(), SettingsError> {
-        if !(2..=10_000).contains(&self.population) {
-            return Err(SettingsError::new(
-                "population",
-                format!("must be between 2 and 10000, got {}", self.population),
-            ));
-        }
-        if !(1..=10_000).contains(&self.generations) {
-            return Err(SettingsError::new(
-                "generations",
-                format!("must be between 1 and 10000, got {}", self.generations),
-            ));
-        }
+        check_count("population", self.population, 2, 10_000)?;
+        check_count("generations", self.generations, 1, 10_000)?;
         if self.elite >= self.population {
             return Err(SettingsError::new(
                 "elite",
@@ -129,4 +119,72 @@ impl GaSettings {
         }
         Ok(())
     }
+}
+
+/// Check the budget of DE, CMA-ES or MAP-Elites (`name` in the message): 4–10 000 per
+/// generation, 1–10 000 generations.
+pub(super) fn check_budget(
+    population: u32,
+    generations: u32,
+    name: &str,
+) -> Result<(), SettingsError> {
+    if !(4..=10_000).contains(&population) {
+        return Err(SettingsError::new(
+            "population",
+            format!("must be between 4 and 10000 for {name}, got {population}"),
+        ));
+    }
+    check_count("generations", generations, 1, 10_000)
+}
+
+/// Check differential variation's F ∈ (0, 2] and CR ∈ [0, 1] (DE and MAP-Elites).
+pub(super) fn check_differential(f: f64, cr: f64) -> Result<(), SettingsError> {
+    if !(f > 0.0 && f <= 2.0) {
+        return Err(SettingsError::new(
+            "f",
+            format!("must be in (0, 2], got {f}"),
+        ));
+    }
+    check_fraction("cr", cr)
+}
+
+/// Check a count: `field` in `lo..=hi`.
+pub(super) fn check_count(field: &str, value: u32, lo: u32, hi: u32) -> Result<(), SettingsError> {
+    if !(lo..=hi).contains(&value) {
+        return Err(SettingsError::new(
+            field,
+            format!("must be between {lo} and {hi}, got {value}"),
+        ));
+    }
+    Ok(())
+}
+
+/// Check a fraction: `field` in [0, 1].
+pub(super) fn check_fraction(field: &str, value: f64) -> Result<(), SettingsError> {
+    if !(0.0..=1.0).contains(&value) {
+        return Err(SettingsError::new(
+            field,
+            format!("must be in [0, 1], got {value}"),
+        ));
+    }
+    Ok(())
+}
+
+/// Check a gene box: at least one gene, each with finite lo ≤ hi.
+pub(super) fn check_genes(genes: &[GeneBounds]) -> Result<(), SettingsError> {
+    if genes.is_empty() {
+        return Err(SettingsError::new(
+            "genes",
+            "at least one free gene is needed",
+        ));
+    }
+    for (index, gene) in genes.iter().enumerate() {
+        if !(gene.lo.is_finite() && gene.hi.is_finite() && gene.lo <= gene.hi) {
+            return Err(SettingsError::new(
+                format!("genes[{index}]"),
+                format!("needs finite lo <= hi, got [{}, {}]", gene.lo, gene.hi),
+            ));
+        }
+    }
+    Ok(())
 }

@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::space::Evaluation;
+use super::evaluation::Evaluation;
 use crate::ga::ParetoSettings;
 use crate::model::{Jump, Robot};
 
@@ -221,30 +221,22 @@ impl ObjectiveRequest {
     pub fn resolve(&self, robot: &Robot) -> Result<Objective, (String, String)> {
         let err = |field: &str, message: String| Err((field.to_string(), message));
         let given = |name: &'static str, is: bool| is.then_some(name);
+        let penalised_only = [
+            given("energy", self.energy.is_some()),
+            given("weight", self.weight.is_some()),
+        ];
+        let pareto_only = [
+            given("objectives", self.objectives.is_some()),
+            given("reference", self.reference.is_some()),
+        ];
         let foreign: Vec<&str> = match self.kind {
-            ObjectiveKind::Height => [
-                given("energy", self.energy.is_some()),
-                given("weight", self.weight.is_some()),
-                given("objectives", self.objectives.is_some()),
-                given("reference", self.reference.is_some()),
-            ]
-            .into_iter()
-            .flatten()
-            .collect(),
-            ObjectiveKind::Penalised => [
-                given("objectives", self.objectives.is_some()),
-                given("reference", self.reference.is_some()),
-            ]
-            .into_iter()
-            .flatten()
-            .collect(),
-            ObjectiveKind::Pareto => [
-                given("energy", self.energy.is_some()),
-                given("weight", self.weight.is_some()),
-            ]
-            .into_iter()
-            .flatten()
-            .collect(),
+            ObjectiveKind::Height => penalised_only
+                .into_iter()
+                .chain(pareto_only)
+                .flatten()
+                .collect(),
+            ObjectiveKind::Penalised => pareto_only.into_iter().flatten().collect(),
+            ObjectiveKind::Pareto => penalised_only.into_iter().flatten().collect(),
         };
         if let Some(field) = foreign.first() {
             let kind = match self.kind {

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use tokio::sync::watch;
 use tracing::warn;
 
-use super::{Counted, WorkerStats};
+use super::stats::{Counted, WorkerStats};
 use crate::store::{Fault, StoreError};
 
 /// How a worker treats failures.

@@ -10,21 +10,11 @@ use std::time::{Duration, Instant};
 
 use tokio::sync::watch;
 
+use super::resume::{PreparedJob, Start};
 use super::sink::{GenerationSink, Pending, SinkEnd};
-use super::{Counted, PreparedJob, WorkerStats, compute, lower_thread_priority, spread};
+use super::stats::{Counted, WorkerStats};
+use super::{compute, lower_thread_priority, spread};
 use crate::ga::{GenerationRecord, TrialState};
-
-/// Where a trial run starts.
-pub(crate) enum Start {
-    /// From a usable checkpoint (or the trial's beginning).
-    Resume(Box<TrialState>),
-    /// From the seed, recomputing and verifying these stored rows first (the checkpoint
-    /// could not be used, for the reason given).
-    Recompute {
-        rows: Vec<GenerationRecord>,
-        why: String,
-    },
-}
 
 /// How a run ended.
 pub(crate) enum RunEnd {

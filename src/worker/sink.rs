@@ -147,6 +147,22 @@ pub(crate) struct SinkContext {
     pub(crate) shutdown: tokio::sync::watch::Receiver<bool>,
 }
 
+impl SinkContext {
+    /// The end of one group's write: its generations, counted as written, or how the sink
+    /// stops (a refusal, or a failure the policy gave up on).
+    fn settle(&self, group: &Group, outcome: Result<WriteOutcome, GaveUp>) -> Result<u32, SinkEnd> {
+        match outcome {
+            Ok(WriteOutcome::Written) => {
+                self.stats
+                    .group_written(group.generations(), group.evaluations);
+                Ok(group.generations())
+            }
+            Ok(refused) => Err(SinkEnd::Refused(refused)),
+            Err(gave_up) => Err(SinkEnd::Failed(gave_up)),
+        }
+    }
+}
+
 /// Writes from the simulation thread (see the module docs).
 pub(crate) struct InlineSink {
     writer: Arc<dyn InlineWriter>,
@@ -176,36 +192,37 @@ impl InlineSink {
             let Some(front) = self.waiting.front() else {
                 return;
             };
-            let SinkContext {
-                claim,
-                lease,
-                policy,
-                stats,
-                shutdown,
-                ..
-            } = &self.context;
+            let context = &self.context;
+            let (claim, lease) = (&context.claim, context.lease);
             let mut first_try = !wait;
-            let stop = || *shutdown.borrow();
-            let outcome = retry_blocking("writing generations", *policy, stats, &stop, || {
-                if std::mem::take(&mut first_try) {
-                    self.writer
-                        .try_write_generations(claim, &front.writes, *lease)
-                } else {
-                    // A retry waits for the writer: the back-off already kept the core idle.
-                    self.writer
-                        .write_generations(claim, &front.writes, *lease)
-                        .map(Some)
-                }
-            });
-            match outcome {
-                Ok(None) => return,
-                Ok(Some(WriteOutcome::Written)) => {
-                    stats.group_written(front.generations(), front.evaluations);
-                    self.written += front.generations();
+            let stop = || *context.shutdown.borrow();
+            let outcome = retry_blocking(
+                "writing generations",
+                context.policy,
+                &context.stats,
+                &stop,
+                || {
+                    if std::mem::take(&mut first_try) {
+                        self.writer
+                            .try_write_generations(claim, &front.writes, lease)
+                    } else {
+                        // A retry waits for the writer: the back-off already kept the core
+                        // idle.
+                        self.writer
+                            .write_generations(claim, &front.writes, lease)
+                            .map(Some)
+                    }
+                },
+            );
+            let Some(outcome) = outcome.transpose() else {
+                return;
+            };
+            match context.settle(front, outcome) {
+                Ok(generations) => {
+                    self.written += generations;
                     self.waiting.pop_front();
                 }
-                Ok(Some(refused)) => self.stop(SinkEnd::Refused(refused)),
-                Err(gave_up) => self.stop(SinkEnd::Failed(gave_up)),
+                Err(end) => self.stop(end),
             }
         }
     }
@@ -324,35 +341,23 @@ async fn write_queue(
     mut pending: tokio::sync::mpsc::Receiver<Group>,
     stopped: Arc<AtomicBool>,
 ) -> (SinkEnd, u32) {
-    let SinkContext {
-        claim,
-        lease,
-        policy,
-        stats,
-        shutdown,
-        ..
-    } = context;
     let mut written = 0;
     while let Some(next) = pending.recv().await {
         let outcome = retry(
             "writing generations",
-            policy,
-            &stats,
-            Some(&shutdown),
-            || store.write_generations(&claim, &next.writes, lease),
+            context.policy,
+            &context.stats,
+            Some(&context.shutdown),
+            || store.write_generations(&context.claim, &next.writes, context.lease),
         )
         .await;
-        let end = match outcome {
-            Ok(WriteOutcome::Written) => {
-                written += next.generations();
-                stats.group_written(next.generations(), next.evaluations);
-                continue;
+        match context.settle(&next, outcome) {
+            Ok(generations) => written += generations,
+            Err(end) => {
+                stopped.store(true, Ordering::Relaxed);
+                return (end, written);
             }
-            Ok(refused) => SinkEnd::Refused(refused),
-            Err(gave_up) => SinkEnd::Failed(gave_up),
-        };
-        stopped.store(true, Ordering::Relaxed);
-        return (end, written);
+        }
     }
     (SinkEnd::Written, written)
 }

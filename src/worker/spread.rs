@@ -3,13 +3,13 @@
 //!
 //! The trial's own thread evaluates a share of each generation itself and posts the other
 //! shares for *helpers*: rayon tasks that stay awake between generations (spinning, then
-//! yielding) for [`HELPER_IDLE`], so a share is taken within microseconds. Handing shares to
-//! the rayon pool directly cost a wake-up of a sleeping thread each generation (150–350 µs on
-//! the development VM, against a generation of 1–2 ms), and the trial's thread slept while
-//! the pool worked. A share no helper has taken when the trial's thread gets to it, the
-//! thread takes back and evaluates itself: it never waits for a helper to wake up, only for
-//! one that is computing. Results are gathered in index order whoever computed them, and
-//! evaluation is pure, so the bits are those of one batch on one thread.
+//! yielding) for [`HELPER_IDLE`], so a share is taken within microseconds rather than after
+//! a sleeping pool thread wakes up (which can take a good part of a small generation), and
+//! the trial's thread never sleeps while others work. A share no helper has taken when the
+//! trial's thread gets to it, the thread takes back and evaluates itself: it never waits for
+//! a helper to wake up, only for one that is computing. Results are gathered in index order
+//! whoever computed them, and evaluation is pure, so the bits are those of one batch on one
+//! thread.
 
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
@@ -18,11 +18,10 @@ use std::time::{Duration, Instant};
 use crate::ga::{Fitness, Score};
 use crate::problem::JobSpec;
 
-/// Fewest genomes in a share. Smaller shares fill a vector evaluator's lanes less well (of
-/// 80 mixed genomes on one thread, halves cost 4 % more than the whole, quarters 33 %), but
-/// a helper's core is idle otherwise: late in a trial, when clones leave 50–80 genomes to
-/// simulate, shares of 16–40 still made the job's last trial 10–20 % faster than shares of
-/// at least 32 did.
+/// Fewest genomes in a share. Smaller shares fill a vector evaluator's lanes less well, but
+/// a helper's core is idle otherwise: late in a trial, when clones leave few genomes to
+/// simulate, shares this small still finish the job's last trial sooner than larger ones
+/// (`docs/benchmarks.md`).
 const MIN_SHARE: usize = 16;
 
 /// How long a helper waits for the next generation's shares before it ends: longer than a
