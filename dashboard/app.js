@@ -171,8 +171,8 @@
 
   function problemCell(job) {
     return h("td", { class: "problem" },
-      job.preset ? h("span", { class: "preset" }, job.preset) : h("span", { class: "preset custom" }, "custom"),
-      h("div", { class: "summary muted" }, job.summary));
+      EJ.presetPill(job),
+      h("div", { class: "summary muted" }, EJ.summaryAfterPreset(job)));
   }
 
   EJ.pages.jobs = function jobsPage(main, target, context) {
@@ -291,7 +291,7 @@
       seed: h("input", { name: "seed", type: "number", inputmode: "numeric", placeholder: "random" }),
       population: h("input", { name: "population", type: "number", inputmode: "numeric", placeholder: "150" }),
       generations: h("input", { name: "generations", type: "number", inputmode: "numeric", placeholder: "200" }),
-      model: h("select", { name: "model" }, h("option", { value: "" }, "preset's (default)"), h("option", { value: "default" }, "default"), h("option", { value: "as_printed" }, "as_printed")),
+      model: h("select", { name: "model" }, h("option", { value: "" }, "preset's"), h("option", { value: "default" }, "default"), h("option", { value: "as_printed" }, "as_printed")),
       slip: h("select", { name: "slip" }, h("option", { value: "" }, "preset's"), h("option", { value: "true" }, "enforced (f1)"), h("option", { value: "false" }, "ignored")),
       robot: h("textarea", { name: "robot", rows: "4", class: "mono", spellcheck: "false", placeholder: "{\"m_b\": 6, \"l_s\": 0.16}  — empty: the prototype (evojump robot prints every field)" }),
       robotFile: h("input", { name: "robot-file", type: "file", accept: "application/json,.json" }),

@@ -47,8 +47,14 @@
   /**
    * A chart in `parent`. `options`: key (data-chart), title, note (caption text or nodes),
    * xLabel, yLabel, series (after x), data, bands, mode (1 or 2), height, hooks, scales,
-   * legend (default true), xTime (false).
+   * legend (default true), xTime (false), xIntegers (false: an x that only takes whole values,
+   * generations or evaluations, gets ticks at whole numbers only).
    */
+  /** Tick spacings for a whole-valued axis: 1, 2, 5, 10, 20, 50, … (uPlot picks the smallest
+   * that leaves room for the labels; its default spacings include 2.5 and 0.5). */
+  const INTEGER_STEPS = [];
+  for (let scale = 1; scale <= 1e12; scale *= 10) INTEGER_STEPS.push(scale, 2 * scale, 5 * scale);
+
   EJ.Chart = class Chart {
     constructor(parent, options) {
       this.options = options;
@@ -81,7 +87,10 @@
         pxAlign: 0,
         scales: Object.assign({ x: { time: false } }, o.scales || {}),
         axes: [
-          { label: o.xLabel, labelSize: 20, size: 36, stroke: "#333", grid: { stroke: "rgba(0,0,0,0.07)" } },
+          Object.assign(
+            { label: o.xLabel, labelSize: 20, size: 36, stroke: "#333", grid: { stroke: "rgba(0,0,0,0.07)" } },
+            o.xIntegers ? { incrs: INTEGER_STEPS } : {},
+          ),
           { label: o.yLabel, labelSize: 20, size: 56, stroke: "#333", grid: { stroke: "rgba(0,0,0,0.07)" } },
         ],
         series: [o.mode === 2 ? {} : { label: o.xLabel || "x" }].concat(o.series),

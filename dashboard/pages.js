@@ -186,7 +186,7 @@
     };
     const { data } = build();
     const chart = new EJ.Chart(parent, {
-      key, title, note: extra && extra.note, xLabel: "generation k", yLabel, series, data,
+      key, title, note: extra && extra.note, xLabel: "generation k", xIntegers: true, yLabel, series, data,
       bands: [{ series: [T + 1, T + 2], fill: EJ.alpha(color, 0.18) }],
       hooks: extra && extra.hooks, height: (extra && extra.height) || 260,
     });
@@ -252,7 +252,7 @@
           job.best_fitness !== null ? h("a", { class: "button", href: `#/jobs/${job.id}/best` }, "Best jump ▸") : null,
           h("a", { class: "button", href: `#/compare?jobs=${job.id}` }, "Compare…"),
           h("a", { class: "button", href: job.links.generations_csv, download: `job-${job.id}-generations.csv` }, "generations.csv"), cancel),
-        h("p", { class: "summary" }, job.preset ? h("span", { class: "preset" }, job.preset) : null, " ", job.summary),
+        h("p", { class: "summary" }, job.preset && job.name !== job.preset ? [h("span", { class: "preset" }, job.preset), " "] : null, EJ.summaryAfterPreset(job)),
         job.error ? h("div", { class: "error-box" }, job.error) : null,
         EJ.progressBar(p.fraction, progressLabel),
         EJ.isFinished(job.status) ? null : refreshNote(2),
@@ -458,14 +458,14 @@
         const share = () => EJ.exploreIntervals(c.xs, c.explore, c.xs.map(() => 1));
         if (!fitnessChart) {
           fitnessChart = new EJ.Chart(grid, {
-            key: "trial-fitness", title: "Fitness per generation", xLabel: "generation k", yLabel: "fitness F",
+            key: "trial-fitness", title: "Fitness per generation", xLabel: "generation k", xIntegers: true, yLabel: "fitness F",
             note: "Best, mean and worst of the population; the band spans worst to best.",
             series: [EJ.boldSeries("best", EJ.palette[0]), EJ.boldSeries("mean", EJ.palette[2], { width: 1.5 }), EJ.boldSeries("worst", "#999999", { width: 1 })],
             bands: [{ series: [1, 3], fill: EJ.alpha(EJ.palette[0], 0.08) }],
             data: c.fitness,
           });
           diversityChart = new EJ.Chart(grid, {
-            key: "trial-diversity", title: "Diversity γ(k) and GA mode", xLabel: "generation k", yLabel: "γ(k)",
+            key: "trial-diversity", title: "Diversity γ(k) and GA mode", xLabel: "generation k", xIntegers: true, yLabel: "γ(k)",
             note: `Shaded: exploration (p_c1, uniform mutation); white: exploitation; dashed: γ_min = ${EJ.num(detail.gamma_min, 4)}.`,
             series: [EJ.boldSeries("γ(k)", EJ.palette[4]), EJ.dashedSeries(`γ_min = ${EJ.num(detail.gamma_min, 4)}`, "#d62728")],
             data: c.diversity,
@@ -598,7 +598,7 @@
           return h("tr", { "data-job": String(job.id) }, h("td", {}, box), h("td", { class: "num" }, `#${job.id}`),
             h("td", {}, h("a", { href: `#/jobs/${job.id}` }, job.name)),
             h("td", {}, job.preset || "custom"), h("td", {}, EJ.badge(job.status)),
-            h("td", { class: "num mono" }, EJ.num(job.best_fitness, 4)), h("td", { class: "muted small" }, job.summary));
+            h("td", { class: "num mono" }, EJ.num(job.best_fitness, 4)), h("td", { class: "muted small" }, EJ.summaryAfterPreset(job)));
         });
         EJ.replace(picker, h("div", { class: "toolbar" }, h("h1", {}, "Compare jobs"), h("span", { class: "spacer" }), button),
           h("details", { open: ids.length < 2 }, h("summary", {}, "Pick jobs"),
@@ -656,7 +656,7 @@
       views.push(new EJ.Chart(section, {
         key: "compare-convergence", title: "Best fitness so far per generation: median over trials with IQR bands",
         note: "One colour per job; the band spans the first to the third quartile of the trials' best fitness so far at each generation.",
-        xLabel: "generation k", yLabel: "best fitness F", series, data, bands, height: 320,
+        xLabel: "generation k", xIntegers: true, yLabel: "best fitness F", series, data, bands, height: 320,
       }));
       views.push(evaluationsChart(section, jobs, colorOf));
     } else {
@@ -672,7 +672,7 @@
         swatch.style.background = colorOf(j);
         return h("tr", { "data-job": String(job.id) },
           h("td", {}, swatch),
-          h("td", {}, h("a", { href: `#/jobs/${job.id}` }, `#${job.id} `, job.name), h("div", { class: "muted small" }, job.summary)),
+          h("td", {}, h("a", { href: `#/jobs/${job.id}` }, `#${job.id} `, job.name), h("div", { class: "muted small" }, EJ.summaryAfterName(job))),
           h("td", { "data-optimiser": job.optimiser }, OPTIMISER_NAMES[job.optimiser] || job.optimiser),
           h("td", {}, EJ.badge(job.status)),
           h("td", { class: "num mono" }, s ? String(s.count) : "0"),
@@ -737,7 +737,7 @@
     return new EJ.Chart(section, {
       key: "compare-evaluations", title: "Best fitness so far against evaluations: median over trials with IQR bands",
       note: "The same curves on the number of simulations run (median over the trials at each generation), so that optimisers and population sizes compare on equal cost.",
-      xLabel: "evaluations", yLabel: "best fitness F", series, data, bands, height: 320,
+      xLabel: "evaluations", xIntegers: true, yLabel: "best fitness F", series, data, bands, height: 320,
     });
   }
 

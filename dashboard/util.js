@@ -253,6 +253,27 @@
   };
 
   /** A status badge. */
+  /**
+   * What a job's row or header shows of its problem: the preset as a pill, unless the job's
+   * name already is the preset's (the default name), and the summary without its leading
+   * preset name, which the name or the pill then says once.
+   */
+  EJ.presetPill = function presetPill(job) {
+    if (!job.preset) return EJ.h("span", { class: "preset custom" }, "custom");
+    return job.name === job.preset ? null : EJ.h("span", { class: "preset" }, job.preset);
+  };
+  EJ.summaryAfterPreset = function summaryAfterPreset(job) {
+    const prefix = job.preset ? `${job.preset}; ` : null;
+    return prefix && job.summary.startsWith(prefix) ? job.summary.slice(prefix.length) : job.summary;
+  };
+
+  /** The summary without its leading preset name when the job's name is that name (for rows
+   * that show the name, from answers such as /compare's that carry no `preset`). */
+  EJ.summaryAfterName = function summaryAfterName(job) {
+    const prefix = `${job.name}; `;
+    return job.summary.startsWith(prefix) ? job.summary.slice(prefix.length) : job.summary;
+  };
+
   EJ.badge = function badge(status) {
     return EJ.h("span", { class: `badge badge-${String(status)}` }, String(status));
   };

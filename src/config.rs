@@ -52,7 +52,8 @@ impl From<LanesArg> for crate::model::Lanes {
 pub enum Command {
     /// Simulate one jump (or a JSONL batch) and print the result as JSON.
     Simulate(SimulateArgs),
-    /// Run a GA search locally (no database) with a progress bar and a result table.
+    /// Run a search locally (no database) with any of the four optimisers (the paper's GA,
+    /// DE, CMA-ES, MAP-Elites): a progress bar, then a table per trial and the overall best.
     Run(RunArgs),
     /// Serve the HTTP API and dashboard, with in-process workers.
     Serve(ServeArgs),
@@ -110,11 +111,11 @@ pub struct ReproduceArgs {
     /// fields of `evojump robot`).
     #[arg(long, default_value = "prototype")]
     pub robot: String,
-    /// Job seed of every search.
-    #[arg(long, default_value_t = 1)]
+    /// Job seed of every search, 0 to 2^53 − 1.
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = integer::<u64>(0, crate::problem::spec::MAX_SEED.into()))]
     pub seed: u64,
-    /// Worker threads (default: all cores).
-    #[arg(long, env = "EVOJUMP_THREADS")]
+    /// Worker threads, 1–1024 (default: all cores).
+    #[arg(long, env = "EVOJUMP_THREADS", allow_negative_numbers = true, value_parser = parse_threads)]
     pub threads: Option<usize>,
     /// No progress bar.
     #[arg(long)]
@@ -132,11 +133,11 @@ pub struct DatabaseArgs {
     #[arg(long, env = "EVOJUMP_LEASE", default_value = "30s", value_parser = parse_lease)]
     pub lease: std::time::Duration,
     /// Threads for simulations, 1–1024 (default: all cores).
-    #[arg(long, env = "EVOJUMP_THREADS", value_parser = parse_threads)]
+    #[arg(long, env = "EVOJUMP_THREADS", allow_negative_numbers = true, value_parser = parse_threads)]
     pub threads: Option<usize>,
     /// Claims of one trial that may end in an error fatal for it (a panic, a spec or
     /// checkpoint that cannot be used); the last makes the trial `failed`.
-    #[arg(long, env = "EVOJUMP_MAX_ATTEMPTS", default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, env = "EVOJUMP_MAX_ATTEMPTS", default_value_t = 3, allow_negative_numbers = true, value_parser = integer::<u32>(1, u32::MAX.into()))]
     pub max_attempts: u32,
     /// How long the database may stay unreachable before a worker gives up and the
     /// process exits non-zero (so a supervisor restarts it); e.g. 60s, 5m.
@@ -145,9 +146,9 @@ pub struct DatabaseArgs {
     /// Group commit: most generations of a trial written in one transaction (K), 1–1000;
     /// 1 writes each generation on its own. A group is written at K generations or
     /// `--commit-interval` of computing, whichever comes first, and at a trial's end.
-    /// Default 32: on PostgreSQL, 16 workers on the same 2 cores wrote 7–8 generations per
-    /// commit under load against one at K = 1 (README, "Running on many machines").
-    #[arg(long, env = "EVOJUMP_COMMIT_GENERATIONS", default_value_t = crate::worker::DEFAULT_COMMIT_GENERATIONS, value_parser = parse_commit_generations)]
+    /// The default 32 lets many workers share one database (docs/benchmarks.md, "The
+    /// database's load model").
+    #[arg(long, env = "EVOJUMP_COMMIT_GENERATIONS", default_value_t = crate::worker::DEFAULT_COMMIT_GENERATIONS, allow_negative_numbers = true, value_parser = parse_commit_generations)]
     pub commit_generations: u32,
     /// Group commit: most computing one group of generations holds (T), 0s–60s (e.g. 500ms,
     /// 2s); `/best` and the trial histories lag the computation by about this much at most,
@@ -195,7 +196,7 @@ pub struct ServeArgs {
     #[arg(long, env = "EVOJUMP_BIND", default_value = "127.0.0.1:8080")]
     pub bind: String,
     /// In-process workers, 0–1024 (0 = API only). Default: one per core.
-    #[arg(long, env = "EVOJUMP_WORKERS", value_parser = parse_serve_workers)]
+    #[arg(long, env = "EVOJUMP_WORKERS", allow_negative_numbers = true, value_parser = parse_serve_workers)]
     pub workers: Option<usize>,
     /// Bearer token required for writes (POST); reads stay public. At least 16 bytes, and not
     /// a placeholder of `deploy/` (e.g. `openssl rand -hex 32`).
@@ -226,33 +227,33 @@ pub struct ServeArgs {
 #[derive(Debug, Clone, Args)]
 pub struct LimitArgs {
     /// Most evaluations (trials × generations × population) one job may ask for.
-    #[arg(long, env = "EVOJUMP_MAX_EVALUATIONS_PER_JOB", default_value_t = 100_000_000, value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, env = "EVOJUMP_MAX_EVALUATIONS_PER_JOB", default_value_t = 100_000_000, allow_negative_numbers = true, value_parser = integer::<u64>(1, u64::MAX.into()))]
     pub max_evaluations_per_job: u64,
     /// Most evaluation rows a job with `record_evaluations` may store (trials × generations ×
     /// population).
-    #[arg(long, env = "EVOJUMP_MAX_RECORDED_EVALUATIONS", default_value_t = 1_000_000, value_parser = clap::value_parser!(u64))]
+    #[arg(long, env = "EVOJUMP_MAX_RECORDED_EVALUATIONS", default_value_t = 1_000_000, allow_negative_numbers = true, value_parser = integer::<u64>(0, u64::MAX.into()))]
     pub max_recorded_evaluations: u64,
     /// Most free genes in one problem.
-    #[arg(long, env = "EVOJUMP_MAX_GENES", default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, env = "EVOJUMP_MAX_GENES", default_value_t = 64, allow_negative_numbers = true, value_parser = integer::<u32>(1, u32::MAX.into()))]
     pub max_genes: u32,
     /// Most current steps per motor in one problem (the model's bound is 8).
-    #[arg(long, env = "EVOJUMP_MAX_STEPS", default_value_t = 8, value_parser = clap::value_parser!(u8).range(0..=8))]
+    #[arg(long, env = "EVOJUMP_MAX_STEPS", default_value_t = 8, allow_negative_numbers = true, value_parser = integer::<u8>(0, 8))]
     pub max_steps: u8,
     /// Most queued + running jobs; a submission past it gets 429 with Retry-After.
-    #[arg(long, env = "EVOJUMP_MAX_ACTIVE_JOBS", default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, env = "EVOJUMP_MAX_ACTIVE_JOBS", default_value_t = 100, allow_negative_numbers = true, value_parser = integer::<u64>(1, u64::MAX.into()))]
     pub max_active_jobs: u64,
     /// Most job ids in one `/compare`.
-    #[arg(long, env = "EVOJUMP_MAX_COMPARE_JOBS", default_value_t = 20, value_parser = clap::value_parser!(u32).range(2..=1000))]
+    #[arg(long, env = "EVOJUMP_MAX_COMPARE_JOBS", default_value_t = 20, allow_negative_numbers = true, value_parser = integer::<u32>(2, 1000))]
     pub max_compare_jobs: u32,
     /// Most samples one trajectory may have (the bound is 15 000 / stride + 2).
-    #[arg(long, env = "EVOJUMP_MAX_TRAJECTORY_SAMPLES", default_value_t = 8_000, value_parser = clap::value_parser!(u32).range(3..))]
+    #[arg(long, env = "EVOJUMP_MAX_TRAJECTORY_SAMPLES", default_value_t = 8_000, allow_negative_numbers = true, value_parser = integer::<u32>(3, u32::MAX.into()))]
     pub max_trajectory_samples: u32,
     /// Most simulations, trajectories and other CPU work of the API at once; more get 503
     /// with Retry-After.
-    #[arg(long, env = "EVOJUMP_MAX_CONCURRENT_SIMULATIONS", default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    #[arg(long, env = "EVOJUMP_MAX_CONCURRENT_SIMULATIONS", default_value_t = 4, allow_negative_numbers = true, value_parser = integer::<u32>(1, 1024))]
     pub max_concurrent_simulations: u32,
     /// Most CSV downloads and comparisons at once; more get 503 with Retry-After.
-    #[arg(long, env = "EVOJUMP_MAX_CONCURRENT_DOWNLOADS", default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    #[arg(long, env = "EVOJUMP_MAX_CONCURRENT_DOWNLOADS", default_value_t = 4, allow_negative_numbers = true, value_parser = integer::<u32>(1, 1024))]
     pub max_concurrent_downloads: u32,
 }
 
@@ -296,8 +297,7 @@ fn parse_lease(text: &str) -> Result<std::time::Duration, String> {
 }
 
 fn parse_commit_generations(text: &str) -> Result<u32, String> {
-    let max = crate::worker::MAX_COMMIT_GENERATIONS;
-    parse_count(text, 1, max as usize).map(|n| n as u32)
+    integer(1, crate::worker::MAX_COMMIT_GENERATIONS.into())(text)
 }
 
 fn parse_commit_interval(text: &str) -> Result<std::time::Duration, String> {
@@ -321,26 +321,39 @@ fn parse_request_timeout(text: &str) -> Result<std::time::Duration, String> {
     Ok(timeout)
 }
 
-fn parse_count(text: &str, low: usize, high: usize) -> Result<usize, String> {
-    let n: usize = text
-        .parse()
-        .map_err(|_| format!("expected an integer from {low} to {high}, got {text:?}"))?;
-    if !(low..=high).contains(&n) {
-        return Err(format!("expected an integer from {low} to {high}, got {n}"));
+/// The value parser of an integer flag that takes `low..=high`: its refusal says that range
+/// (`expected an integer from 2 to 10000, got -5`), where clap's own parser would say the
+/// range of the Rust type. Flags that use it also set `allow_negative_numbers`, so that
+/// `--population -5` is read as a (refused) value rather than as an unknown flag.
+fn integer<T: TryFrom<i128>>(
+    low: i128,
+    high: i128,
+) -> impl Fn(&str) -> Result<T, String> + Clone + Send + Sync + 'static {
+    move |text: &str| {
+        let refusal = |got: &dyn std::fmt::Display| {
+            format!("expected an integer from {low} to {high}, got {got}")
+        };
+        let n: i128 = text
+            .trim()
+            .parse()
+            .map_err(|_| refusal(&format!("{text:?}")))?;
+        if !(low..=high).contains(&n) {
+            return Err(refusal(&n));
+        }
+        T::try_from(n).map_err(|_| refusal(&n))
     }
-    Ok(n)
 }
 
 fn parse_threads(text: &str) -> Result<usize, String> {
-    parse_count(text, 1, 1024)
+    integer(1, 1024)(text)
 }
 
 fn parse_serve_workers(text: &str) -> Result<usize, String> {
-    parse_count(text, 0, 1024)
+    integer(0, 1024)(text)
 }
 
 fn parse_workers(text: &str) -> Result<usize, String> {
-    parse_count(text, 1, 1024)
+    integer(1, 1024)(text)
 }
 
 /// `*`, or an origin as browsers send it: `http` or `https`, a host, an optional port, no
@@ -386,7 +399,7 @@ pub struct WorkerArgs {
     #[command(flatten)]
     pub db: DatabaseArgs,
     /// Workers in this process, each running one trial at a time, 1–1024.
-    #[arg(long, env = "EVOJUMP_WORKERS", default_value_t = 1, value_parser = parse_workers)]
+    #[arg(long, env = "EVOJUMP_WORKERS", default_value_t = 1, allow_negative_numbers = true, value_parser = parse_workers)]
     pub workers: usize,
 }
 
@@ -417,8 +430,8 @@ pub struct SimulateArgs {
     /// Write the jump's time series to this CSV file (single genome only).
     #[arg(long)]
     pub trajectory: Option<PathBuf>,
-    /// Integration steps between trajectory rows (1 = every 0.1 ms).
-    #[arg(long, default_value_t = 10)]
+    /// Integration steps between trajectory rows (1 = every 0.1 ms; 0 is taken as 1).
+    #[arg(long, default_value_t = 10, allow_negative_numbers = true, value_parser = integer::<u32>(0, u32::MAX.into()))]
     pub stride: u32,
 }
 
@@ -433,14 +446,14 @@ pub struct RunArgs {
     /// override its fields.
     #[arg(long)]
     pub spec: Option<PathBuf>,
-    /// Independent trials (default 30).
-    #[arg(long)]
+    /// Independent trials, 1–1000 (default 30).
+    #[arg(long, allow_negative_numbers = true, value_parser = integer::<u32>(1, 1000))]
     pub trials: Option<u32>,
-    /// Generations per trial (default 200).
-    #[arg(long)]
+    /// Generations per trial, 1–10000 (default 200).
+    #[arg(long, allow_negative_numbers = true, value_parser = integer::<u32>(1, 10_000))]
     pub generations: Option<u32>,
-    /// Population size (default 150).
-    #[arg(long)]
+    /// Population size, 2–10000 (default 150; DE, CMA-ES and MAP-Elites need at least 4).
+    #[arg(long, allow_negative_numbers = true, value_parser = integer::<u32>(2, 10_000))]
     pub population: Option<u32>,
     /// Optimiser: ga (the paper's adaptive GA, default), de (differential evolution) or
     /// cmaes (CMA-ES with IPOP restarts) or mapelites (MAP-Elites over the stance's
@@ -454,8 +467,8 @@ pub struct RunArgs {
     /// replaces the spec's `"objective"`. A Pareto run prints the merged front.
     #[arg(long)]
     pub objective: Option<String>,
-    /// Job seed (default 1 when the spec has none).
-    #[arg(long)]
+    /// Job seed, 0 to 2^53 − 1 (default 1 when the spec has none).
+    #[arg(long, allow_negative_numbers = true, value_parser = integer::<u64>(0, crate::problem::spec::MAX_SEED.into()))]
     pub seed: Option<u64>,
     /// Model variant: default or as_printed.
     #[arg(long)]
@@ -472,7 +485,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Worker threads, 1–1024 (default: all cores).
-    #[arg(long, env = "EVOJUMP_THREADS", value_parser = parse_threads)]
+    #[arg(long, env = "EVOJUMP_THREADS", allow_negative_numbers = true, value_parser = parse_threads)]
     pub threads: Option<usize>,
     /// No progress bar.
     #[arg(long)]
