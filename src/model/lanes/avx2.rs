@@ -16,10 +16,13 @@ pub(crate) struct F64x4(__m256d);
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct M64x4(__m256d);
 
-binary!(Add, add, _mm256_add_pd, F64x4);
-binary!(Sub, sub, _mm256_sub_pd, F64x4);
-binary!(Mul, mul, _mm256_mul_pd, F64x4);
-binary!(Div, div, _mm256_div_pd, F64x4);
+arithmetic!(
+    F64x4,
+    _mm256_add_pd,
+    _mm256_sub_pd,
+    _mm256_mul_pd,
+    _mm256_div_pd
+);
 binary!(BitAnd, bitand, _mm256_and_pd, M64x4);
 binary!(BitOr, bitor, _mm256_or_pd, M64x4);
 binary!(BitXor, bitxor, _mm256_xor_pd, M64x4);

@@ -14,10 +14,13 @@ pub(crate) struct F64x8(__m512d);
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct M64x8(__mmask8);
 
-binary!(Add, add, _mm512_add_pd, F64x8);
-binary!(Sub, sub, _mm512_sub_pd, F64x8);
-binary!(Mul, mul, _mm512_mul_pd, F64x8);
-binary!(Div, div, _mm512_div_pd, F64x8);
+arithmetic!(
+    F64x8,
+    _mm512_add_pd,
+    _mm512_sub_pd,
+    _mm512_mul_pd,
+    _mm512_div_pd
+);
 
 impl BitAnd for M64x8 {
     type Output = M64x8;

@@ -239,34 +239,43 @@ fn assert_lane_bits(i: usize, x: f64, (acos_x, asin_x, positive): (f64, f64, f64
     );
 }
 
+/// `acos`, `asin` and `acos_positive` in AVX2's and AVX-512's lanes give the scalar bits.
+#[cfg(target_arch = "x86_64")]
 #[test]
-fn avx512_lanes_equal_scalar_bits() {
+fn vector_acos_and_asin_equal_scalar_bits() {
     use super::Real;
-    use super::avx512::F64x8;
-    if !std::arch::is_x86_feature_detected!("avx512f") {
-        eprintln!("skipped: this CPU has no avx512f");
-        return;
+    // Each width's lanes over `$chunks` chunks of arguments, where its CPU feature is present.
+    macro_rules! width {
+        ($feature:tt, $ty:ty, $n:literal, $chunks:literal) => {
+            if std::arch::is_x86_feature_detected!($feature) {
+                #[target_feature(enable = $feature)]
+                fn lanes(x: [f64; $n]) -> ([f64; $n], [f64; $n], [f64; $n]) {
+                    let v = <$ty>::from_fn(|i| x[i]);
+                    let k = super::Constants::new();
+                    let (a, t) = (acos(v), super::asin_with(v, &k));
+                    let p = super::acos_positive(<$ty>::from_fn(|i| x[i].abs()), &k, true);
+                    (
+                        std::array::from_fn(|i| a.lane(i)),
+                        std::array::from_fn(|i| t.lane(i)),
+                        std::array::from_fn(|i| p.lane(i)),
+                    )
+                }
+                for k in 0..$chunks {
+                    let x: [f64; $n] =
+                        std::array::from_fn(|i| -1.0 + f64::from(k * $n + i as i32) * 5.0e-5);
+                    // SAFETY: the feature was detected above.
+                    let (v, t, p) = unsafe { lanes(x) };
+                    for i in 0..$n {
+                        assert_lane_bits(i, x[i], (v[i], t[i], p[i]));
+                    }
+                }
+            } else {
+                eprintln!("skipped: this CPU has no {}", $feature);
+            }
+        };
     }
-    #[target_feature(enable = "avx512f")]
-    fn lanes(x: [f64; 8]) -> ([f64; 8], [f64; 8], [f64; 8]) {
-        let v = F64x8::from_fn(|i| x[i]);
-        let k = super::Constants::new();
-        let (a, t) = (acos(v), super::asin_with(v, &k));
-        let p = super::acos_positive(F64x8::from_fn(|i| x[i].abs()), &k, true);
-        (
-            std::array::from_fn(|i| a.lane(i)),
-            std::array::from_fn(|i| t.lane(i)),
-            std::array::from_fn(|i| p.lane(i)),
-        )
-    }
-    for k in 0..5_000 {
-        let x: [f64; 8] = std::array::from_fn(|i| -1.0 + f64::from(k * 8 + i as i32) * 5.0e-5);
-        // SAFETY: AVX-512F was detected above.
-        let (v, t, p) = unsafe { lanes(x) };
-        for i in 0..8 {
-            assert_lane_bits(i, x[i], (v[i], t[i], p[i]));
-        }
-    }
+    width!("avx2", super::avx2::F64x4, 4, 10_000);
+    width!("avx512f", super::avx512::F64x8, 8, 5_000);
 }
 
 /// `max_gt`, `min_lt`, `keep`, `select_flip` and a select on a `mask_of` lane give the
@@ -310,107 +319,44 @@ fn vector_min_max_keep_and_selects_equal_scalar_bits() {
             chosen.to_bits(),
         ]
     };
-    if std::arch::is_x86_feature_detected!("avx2") {
-        use super::avx2::F64x4;
-        #[target_feature(enable = "avx2")]
-        fn four(a: [f64; 4], b: [f64; 4], stored: [f64; 4]) -> [[u64; 5]; 4] {
-            let (x, y) = (F64x4::from_fn(|i| a[i]), F64x4::from_fn(|i| b[i]));
-            let (max, min, keep) = (x.max_gt(y), x.min_lt(y), F64x4::keep(x.gt(y), x));
-            let flip = F64x4::from_fn(|i| super::flip(a[i], b[i]));
-            let flipped = F64x4::select_flip(x.gt(y), x, y, flip);
-            let kept = F64x4::select(F64x4::mask_of(F64x4::from_fn(|i| stored[i])), x, y);
-            std::array::from_fn(|i| {
-                [
-                    max.lane(i).to_bits(),
-                    min.lane(i).to_bits(),
-                    keep.lane(i).to_bits(),
-                    flipped.lane(i).to_bits(),
-                    kept.lane(i).to_bits(),
-                ]
-            })
-        }
-        for chunk in pairs.chunks_exact(4) {
-            let (a, b): ([f64; 4], [f64; 4]) = (
-                std::array::from_fn(|i| chunk[i].0),
-                std::array::from_fn(|i| chunk[i].1),
-            );
-            // SAFETY: AVX2 was detected above.
-            let got = unsafe { four(a, b, std::array::from_fn(|i| stored(a[i], b[i]))) };
-            for i in 0..4 {
-                assert_eq!(got[i], scalar(a[i], b[i]), "AVX2 at ({}, {})", a[i], b[i]);
+    // Each width's lanes over every pair, where its CPU feature is present.
+    macro_rules! width {
+        ($feature:tt, $name:literal, $ty:ty, $n:literal) => {
+            if std::arch::is_x86_feature_detected!($feature) {
+                #[target_feature(enable = $feature)]
+                fn lanes(a: [f64; $n], b: [f64; $n], stored: [f64; $n]) -> [[u64; 5]; $n] {
+                    let (x, y) = (<$ty>::from_fn(|i| a[i]), <$ty>::from_fn(|i| b[i]));
+                    let (max, min, keep) = (x.max_gt(y), x.min_lt(y), <$ty>::keep(x.gt(y), x));
+                    let flip = <$ty>::from_fn(|i| super::flip(a[i], b[i]));
+                    let flipped = <$ty>::select_flip(x.gt(y), x, y, flip);
+                    let kept = <$ty>::select(<$ty>::mask_of(<$ty>::from_fn(|i| stored[i])), x, y);
+                    std::array::from_fn(|i| {
+                        [
+                            max.lane(i).to_bits(),
+                            min.lane(i).to_bits(),
+                            keep.lane(i).to_bits(),
+                            flipped.lane(i).to_bits(),
+                            kept.lane(i).to_bits(),
+                        ]
+                    })
+                }
+                for chunk in pairs.chunks_exact($n) {
+                    let (a, b): ([f64; $n], [f64; $n]) = (
+                        std::array::from_fn(|i| chunk[i].0),
+                        std::array::from_fn(|i| chunk[i].1),
+                    );
+                    // SAFETY: the feature was detected above.
+                    let got = unsafe { lanes(a, b, std::array::from_fn(|i| stored(a[i], b[i]))) };
+                    for i in 0..$n {
+                        let at = (a[i], b[i]);
+                        assert_eq!(got[i], scalar(a[i], b[i]), "{} at {at:?}", $name);
+                    }
+                }
+            } else {
+                eprintln!("skipped: this CPU has no {}", $feature);
             }
-        }
-    } else {
-        eprintln!("skipped: this CPU has no avx2");
+        };
     }
-    if std::arch::is_x86_feature_detected!("avx512f") {
-        use super::avx512::F64x8;
-        #[target_feature(enable = "avx512f")]
-        fn eight(a: [f64; 8], b: [f64; 8], stored: [f64; 8]) -> [[u64; 5]; 8] {
-            let (x, y) = (F64x8::from_fn(|i| a[i]), F64x8::from_fn(|i| b[i]));
-            let (max, min, keep) = (x.max_gt(y), x.min_lt(y), F64x8::keep(x.gt(y), x));
-            let flip = F64x8::from_fn(|i| super::flip(a[i], b[i]));
-            let flipped = F64x8::select_flip(x.gt(y), x, y, flip);
-            let kept = F64x8::select(F64x8::mask_of(F64x8::from_fn(|i| stored[i])), x, y);
-            std::array::from_fn(|i| {
-                [
-                    max.lane(i).to_bits(),
-                    min.lane(i).to_bits(),
-                    keep.lane(i).to_bits(),
-                    flipped.lane(i).to_bits(),
-                    kept.lane(i).to_bits(),
-                ]
-            })
-        }
-        for chunk in pairs.chunks_exact(8) {
-            let (a, b) = (
-                std::array::from_fn(|i| chunk[i].0),
-                std::array::from_fn(|i| chunk[i].1),
-            );
-            // SAFETY: AVX-512F was detected above.
-            let got = unsafe { eight(a, b, std::array::from_fn(|i| stored(a[i], b[i]))) };
-            for i in 0..8 {
-                assert_eq!(
-                    got[i],
-                    scalar(a[i], b[i]),
-                    "AVX-512 at ({}, {})",
-                    a[i],
-                    b[i]
-                );
-            }
-        }
-    } else {
-        eprintln!("skipped: this CPU has no avx512f");
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[test]
-fn avx2_lanes_equal_scalar_bits() {
-    use super::Real;
-    use super::avx2::F64x4;
-    if !std::arch::is_x86_feature_detected!("avx2") {
-        eprintln!("skipped: this CPU has no avx2");
-        return;
-    }
-    #[target_feature(enable = "avx2")]
-    fn lanes(x: [f64; 4]) -> ([f64; 4], [f64; 4], [f64; 4]) {
-        let v = F64x4::from_fn(|i| x[i]);
-        let k = super::Constants::new();
-        let (a, t) = (acos(v), super::asin_with(v, &k));
-        let p = super::acos_positive(F64x4::from_fn(|i| x[i].abs()), &k, true);
-        (
-            std::array::from_fn(|i| a.lane(i)),
-            std::array::from_fn(|i| t.lane(i)),
-            std::array::from_fn(|i| p.lane(i)),
-        )
-    }
-    for k in 0..10_000 {
-        let x: [f64; 4] = std::array::from_fn(|i| -1.0 + f64::from(k * 4 + i as i32) * 5.0e-5);
-        // SAFETY: AVX2 was detected above.
-        let (v, t, p) = unsafe { lanes(x) };
-        for i in 0..4 {
-            assert_lane_bits(i, x[i], (v[i], t[i], p[i]));
-        }
-    }
+    width!("avx2", "AVX2", super::avx2::F64x4, 4);
+    width!("avx512f", "AVX-512", super::avx512::F64x8, 8);
 }

@@ -17,6 +17,16 @@ macro_rules! binary {
     };
 }
 
+/// `+`, `−`, `×` and `÷` of `$ty` by their intrinsics ([`binary`]).
+macro_rules! arithmetic {
+    ($ty:ident, $add:ident, $sub:ident, $mul:ident, $div:ident) => {
+        binary!(Add, add, $add, $ty);
+        binary!(Sub, sub, $sub, $ty);
+        binary!(Mul, mul, $mul, $ty);
+        binary!(Div, div, $div, $ty);
+    };
+}
+
 /// `to_array` and `from_array` of `$ty`, `$n` lanes in a `$register`: bit casts, no
 /// instruction (the kernel's cold paths run them outside its target features).
 macro_rules! array_casts {
@@ -32,6 +42,18 @@ macro_rules! array_casts {
                 // SAFETY: as in `to_array`.
                 $ty(unsafe { std::mem::transmute::<[f64; $n], $register>(lanes) })
             }
+        }
+    };
+}
+
+/// Inside `impl Real for $ty`: the compare `$name` by the intrinsic `$compare` with the
+/// predicate `$predicate`, giving a `$mask`.
+macro_rules! compare {
+    ($name:ident, $predicate:ident, $ty:ident, $mask:ident, $compare:ident) => {
+        #[inline(always)]
+        fn $name(self, other: $ty) -> $mask {
+            // SAFETY: see the module documentation.
+            $mask(unsafe { $compare::<$predicate>(self.0, other.0) })
         }
     };
 }
@@ -55,25 +77,9 @@ macro_rules! lanes_and_compares {
             lanes[i] = x;
             $ty::from_array(lanes)
         }
-        #[inline(always)]
-        fn lt(self, other: $ty) -> $mask {
-            // SAFETY: see the module documentation.
-            $mask(unsafe { $compare::<_CMP_LT_OQ>(self.0, other.0) })
-        }
-        #[inline(always)]
-        fn le(self, other: $ty) -> $mask {
-            // SAFETY: see the module documentation.
-            $mask(unsafe { $compare::<_CMP_LE_OQ>(self.0, other.0) })
-        }
-        #[inline(always)]
-        fn gt(self, other: $ty) -> $mask {
-            // SAFETY: see the module documentation.
-            $mask(unsafe { $compare::<_CMP_GT_OQ>(self.0, other.0) })
-        }
-        #[inline(always)]
-        fn ge(self, other: $ty) -> $mask {
-            // SAFETY: see the module documentation.
-            $mask(unsafe { $compare::<_CMP_GE_OQ>(self.0, other.0) })
-        }
+        compare!(lt, _CMP_LT_OQ, $ty, $mask, $compare);
+        compare!(le, _CMP_LE_OQ, $ty, $mask, $compare);
+        compare!(gt, _CMP_GT_OQ, $ty, $mask, $compare);
+        compare!(ge, _CMP_GE_OQ, $ty, $mask, $compare);
     };
 }
