@@ -14,8 +14,8 @@ use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
 
-use super::AppState;
 use super::error::ApiError;
+use super::state::AppState;
 
 /// One embedded file.
 struct Asset {
@@ -30,63 +30,30 @@ struct Asset {
 const JAVASCRIPT: &str = "text/javascript; charset=utf-8";
 const CSS: &str = "text/css; charset=utf-8";
 
+/// An embedded file of `dashboard/`.
+macro_rules! asset {
+    ($path:literal, $content_type:expr) => {
+        Asset {
+            path: $path,
+            content_type: $content_type,
+            body: include_bytes!(concat!("../../dashboard/", $path)),
+        }
+    };
+}
+
 /// Every file under `/assets/`.
 static ASSETS: &[Asset] = &[
-    Asset {
-        path: "app.css",
-        content_type: CSS,
-        body: include_bytes!("../../dashboard/app.css"),
-    },
-    Asset {
-        path: "util.js",
-        content_type: JAVASCRIPT,
-        body: include_bytes!("../../dashboard/util.js"),
-    },
-    Asset {
-        path: "charts.js",
-        content_type: JAVASCRIPT,
-        body: include_bytes!("../../dashboard/charts.js"),
-    },
-    Asset {
-        path: "leg.js",
-        content_type: JAVASCRIPT,
-        body: include_bytes!("../../dashboard/leg.js"),
-    },
-    Asset {
-        path: "pages.js",
-        content_type: JAVASCRIPT,
-        body: include_bytes!("../../dashboard/pages.js"),
-    },
-    Asset {
-        path: "pareto.js",
-        content_type: JAVASCRIPT,
-        body: include_bytes!("../../dashboard/pareto.js"),
-    },
-    Asset {
-        path: "app.js",
-        content_type: JAVASCRIPT,
-        body: include_bytes!("../../dashboard/app.js"),
-    },
-    Asset {
-        path: "favicon.svg",
-        content_type: "image/svg+xml",
-        body: include_bytes!("../../dashboard/favicon.svg"),
-    },
-    Asset {
-        path: "vendor/uPlot.iife.min.js",
-        content_type: JAVASCRIPT,
-        body: include_bytes!("../../dashboard/vendor/uPlot.iife.min.js"),
-    },
-    Asset {
-        path: "vendor/uPlot.min.css",
-        content_type: CSS,
-        body: include_bytes!("../../dashboard/vendor/uPlot.min.css"),
-    },
-    Asset {
-        path: "vendor/LICENSE-uPlot.txt",
-        content_type: "text/plain; charset=utf-8",
-        body: include_bytes!("../../dashboard/vendor/LICENSE-uPlot.txt"),
-    },
+    asset!("app.css", CSS),
+    asset!("util.js", JAVASCRIPT),
+    asset!("charts.js", JAVASCRIPT),
+    asset!("leg.js", JAVASCRIPT),
+    asset!("pages.js", JAVASCRIPT),
+    asset!("pareto.js", JAVASCRIPT),
+    asset!("app.js", JAVASCRIPT),
+    asset!("favicon.svg", "image/svg+xml"),
+    asset!("vendor/uPlot.iife.min.js", JAVASCRIPT),
+    asset!("vendor/uPlot.min.css", CSS),
+    asset!("vendor/LICENSE-uPlot.txt", "text/plain; charset=utf-8"),
 ];
 
 /// The page, with `{{version}}` where the asset version goes.

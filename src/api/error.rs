@@ -12,6 +12,15 @@ use serde::de::DeserializeOwned;
 use crate::problem::SpecError;
 use crate::store::StoreError;
 
+/// Largest request body, bytes.
+pub const BODY_LIMIT: usize = 1024 * 1024;
+
+/// Seconds a shed request is told to wait (`Retry-After` of 503).
+pub const RETRY_AFTER_S: u32 = 1;
+
+/// Seconds a refused submission is told to wait (`Retry-After` of 429): jobs end slowly.
+pub const JOB_RETRY_AFTER_S: u32 = 30;
+
 /// Every way a request can fail.
 #[derive(Debug, thiserror::Error)]
 pub enum ApiError {
@@ -167,8 +176,8 @@ impl IntoResponse for ApiError {
             other => (other.to_string(), None),
         };
         let retry_after = match &self {
-            ApiError::TooManyJobs(_) => Some(super::limits::JOB_RETRY_AFTER_S),
-            ApiError::Overloaded(_) => Some(super::limits::RETRY_AFTER_S),
+            ApiError::TooManyJobs(_) => Some(JOB_RETRY_AFTER_S),
+            ApiError::Overloaded(_) => Some(RETRY_AFTER_S),
             _ => None,
         };
         let body = ErrorBody {
@@ -202,7 +211,7 @@ where
     type Rejection = ApiError;
 
     async fn from_request(request: Request, state: &S) -> Result<Self, Self::Rejection> {
-        let limit = super::BODY_LIMIT;
+        let limit = BODY_LIMIT;
         let content_type = request
             .headers()
             .get(axum::http::header::CONTENT_TYPE)

@@ -6,6 +6,7 @@ use std::sync::Arc;
 use tokio::sync::{OwnedSemaphorePermit, Semaphore};
 
 use super::error::ApiError;
+pub use super::error::{JOB_RETRY_AFTER_S, RETRY_AFTER_S};
 
 /// The API's limits (`serve --max-…`, `EVOJUMP_MAX_…`).
 #[derive(Debug, Clone, PartialEq)]
@@ -61,12 +62,6 @@ pub(crate) fn too_large(field: &str, limit: &str, value: u64, got: u64, what: &s
 fn env_name(limit: &str) -> String {
     format!("EVOJUMP_{}", limit.to_ascii_uppercase())
 }
-
-/// Seconds a shed request is told to wait (`Retry-After`).
-pub const RETRY_AFTER_S: u32 = 1;
-
-/// Seconds a refused submission is told to wait (`Retry-After` of 429): jobs end slowly.
-pub const JOB_RETRY_AFTER_S: u32 = 30;
 
 /// A bounded set of slots for expensive work: a request takes one or is shed at once with
 /// 503 + `Retry-After`, so the runtime never queues work it cannot do.

@@ -12,6 +12,7 @@ use serde::Serialize;
 use super::UsageError;
 use crate::config::RunArgs;
 use crate::ga::{FrontPoint, GenerationRecord};
+use crate::problem::front;
 use crate::problem::objective::{DEFAULT_JUMPS, DEFAULT_SPECIFIC_ENERGY, ObjectiveKind};
 use crate::problem::{
     Battery, Energy, Evaluation, GaRequest, GeneRequest, GeneValue, JobRequest, JobSpec, Objective,
@@ -379,21 +380,20 @@ fn best_trial(results: &[TrialResult]) -> u32 {
 
 /// The merged front of every trial's final front, each point simulated.
 fn merged_front(spec: &JobSpec, results: &[TrialResult]) -> Vec<FrontRow> {
-    let problem = &spec.problem;
-    let tagged = results
+    let fronts = results
         .iter()
         .flat_map(|r| r.front.iter().map(|p| (r.trial, p.clone())))
         .collect();
-    crate::ga::merge_fronts(tagged)
+    front::merged_front(&spec.problem, fronts)
         .into_iter()
-        .map(|(trial, point)| {
-            let evaluation = problem.evaluate(&point.genome).ok();
+        .map(|merged| {
+            let evaluation = merged.evaluation.ok();
             FrontRow {
-                trial,
-                generation: point.generation,
-                fitness: point.fitness,
-                cost: point.cost,
-                genome: problem.describe(&point.genome),
+                trial: merged.trial,
+                generation: merged.point.generation,
+                fitness: merged.point.fitness,
+                cost: merged.point.cost,
+                genome: merged.genome,
                 battery: evaluation
                     .as_ref()
                     .map(|e| Battery::of(e.energy_elec, DEFAULT_JUMPS, DEFAULT_SPECIFIC_ENERGY)),

@@ -1,16 +1,17 @@
 //! `evojump serve` and `evojump worker`: the service processes.
 
-use std::fmt::Write as _;
 use std::sync::Arc;
 use std::sync::atomic::Ordering::Relaxed;
 
 use anyhow::Context;
 use axum::serve::ListenerExt;
+use prometheus_client::collector::Collector;
+use prometheus_client::encoding::DescriptorEncoder;
 use tokio::sync::{Notify, watch};
 use tracing::info;
 
 use super::UsageError;
-use crate::api::{self, AppState, HttpOptions, Limits};
+use crate::api::{self, AppState, HttpOptions, Limits, metrics};
 use crate::config::{DatabaseArgs, LimitArgs, ServeArgs, WorkerArgs, is_placeholder};
 use crate::store;
 use crate::worker::{self, WorkerStats};
@@ -126,70 +127,69 @@ fn limits(args: &LimitArgs) -> Limits {
     }
 }
 
-/// This process's worker counters as Prometheus text (the API only appends it).
-fn write_worker_metrics(stats: &WorkerStats, out: &mut String) {
-    for (name, help, value) in [
-        (
-            "evojump_worker_generations_total",
-            "Generations written by this process's workers.",
-            stats.generations.load(Relaxed),
-        ),
-        (
-            "evojump_worker_generation_commits_total",
-            "Transactions in which this process's workers wrote generations (group commit).",
-            stats.generation_commits.load(Relaxed),
-        ),
-        (
-            "evojump_worker_evaluations_total",
-            "Simulations run by this process's workers.",
-            stats.evaluations.load(Relaxed),
-        ),
-        (
-            "evojump_worker_trials_completed_total",
-            "Trials completed by this process's workers.",
-            stats.trials_completed.load(Relaxed),
-        ),
-        (
-            "evojump_worker_leases_lost_total",
-            "Leases this process's workers lost.",
-            stats.leases_lost.load(Relaxed),
-        ),
-        (
-            "evojump_worker_trial_failures_total",
-            "Claims that ended in an error fatal for the trial.",
-            stats.trial_failures.load(Relaxed),
-        ),
-        (
-            "evojump_worker_trials_failed_total",
-            "Trials this process's workers marked failed.",
-            stats.trials_failed.load(Relaxed),
-        ),
-        (
-            "evojump_worker_checkpoints_recomputed_total",
-            "Trials recomputed from their seed because the checkpoint was missing or unusable.",
-            stats.checkpoints_recomputed.load(Relaxed),
-        ),
-    ] {
-        let _ = writeln!(
-            out,
-            "# HELP {name} {help}\n# TYPE {name} counter\n{name} {value}"
-        );
-    }
-    let _ = writeln!(
-        out,
-        "# HELP evojump_worker_store_retries_total Store operations this process's workers \
-         retried after a transient failure, by kind.\n# TYPE evojump_worker_store_retries_total counter"
-    );
-    for (fault, counter) in [
-        ("busy", &stats.store_retries_busy),
-        ("full", &stats.store_retries_full),
-        ("unreachable", &stats.store_retries_unreachable),
-    ] {
-        let _ = writeln!(
-            out,
-            "evojump_worker_store_retries_total{{fault=\"{fault}\"}} {}",
-            counter.load(Relaxed)
-        );
+/// This process's worker counters, read at each scrape of `/metrics`.
+#[derive(Debug)]
+struct WorkerCounters(Arc<WorkerStats>);
+
+impl Collector for WorkerCounters {
+    fn encode(&self, mut encoder: DescriptorEncoder) -> std::fmt::Result {
+        let stats = &self.0;
+        // Names without the `_total` the encoding appends.
+        for (name, help, value) in [
+            (
+                "evojump_worker_generations",
+                "Generations written by this process's workers.",
+                &stats.generations,
+            ),
+            (
+                "evojump_worker_generation_commits",
+                "Transactions in which this process's workers wrote generations (group commit).",
+                &stats.generation_commits,
+            ),
+            (
+                "evojump_worker_evaluations",
+                "Simulations run by this process's workers.",
+                &stats.evaluations,
+            ),
+            (
+                "evojump_worker_trials_completed",
+                "Trials completed by this process's workers.",
+                &stats.trials_completed,
+            ),
+            (
+                "evojump_worker_leases_lost",
+                "Leases this process's workers lost.",
+                &stats.leases_lost,
+            ),
+            (
+                "evojump_worker_trial_failures",
+                "Claims that ended in an error fatal for the trial.",
+                &stats.trial_failures,
+            ),
+            (
+                "evojump_worker_trials_failed",
+                "Trials this process's workers marked failed.",
+                &stats.trials_failed,
+            ),
+            (
+                "evojump_worker_checkpoints_recomputed",
+                "Trials recomputed from their seed because the checkpoint was missing or unusable.",
+                &stats.checkpoints_recomputed,
+            ),
+        ] {
+            metrics::counter(&mut encoder, name, help, value.load(Relaxed))?;
+        }
+        metrics::labelled_counter(
+            &mut encoder,
+            "evojump_worker_store_retries",
+            "Store operations this process's workers retried after a transient failure, by kind.",
+            "fault",
+            &[
+                ("busy", stats.store_retries_busy.load(Relaxed)),
+                ("full", stats.store_retries_full.load(Relaxed)),
+                ("unreachable", stats.store_retries_unreachable.load(Relaxed)),
+            ],
+        )
     }
 }
 
@@ -218,10 +218,9 @@ pub async fn serve(args: &ServeArgs) -> anyhow::Result<()> {
         .await
         .with_context(|| format!("opening {}", args.db.database))?;
     let worker_stats = Arc::new(WorkerStats::default());
-    let metrics_stats = worker_stats.clone();
     let state = AppState::new(store.clone(), args.token.clone())
         .with_limits(limits(&args.limits))
-        .with_metrics(move |out| write_worker_metrics(&metrics_stats, out))
+        .with_metrics(WorkerCounters(worker_stats.clone()))
         .with_health({
             let stats = worker_stats.clone();
             move || stats.degraded()

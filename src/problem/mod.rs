@@ -1,6 +1,7 @@
 //! PROBLEMS: the bridge model ↔ GA — search spaces, decoding, fitness (Eq. 11–12), presets
 //! and the job spec that names them.
 
+pub mod front;
 pub mod mode;
 pub mod objective;
 pub mod published;
