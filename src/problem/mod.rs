@@ -6,6 +6,7 @@
 //! (the jump mode); `published` stands beside them.
 
 mod evaluation;
+pub mod front;
 pub mod mode;
 pub mod objective;
 pub mod published;
