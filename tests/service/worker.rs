@@ -18,6 +18,8 @@ use evojump::worker::{
     CommitPolicy, FailurePolicy, TrialEnd, Worker, WorkerConfig, WorkerError, WorkerStats,
 };
 
+use crate::support::db::{Database, sqlite};
+
 const SPEC: &str = r#"{"preset": "profile1", "trials": 2, "seed": 11, "ga": {"generations": 15, "population": 24}}"#;
 
 /// A policy with short back-offs, so retried failures do not make the tests slow.
@@ -43,19 +45,8 @@ fn new_job(spec_json: &str) -> NewJob {
     }
 }
 
-struct Db {
-    _dir: tempfile::TempDir,
-    url: String,
-}
-
-fn db(name: &str) -> Db {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let url = format!("sqlite://{}", dir.path().join(name).display());
-    Db { _dir: dir, url }
-}
-
 /// A fault-injecting store over a fresh SQLite file.
-async fn faulty(db: &Db) -> (Arc<dyn Store>, Arc<Faults>) {
+async fn faulty(db: &Database) -> (Arc<dyn Store>, Arc<Faults>) {
     let faults = Arc::new(Faults::default());
     let inner = evojump::store::open(&db.url).await.expect("open");
     (
@@ -156,7 +147,7 @@ fn trial_bits(trials: &[TrialRow]) -> Vec<TrialBits> {
 
 /// The job run start to end by one worker on a store without faults.
 async fn clean_run(spec_json: &str) -> Outcome {
-    let db = db("clean.db");
+    let db = sqlite("clean.db");
     let (store, _faults) = faulty(&db).await;
     let job = store.create_job(&new_job(spec_json)).await.expect("job");
     let (mut worker, _, owner) = worker(&store, quick_policy());
@@ -196,7 +187,7 @@ async fn transient_write_failures_are_retried_and_change_no_bit() {
         (true, Fault::Full),
     ] {
         let what = format!("pipelined {pipelined}, {}", fault.as_str());
-        let db = db("faulty.db");
+        let db = sqlite("faulty.db");
         let (store, faults) = faulty(&db).await;
         faults.pipelined.store(pipelined, Ordering::SeqCst);
         let job = store.create_job(&new_job(SPEC)).await.expect("job");
@@ -236,7 +227,7 @@ async fn group_commit_changes_no_bit_through_either_sink() {
         (true, false, 0, 1000, 2),
     ] {
         let what = format!("pipelined {pipelined}, busy {busy}, failing {failing}, K = {k}");
-        let db = db("grouped.db");
+        let db = sqlite("grouped.db");
         let (store, faults) = faulty(&db).await;
         faults.pipelined.store(pipelined, Ordering::SeqCst);
         faults.busy_tries.store(busy, Ordering::SeqCst);
@@ -262,7 +253,7 @@ async fn group_commit_changes_no_bit_through_either_sink() {
 /// A commit interval of zero writes every generation on its own, whatever K.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_zero_commit_interval_writes_every_generation_on_its_own() {
-    let db = db("zero.db");
+    let db = sqlite("zero.db");
     let (store, _faults) = faulty(&db).await;
     store.create_job(&new_job(SPEC)).await.expect("job");
     let commit = CommitPolicy {
@@ -279,7 +270,7 @@ async fn a_zero_commit_interval_writes_every_generation_on_its_own() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn generations_that_find_the_writer_busy_wait_and_change_no_bit() {
     let clean = clean_run(SPEC).await;
-    let db = db("busy.db");
+    let db = sqlite("busy.db");
     let (store, faults) = faulty(&db).await;
     faults.busy_tries.store(true, Ordering::SeqCst);
     let job = store.create_job(&new_job(SPEC)).await.expect("job");
@@ -299,7 +290,7 @@ async fn generations_that_find_the_writer_busy_wait_and_change_no_bit() {
 async fn a_trial_that_always_panics_fails_after_max_attempts_and_the_rest_stays() {
     let clean = clean_run(SPEC).await;
     for pipelined in [false, true] {
-        let db = db("panics.db");
+        let db = sqlite("panics.db");
         let (store, faults) = faulty(&db).await;
         faults.pipelined.store(pipelined, Ordering::SeqCst);
         let job = store.create_job(&new_job(SPEC)).await.expect("job");
@@ -367,7 +358,7 @@ async fn a_trial_that_always_panics_fails_after_max_attempts_and_the_rest_stays(
 /// after `max_attempts` claims (it does not loop forever), then the job.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn an_unusable_spec_fails_each_trial_after_max_attempts_then_the_job() {
-    let db = db("spec.db");
+    let db = sqlite("spec.db");
     let (store, _faults) = faulty(&db).await;
     let mut bad = new_job(SPEC);
     bad.spec_json = r#"{"preset": "no-such-preset"}"#.to_string();
@@ -392,7 +383,7 @@ async fn an_unusable_spec_fails_each_trial_after_max_attempts_then_the_job() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_worker_whose_store_stays_unreachable_past_its_deadline_stops_with_an_error() {
     for pipelined in [false, true] {
-        let db = db("gone.db");
+        let db = sqlite("gone.db");
         let (store, faults) = faulty(&db).await;
         faults.pipelined.store(pipelined, Ordering::SeqCst);
         store.create_job(&new_job(SPEC)).await.expect("job");
@@ -460,7 +451,7 @@ async fn interrupted_job(store: &Arc<dyn Store>, faults: &Faults, at: u32) -> i6
 }
 
 /// Overwrite (or delete, with `None`) a trial's checkpoint, as a damaged database would.
-fn poison(db: &Db, job_id: i64, trial: u32, state: Option<&str>, format: i64) {
+fn poison(db: &Database, job_id: i64, trial: u32, state: Option<&str>, format: i64) {
     let path = db.url.trim_start_matches("sqlite://");
     let conn = rusqlite::Connection::open(path).expect("open");
     match state {
@@ -476,7 +467,7 @@ fn poison(db: &Db, job_id: i64, trial: u32, state: Option<&str>, format: i64) {
     .expect("poison");
 }
 
-fn stored_checkpoint(db: &Db, job_id: i64, trial: u32) -> String {
+fn stored_checkpoint(db: &Database, job_id: i64, trial: u32) -> String {
     let path = db.url.trim_start_matches("sqlite://");
     let conn = rusqlite::Connection::open(path).expect("open");
     conn.query_row(
@@ -494,7 +485,7 @@ fn stored_checkpoint(db: &Db, job_id: i64, trial: u32) -> String {
 async fn a_lost_or_poisoned_checkpoint_is_recomputed_and_the_job_ends_bit_identical() {
     let clean = clean_run(SPEC).await;
     for poisoning in ["deleted", "garbage", "truncated", "the other trial's"] {
-        let db = db("poisoned.db");
+        let db = sqlite("poisoned.db");
         let (store, faults) = faulty(&db).await;
         let job_id = interrupted_job(&store, &faults, 6).await;
         let other = stored_checkpoint(&db, job_id, 0);
@@ -526,7 +517,7 @@ async fn a_lost_or_poisoned_checkpoint_is_recomputed_and_the_job_ends_bit_identi
 /// the database), the trial cannot go on: fatal for it, and it says so.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn recomputed_generations_that_differ_from_the_stored_rows_are_fatal_for_the_trial() {
-    let db = db("tampered.db");
+    let db = sqlite("tampered.db");
     let (store, faults) = faulty(&db).await;
     let job_id = interrupted_job(&store, &faults, 6).await;
     poison(&db, job_id, 1, None, 1);
@@ -557,7 +548,7 @@ async fn recomputed_generations_that_differ_from_the_stored_rows_are_fatal_for_t
 /// a lease (not claimable meanwhile), never failed.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_checkpoint_from_a_newer_binary_is_left_alone() {
-    let db = db("newer.db");
+    let db = sqlite("newer.db");
     let (store, faults) = faulty(&db).await;
     let job_id = interrupted_job(&store, &faults, 6).await;
     let own = stored_checkpoint(&db, job_id, 0);
@@ -597,7 +588,7 @@ async fn a_checkpoint_from_a_newer_binary_is_left_alone() {
 /// upgrade) is left alone like a newer checkpoint: deferred, never failed.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_spec_from_a_newer_binary_is_left_alone() {
-    let db = db("newer-spec.db");
+    let db = sqlite("newer-spec.db");
     let (store, _faults) = faulty(&db).await;
     let mut newer = new_job(SPEC);
     newer.spec_json = newer
@@ -624,7 +615,7 @@ async fn a_spec_from_a_newer_binary_is_left_alone() {
 async fn a_full_disk_backs_off_reports_degraded_and_completes_bit_identical() {
     const LONGER: &str = r#"{"preset": "profile1", "trials": 2, "seed": 5, "ga": {"generations": 60, "population": 24}}"#;
     let clean = clean_run(LONGER).await;
-    let db = db("full.db");
+    let db = sqlite("full.db");
     let sqlite = Arc::new(SqliteStore::open(&db.url).await.expect("open"));
     let store: Arc<dyn Store> = sqlite.clone();
     let job = store.create_job(&new_job(LONGER)).await.expect("job");
@@ -689,13 +680,8 @@ async fn a_full_disk_backs_off_reports_degraded_and_completes_bit_identical() {
 }
 
 async fn get_json(router: axum::Router, uri: &str) -> serde_json::Value {
-    use tower::ServiceExt;
     let request = axum::http::Request::get(uri)
         .body(axum::body::Body::empty())
         .expect("request");
-    let response = router.oneshot(request).await.expect("infallible");
-    let body = axum::body::to_bytes(response.into_body(), 1 << 20)
-        .await
-        .expect("body");
-    serde_json::from_slice(&body).expect("JSON")
+    crate::support::api::send_to(&router, request).await.json()
 }

@@ -2,105 +2,17 @@
 //! writes, bodies that are not JSON, a foreign `Host` on a loopback server, and every limit
 //! at and just past its bound (each refusal names the limit and its value).
 
-use std::sync::Arc;
 use std::time::Duration;
 
-use axum::Router;
 use axum::body::Body;
-use axum::http::{HeaderMap, Method, Request, StatusCode, header};
+use axum::http::{Method, Request, StatusCode, header};
 use serde_json::{Value, json};
+
+use evojump::api::{HttpOptions, Limits};
+
 use tower::ServiceExt;
 
-use evojump::api::{AppState, HttpOptions, Limits, app_with};
-use evojump::store::Store;
-use evojump::store::sqlite::SqliteStore;
-use evojump::worker::{TrialEnd, Worker, WorkerConfig, WorkerStats};
-
-struct Api {
-    router: Router,
-    store: Arc<dyn Store>,
-    _dir: tempfile::TempDir,
-}
-
-struct Reply {
-    status: StatusCode,
-    headers: HeaderMap,
-    body: Value,
-}
-
-impl Api {
-    async fn new(limits: Limits, options: HttpOptions) -> Api {
-        let dir = tempfile::tempdir().expect("temp dir");
-        let url = format!("sqlite://{}", dir.path().join("db").display());
-        let store: Arc<dyn Store> = Arc::new(SqliteStore::open(&url).await.expect("open store"));
-        let state = AppState::new(store.clone(), None).with_limits(limits);
-        Api {
-            router: app_with(state, &options),
-            store,
-            _dir: dir,
-        }
-    }
-
-    async fn default() -> Api {
-        Api::new(Limits::default(), HttpOptions::default()).await
-    }
-
-    /// Send a request with these headers (no others).
-    async fn send(&self, method: Method, uri: &str, headers: &[(&str, &str)], body: &str) -> Reply {
-        let mut request = Request::builder().method(method).uri(uri);
-        for (name, value) in headers {
-            request = request.header(*name, *value);
-        }
-        let request = request.body(Body::from(body.to_string())).expect("request");
-        let response = self
-            .router
-            .clone()
-            .oneshot(request)
-            .await
-            .expect("router is infallible");
-        let status = response.status();
-        let headers = response.headers().clone();
-        let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
-            .await
-            .expect("read body");
-        let body = serde_json::from_slice(&bytes).unwrap_or(Value::Null);
-        Reply {
-            status,
-            headers,
-            body,
-        }
-    }
-
-    async fn post_json(&self, uri: &str, body: &Value) -> Reply {
-        self.send(
-            Method::POST,
-            uri,
-            &[("content-type", "application/json")],
-            &body.to_string(),
-        )
-        .await
-    }
-
-    async fn job_total(&self) -> u64 {
-        let reply = self.send(Method::GET, "/jobs", &[], "").await;
-        reply.body["total"].as_u64().expect("total")
-    }
-
-    /// Run every claimable trial to its end.
-    async fn run_all(&self) {
-        let config = WorkerConfig::new(0, Duration::from_secs(30));
-        let (owner, lease) = (config.owner.clone(), config.lease);
-        let mut worker = Worker::new(self.store.clone(), config, Arc::new(WorkerStats::default()));
-        let (_stop, stopped) = tokio::sync::watch::channel(false);
-        while let Some(claim) = self.store.claim_trial(&owner, lease).await.expect("claim") {
-            let end = worker
-                .run_claim(&claim, &stopped)
-                .await
-                .expect("trial runs");
-            assert_eq!(end, TrialEnd::Completed);
-        }
-    }
-}
+use crate::support::api::{Api, Reply};
 
 fn job(trials: u32, generations: u32, population: u32) -> Value {
     json!({
@@ -124,7 +36,7 @@ fn refused(reply: &Reply, status: u16, code: &str, needles: &[&str]) {
 
 #[tokio::test]
 async fn a_body_that_is_not_declared_json_is_415_and_writes_nothing() {
-    let api = Api::default().await;
+    let api = Api::new(None).await;
     let body = job(1, 2, 4).to_string();
     // What a page's `fetch(…, {mode: "no-cors"})` sends, what a form sends, and no type.
     for headers in [
@@ -134,12 +46,12 @@ async fn a_body_that_is_not_declared_json_is_415_and_writes_nothing() {
         vec![],
     ] {
         for uri in ["/jobs", "/simulate"] {
-            let reply = api.send(Method::POST, uri, &headers, &body).await;
+            let reply = api.request(Method::POST, uri, &headers, &body).await;
             refused(&reply, 415, "unsupported_media_type", &["application/json"]);
         }
     }
     let reply = api
-        .send(
+        .request(
             Method::POST,
             "/jobs/1/cancel",
             &[("content-type", "text/plain")],
@@ -150,7 +62,7 @@ async fn a_body_that_is_not_declared_json_is_415_and_writes_nothing() {
     assert_eq!(api.job_total().await, 0);
     // The same body declared as JSON (with a charset, too) is accepted.
     let reply = api
-        .send(
+        .request(
             Method::POST,
             "/jobs",
             &[("content-type", "application/json; charset=utf-8")],
@@ -166,7 +78,7 @@ async fn cross_site_writes_are_403_and_the_servers_own_origin_may_write() {
         cors_origins: vec!["https://lab.example".into()],
         ..HttpOptions::default()
     };
-    let api = Api::new(Limits::default(), options).await;
+    let api = Api::with_limits(Limits::default(), options).await;
     let body = job(1, 2, 4).to_string();
     let json_type = ("content-type", "application/json");
     let host = ("host", "localhost:8080");
@@ -177,15 +89,17 @@ async fn cross_site_writes_are_403_and_the_servers_own_origin_may_write() {
         vec![json_type, host, ("origin", "http://localhost:9999")],
         vec![json_type, host, ("origin", "https://lab.example.evil")],
     ] {
-        let reply = api.send(Method::POST, "/jobs", &headers, &body).await;
+        let reply = api.request(Method::POST, "/jobs", &headers, &body).await;
         refused(&reply, 403, "forbidden", &[]);
-        let reply = api.send(Method::POST, "/jobs/1/cancel", &headers, "").await;
+        let reply = api
+            .request(Method::POST, "/jobs/1/cancel", &headers, "")
+            .await;
         refused(&reply, 403, "forbidden", &[]);
     }
     assert_eq!(api.job_total().await, 0);
     // Reads stay open to any page (CORS decides what the page may see).
     let reply = api
-        .send(
+        .request(
             Method::GET,
             "/jobs",
             &[host, ("sec-fetch-site", "cross-site")],
@@ -209,7 +123,7 @@ async fn cross_site_writes_are_403_and_the_servers_own_origin_may_write() {
         ],
         vec![json_type, host],
     ] {
-        let reply = api.send(Method::POST, "/jobs", &headers, &body).await;
+        let reply = api.request(Method::POST, "/jobs", &headers, &body).await;
         assert_eq!(
             reply.status,
             StatusCode::CREATED,
@@ -222,7 +136,7 @@ async fn cross_site_writes_are_403_and_the_servers_own_origin_may_write() {
 
 #[tokio::test]
 async fn on_loopback_a_foreign_host_is_403_and_on_a_public_bind_it_is_not_checked() {
-    let api = Api::default().await;
+    let api = Api::new(None).await;
     for host in [
         "evil.example",
         "evil.example:8080",
@@ -230,17 +144,17 @@ async fn on_loopback_a_foreign_host_is_403_and_on_a_public_bind_it_is_not_checke
         "10.1.2.3:8080",
     ] {
         let reply = api
-            .send(Method::GET, "/healthz", &[("host", host)], "")
+            .request(Method::GET, "/healthz", &[("host", host)], "")
             .await;
         refused(&reply, 403, "forbidden", &["loopback", host]);
     }
     for host in ["localhost:8080", "127.0.0.1:8080", "[::1]:8080"] {
         let reply = api
-            .send(Method::GET, "/healthz", &[("host", host)], "")
+            .request(Method::GET, "/healthz", &[("host", host)], "")
             .await;
         assert_eq!(reply.status, StatusCode::OK, "{host}");
     }
-    let public = Api::new(
+    let public = Api::with_limits(
         Limits::default(),
         HttpOptions {
             loopback_only: false,
@@ -249,7 +163,7 @@ async fn on_loopback_a_foreign_host_is_403_and_on_a_public_bind_it_is_not_checke
     )
     .await;
     let reply = public
-        .send(
+        .request(
             Method::GET,
             "/healthz",
             &[("host", "evojump.example:8080")],
@@ -268,7 +182,7 @@ async fn job_size_limits_accept_their_bound_and_refuse_one_past_it_naming_limit_
         max_steps: 1,
         ..Limits::default()
     };
-    let api = Api::new(limits, HttpOptions::default()).await;
+    let api = Api::with_limits(limits, HttpOptions::default()).await;
     // Evaluations: 2 × 5 × 100 = 1000 is the bound.
     let reply = api.post_json("/jobs", &job(2, 5, 100)).await;
     assert_eq!(reply.status, StatusCode::CREATED, "{}", reply.body);
@@ -322,7 +236,7 @@ async fn a_full_queue_answers_429_with_retry_after_until_a_job_ends() {
         max_active_jobs: 2,
         ..Limits::default()
     };
-    let api = Api::new(limits, HttpOptions::default()).await;
+    let api = Api::with_limits(limits, HttpOptions::default()).await;
     for _ in 0..2 {
         assert_eq!(
             api.post_json("/jobs", &job(1, 2, 4)).await.status,
@@ -361,14 +275,16 @@ async fn compare_ids_and_trajectory_samples_are_limited_at_their_bounds() {
         max_trajectory_samples: 1_502,
         ..Limits::default()
     };
-    let api = Api::new(limits, HttpOptions::default()).await;
+    let api = Api::with_limits(limits, HttpOptions::default()).await;
     for _ in 0..3 {
         api.post_json("/jobs", &job(1, 2, 4)).await;
     }
     api.run_all().await;
-    let reply = api.send(Method::GET, "/compare?jobs=1,2", &[], "").await;
+    let reply = api.request(Method::GET, "/compare?jobs=1,2", &[], "").await;
     assert_eq!(reply.status, StatusCode::OK, "{}", reply.body);
-    let reply = api.send(Method::GET, "/compare?jobs=1,2,3", &[], "").await;
+    let reply = api
+        .request(Method::GET, "/compare?jobs=1,2,3", &[], "")
+        .await;
     refused(
         &reply,
         403,
@@ -378,14 +294,14 @@ async fn compare_ids_and_trajectory_samples_are_limited_at_their_bounds() {
     assert_eq!(reply.body["error"]["field"], "jobs");
     // 15 000 steps at stride 10 are at most 1502 samples: the bound; stride 9 is past it.
     let reply = api
-        .send(Method::GET, "/jobs/1/best/trajectory?stride=10", &[], "")
+        .request(Method::GET, "/jobs/1/best/trajectory?stride=10", &[], "")
         .await;
     assert_eq!(reply.status, StatusCode::OK, "{}", reply.body);
     for uri in [
         "/jobs/1/best/trajectory?stride=9",
         "/jobs/1/trials/0/trajectory?stride=9",
     ] {
-        let reply = api.send(Method::GET, uri, &[], "").await;
+        let reply = api.request(Method::GET, uri, &[], "").await;
         refused(
             &reply,
             403,
@@ -405,7 +321,7 @@ async fn with_every_download_slot_taken_a_download_is_shed_with_503_and_retry_af
         max_concurrent_downloads: 1,
         ..Limits::default()
     };
-    let api = Api::new(limits, HttpOptions::default()).await;
+    let api = Api::with_limits(limits, HttpOptions::default()).await;
     // Enough rows for more pages than the download channel holds (2 pages of 2000).
     let mut long = job(1, 7_000, 2);
     long["ga"]["elite"] = json!(1);
@@ -419,7 +335,7 @@ async fn with_every_download_slot_taken_a_download_is_shed_with_503_and_retry_af
     let held = api.router.clone().oneshot(request).await.expect("response");
     assert_eq!(held.status(), StatusCode::OK);
     for uri in ["/jobs/1/generations.csv", "/compare?jobs=1"] {
-        let reply = api.send(Method::GET, uri, &[], "").await;
+        let reply = api.request(Method::GET, uri, &[], "").await;
         refused(
             &reply,
             503,
@@ -434,14 +350,14 @@ async fn with_every_download_slot_taken_a_download_is_shed_with_503_and_retry_af
         .expect("body");
     let text = String::from_utf8(bytes.to_vec()).expect("UTF-8");
     assert_eq!(text.lines().count(), 1 + 7_000);
-    let mut reply = api.send(Method::GET, "/compare?jobs=1", &[], "").await;
+    let mut reply = api.request(Method::GET, "/compare?jobs=1", &[], "").await;
     for _ in 0..100 {
         if reply.status == StatusCode::OK {
             break;
         }
         // The download task ends just after its last page was taken.
         tokio::time::sleep(Duration::from_millis(10)).await;
-        reply = api.send(Method::GET, "/compare?jobs=1", &[], "").await;
+        reply = api.request(Method::GET, "/compare?jobs=1", &[], "").await;
     }
     assert_eq!(reply.status, StatusCode::OK, "{}", reply.body);
 }

@@ -6,20 +6,16 @@
 use std::sync::Arc;
 use std::time::Duration;
 
-use axum::body::Body;
-use axum::http::{Method, Request, StatusCode, header};
+use axum::http::{Method, StatusCode};
 use serde_json::{Value, json};
-use tower::ServiceExt;
 
-use evojump::api::{AppState, app};
 use evojump::ga::{
     Fitness, Front, GaSettings, GeneBounds, Optimiser, OptimiserSettings, ParetoSettings, Score,
     TrialState,
 };
 use evojump::problem::{JobRequest, JobSpec};
-use evojump::store::Store;
-use evojump::store::sqlite::SqliteStore;
-use evojump::worker::{TrialEnd, Worker, WorkerConfig, WorkerStats};
+
+use crate::support::api::Api;
 
 /// A toy two-objective problem: fitness x₀, cost x₀² + x₁ + x₂; the front is x₁ = x₂ = 0.
 struct Toy;
@@ -281,72 +277,6 @@ fn objectives_validate_name_the_field_and_store_explicitly() {
 // Through the API
 // ---------------------------------------------------------------------------------------
 
-struct Api {
-    router: axum::Router,
-    store: Arc<dyn Store>,
-    _dir: tempfile::TempDir,
-}
-
-impl Api {
-    async fn new() -> Api {
-        let dir = tempfile::tempdir().expect("temp dir");
-        let url = format!("sqlite://{}", dir.path().join("db").display());
-        let store: Arc<dyn Store> = Arc::new(SqliteStore::open(&url).await.expect("open store"));
-        Api {
-            router: app(AppState::new(store.clone(), None)),
-            store,
-            _dir: dir,
-        }
-    }
-
-    async fn send(&self, method: Method, uri: &str, body: Option<Value>) -> (StatusCode, Value) {
-        let request = Request::builder()
-            .method(method)
-            .uri(uri)
-            .header(header::CONTENT_TYPE, "application/json")
-            .body(body.map_or(Body::empty(), |b| Body::from(b.to_string())))
-            .expect("request");
-        let response = self
-            .router
-            .clone()
-            .oneshot(request)
-            .await
-            .expect("infallible");
-        let status = response.status();
-        let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
-            .await
-            .expect("body");
-        (
-            status,
-            serde_json::from_slice(&bytes).unwrap_or(Value::Null),
-        )
-    }
-
-    async fn get(&self, uri: &str) -> Value {
-        let (status, body) = self.send(Method::GET, uri, None).await;
-        assert_eq!(status, StatusCode::OK, "GET {uri}: {body}");
-        body
-    }
-
-    async fn submit(&self, request: Value) -> i64 {
-        let (status, body) = self.send(Method::POST, "/jobs", Some(request)).await;
-        assert_eq!(status, StatusCode::CREATED, "{body}");
-        body["id"].as_i64().expect("id")
-    }
-
-    /// Run every claimable trial with one worker driven by hand.
-    async fn run_all(&self) {
-        let config = WorkerConfig::new(0, Duration::from_secs(30));
-        let (owner, lease) = (config.owner.clone(), config.lease);
-        let mut worker = Worker::new(self.store.clone(), config, Arc::new(WorkerStats::default()));
-        let (_tx, rx) = tokio::sync::watch::channel(false);
-        while let Some(claim) = self.store.claim_trial(&owner, lease).await.expect("claim") {
-            let end = worker.run_claim(&claim, &rx).await.expect("trial runs");
-            assert_eq!(end, TrialEnd::Completed);
-        }
-    }
-}
-
 fn pareto_job(seed: u64, reference: f64) -> Value {
     json!({
         "preset": "profile1", "trials": 3, "seed": seed,
@@ -357,18 +287,18 @@ fn pareto_job(seed: u64, reference: f64) -> Value {
 
 #[tokio::test]
 async fn the_pareto_route_gives_the_merged_front_with_simulated_points_and_batteries() {
-    let api = Api::new().await;
-    let id = api.submit(pareto_job(3, 400.0)).await;
-    let other = api.submit(pareto_job(4, 400.0)).await;
+    let api = Api::new(None).await;
+    let id = api.submit(&pareto_job(3, 400.0)).await;
+    let other = api.submit(&pareto_job(4, 400.0)).await;
     let height = api
         .submit(
-            json!({"preset": "crouch", "trials": 1, "ga": {"population": 10, "generations": 2}}),
+            &json!({"preset": "crouch", "trials": 1, "ga": {"population": 10, "generations": 2}}),
         )
         .await;
     api.run_all().await;
 
     let view = api
-        .get(&format!("/jobs/{id}/pareto?jumps=50&specific_energy=200"))
+        .get_json(&format!("/jobs/{id}/pareto?jumps=50&specific_energy=200"))
         .await;
     assert_eq!(view["objectives"], json!(["height", "energy_elec"]));
     assert_eq!(view["cost_unit"], "J");
@@ -403,7 +333,7 @@ async fn the_pareto_route_gives_the_merged_front_with_simulated_points_and_batte
         assert!(point["genome"].as_array().unwrap()[0]["unit"].is_string());
         // The model genome re-simulates to the stored point (the jump view's request).
         let (status, simulated) = api
-            .send(
+            .call(
                 Method::POST,
                 "/simulate",
                 Some(json!({"genome": point["model_genome"]})),
@@ -417,10 +347,10 @@ async fn the_pareto_route_gives_the_merged_front_with_simulated_points_and_batte
         );
     }
     // The best carries its battery, with the defaults and with parameters.
-    let best = api.get(&format!("/jobs/{id}/best")).await;
+    let best = api.get_json(&format!("/jobs/{id}/best")).await;
     assert_eq!(best["best"]["battery"]["jumps"], 100);
     assert_eq!(best["best"]["battery"]["specific_energy_wh_per_kg"], 150.0);
-    let best = api.get(&format!("/jobs/{id}/best?jumps=7")).await;
+    let best = api.get_json(&format!("/jobs/{id}/best?jumps=7")).await;
     assert_eq!(best["best"]["battery"]["jumps"], 7);
     for bad in [
         "jumps=0",
@@ -430,18 +360,18 @@ async fn the_pareto_route_gives_the_merged_front_with_simulated_points_and_batte
         "specific_energy=1e9",
     ] {
         let (status, body) = api
-            .send(Method::GET, &format!("/jobs/{id}/pareto?{bad}"), None)
+            .call(Method::GET, &format!("/jobs/{id}/pareto?{bad}"), None)
             .await;
         assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{bad}: {body}");
     }
     // A height job has no front.
     let (status, body) = api
-        .send(Method::GET, &format!("/jobs/{height}/pareto"), None)
+        .call(Method::GET, &format!("/jobs/{height}/pareto"), None)
         .await;
     assert_eq!(status, StatusCode::CONFLICT, "{body}");
 
     // Two Pareto jobs of one reference compare by their trials' hypervolumes.
-    let compare = api.get(&format!("/compare?jobs={id},{other}")).await;
+    let compare = api.get_json(&format!("/compare?jobs={id},{other}")).await;
     assert_eq!(compare["metric"], "hypervolume");
     let trial_hvs: Vec<f64> = view["trials"]
         .as_array()
@@ -458,9 +388,9 @@ async fn the_pareto_route_gives_the_merged_front_with_simulated_points_and_batte
     assert_eq!(compared, trial_hvs);
     assert!(compare["pairs"][0]["mann_whitney"].is_object(), "{compare}");
     // Pareto jobs of different references do not compare.
-    let far = api.submit(pareto_job(5, 800.0)).await;
+    let far = api.submit(&pareto_job(5, 800.0)).await;
     let (status, _) = api
-        .send(Method::GET, &format!("/compare?jobs={id},{far}"), None)
+        .call(Method::GET, &format!("/compare?jobs={id},{far}"), None)
         .await;
     assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
 }
@@ -469,15 +399,15 @@ async fn the_pareto_route_gives_the_merged_front_with_simulated_points_and_batte
 /// resumes from the checkpoint give the same front, bit for bit, as an uninterrupted job.
 #[tokio::test]
 async fn an_interrupted_pareto_job_resumes_to_the_same_front() {
-    let api = Api::new().await;
+    let api = Api::new(None).await;
     let request = json!({
         "preset": "profile1", "trials": 1, "seed": 8,
         "ga": {"population": 30, "generations": 8},
         "objective": {"kind": "pareto"},
     });
-    let whole = api.submit(request.clone()).await;
+    let whole = api.submit(&request.clone()).await;
     api.run_all().await;
-    let interrupted = api.submit(request).await;
+    let interrupted = api.submit(&request).await;
     let lease = Duration::from_millis(300);
     let claim = api
         .store
@@ -502,8 +432,8 @@ async fn an_interrupted_pareto_job_resumes_to_the_same_front() {
     drop(state); // the worker dies here
     tokio::time::sleep(Duration::from_millis(400)).await;
     api.run_all().await;
-    let a = api.get(&format!("/jobs/{whole}/pareto")).await;
-    let b = api.get(&format!("/jobs/{interrupted}/pareto")).await;
+    let a = api.get_json(&format!("/jobs/{whole}/pareto")).await;
+    let b = api.get_json(&format!("/jobs/{interrupted}/pareto")).await;
     assert_eq!(a["points"], b["points"]);
     assert_eq!(a["hypervolume"], b["hypervolume"]);
     assert_eq!(a["trials"], b["trials"]);

@@ -1,13 +1,12 @@
 //! The adaptive GA on its own: known optima, determinism, resume, the adaptive rule, the
 //! evaluation cache, bounds and settings validation. No leg model here.
 
-use std::f64::consts::PI;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use evojump::ga::{
-    Ga, GaSettings, GeneBounds, GenerationRecord, Mode, StepOutput, TrialState, trial_rng,
-};
+use evojump::ga::{Ga, GaSettings, GeneBounds, Mode, StepOutput, TrialState, trial_rng};
 use rand::Rng;
+
+use crate::support::numeric::{exact, exact_in_pool, rastrigin, records, trial_outputs};
 
 /// Settings for the analytic tests: the paper's rates with a small S and N.
 fn settings(population: u32, generations: u32, free_genes: usize) -> GaSettings {
@@ -23,33 +22,11 @@ fn run<F>(ga: &Ga, seed: u64, trial: u32, fitness: &F) -> (Vec<StepOutput>, Tria
 where
     F: Fn(&[f64]) -> f64 + Sync,
 {
-    let mut outputs = Vec::new();
-    let state = ga.run_trial(seed, trial, fitness, |output, _| {
-        outputs.push(output.clone())
-    });
-    (outputs, state)
-}
-
-/// Exact text of a value: serde_json prints every finite f64 so that it reads back to the
-/// same bits, so equal strings mean bit-identical records and states.
-fn exact<T: serde::Serialize>(value: &T) -> String {
-    serde_json::to_string(value).expect("records and states serialise")
-}
-
-fn records(outputs: &[StepOutput]) -> Vec<GenerationRecord> {
-    outputs.iter().map(|output| output.record.clone()).collect()
+    trial_outputs(|observe| ga.run_trial(seed, trial, fitness, observe))
 }
 
 fn sphere(x: &[f64]) -> f64 {
     -x.iter().map(|v| v * v).sum::<f64>()
-}
-
-/// Rastrigin, negated: global maximum 0 at the origin, local maxima near every integer point.
-fn rastrigin(x: &[f64]) -> f64 {
-    -(10.0 * x.len() as f64
-        + x.iter()
-            .map(|v| v * v - 10.0 * (2.0 * PI * v).cos())
-            .sum::<f64>())
 }
 
 // ---------------------------------------------------------------------------------------
@@ -178,15 +155,7 @@ fn determinism_ga() -> Ga {
 }
 
 fn run_in_pool(threads: usize, ga: &Ga, seed: u64, trial: u32) -> (String, String, String) {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .expect("thread pool");
-    pool.install(|| {
-        let (outputs, state) = run(ga, seed, trial, &rastrigin);
-        let evaluated: Vec<_> = outputs.iter().map(|o| o.evaluated.clone()).collect();
-        (exact(&records(&outputs)), exact(&evaluated), exact(&state))
-    })
+    exact_in_pool(threads, || run(ga, seed, trial, &rastrigin))
 }
 
 #[test]

@@ -9,6 +9,8 @@ use evojump::model::{
 use proptest::collection::vec;
 use proptest::prelude::*;
 
+use crate::support::numeric::jump_numbers;
+
 /// One motor's profile with 0–4 steps: (currents, time stamps), currents in `lo..=hi` A and
 /// stamps in Table II's [0.01, 0.75] s, unsorted.
 fn profile(lo: f64, hi: f64) -> impl Strategy<Value = (Vec<f64>, Vec<f64>)> {
@@ -51,18 +53,7 @@ fn search_space_genome() -> impl Strategy<Value = Genome> {
 /// Every output of a jump is a number, the derived quantities lie in their ranges, and a
 /// liftoff is energetically possible. `start` is the sample of t = 0.
 fn check_jump(genome: &Genome, start: &Sample, jump: &Jump) -> Result<(), TestCaseError> {
-    let fields = [
-        jump.height_m,
-        jump.end_time_s,
-        jump.end_height_m,
-        jump.end_velocity_mps,
-        jump.y_min_m,
-        jump.slip_time_s,
-        jump.knee_stop_time_s,
-        jump.thigh_max_time_s,
-        jump.shank_min_time_s,
-        jump.energy_j,
-    ];
+    let fields = jump_numbers(jump);
     prop_assert!(fields.iter().all(|v| !v.is_nan()), "NaN in {jump:?}");
     prop_assert!(
         jump.height_m.is_finite() && jump.height_m >= 0.0,

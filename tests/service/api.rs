@@ -2,19 +2,16 @@
 //! router (`tower::ServiceExt::oneshot`) over a fresh SQLite database per test. Jobs are
 //! finished by driving a worker by hand, so each test is deterministic and quick.
 
-use std::sync::Arc;
 use std::time::Duration;
 
-use axum::Router;
 use axum::body::Body;
-use axum::http::{HeaderMap, Method, Request, StatusCode, header};
+use axum::http::{Method, Request, StatusCode, header};
 use serde_json::{Value, json};
 use tower::ServiceExt;
 
-use evojump::api::{AppState, app};
-use evojump::store::sqlite::SqliteStore;
-use evojump::store::{NewJob, Store};
-use evojump::worker::{TrialEnd, Worker, WorkerConfig, WorkerStats};
+use evojump::store::NewJob;
+
+use crate::support::api::{Api, Reply, send_to};
 
 /// A small crouch job: 3 trials × 5 generations × 10 individuals.
 fn small_job(seed: u64) -> Value {
@@ -30,144 +27,6 @@ fn small_job(seed: u64) -> Value {
 /// The crouch genome of Table III and the height the model gives it, m.
 const CROUCH_GENOME: &str = r#"{"genome":{"y_b0":0.119,"i_h":[-7.5],"i_k":[12.0]}}"#;
 const CROUCH_HEIGHT_M: f64 = 0.6711;
-
-/// The API over a fresh database in a temporary directory.
-struct Api {
-    router: Router,
-    store: Arc<dyn Store>,
-    _dir: tempfile::TempDir,
-}
-
-/// What the server answered.
-struct Reply {
-    status: StatusCode,
-    headers: HeaderMap,
-    body: Vec<u8>,
-}
-
-impl Reply {
-    fn json(&self) -> Value {
-        serde_json::from_slice(&self.body).unwrap_or_else(|e| {
-            panic!(
-                "body is not JSON ({e}): {}",
-                String::from_utf8_lossy(&self.body)
-            )
-        })
-    }
-
-    fn text(&self) -> String {
-        String::from_utf8(self.body.clone()).expect("body is UTF-8")
-    }
-
-    fn header(&self, name: header::HeaderName) -> &str {
-        self.headers
-            .get(&name)
-            .unwrap_or_else(|| panic!("no {name} header"))
-            .to_str()
-            .expect("header is ASCII")
-    }
-}
-
-impl Api {
-    async fn new(token: Option<&str>) -> Api {
-        let dir = tempfile::tempdir().expect("temp dir");
-        let url = format!("sqlite://{}", dir.path().join("db").display());
-        let store: Arc<dyn Store> = Arc::new(SqliteStore::open(&url).await.expect("open store"));
-        let router = app(AppState::new(store.clone(), token.map(String::from)));
-        Api {
-            router,
-            store,
-            _dir: dir,
-        }
-    }
-
-    async fn send(
-        &self,
-        method: Method,
-        uri: &str,
-        body: impl Into<Body>,
-        token: Option<&str>,
-    ) -> Reply {
-        let mut request = Request::builder()
-            .method(method)
-            .uri(uri)
-            .header(header::CONTENT_TYPE, "application/json");
-        if let Some(token) = token {
-            request = request.header(header::AUTHORIZATION, format!("Bearer {token}"));
-        }
-        let request = request.body(body.into()).expect("request");
-        let response = self
-            .router
-            .clone()
-            .oneshot(request)
-            .await
-            .expect("router is infallible");
-        let status = response.status();
-        let headers = response.headers().clone();
-        let body = axum::body::to_bytes(response.into_body(), usize::MAX)
-            .await
-            .expect("read body")
-            .to_vec();
-        Reply {
-            status,
-            headers,
-            body,
-        }
-    }
-
-    async fn get(&self, uri: &str) -> Reply {
-        self.send(Method::GET, uri, Body::empty(), None).await
-    }
-
-    /// GET that must answer 200 with JSON.
-    async fn get_json(&self, uri: &str) -> Value {
-        let reply = self.get(uri).await;
-        assert_eq!(reply.status, StatusCode::OK, "GET {uri}: {}", reply.text());
-        reply.json()
-    }
-
-    async fn post(&self, uri: &str, body: &str) -> Reply {
-        self.send(Method::POST, uri, body.to_string(), None).await
-    }
-
-    /// Submit a job that must be accepted; returns its id.
-    async fn submit(&self, request: &Value) -> i64 {
-        let reply = self.post("/jobs", &request.to_string()).await;
-        assert_eq!(reply.status, StatusCode::CREATED, "{}", reply.text());
-        reply.json()["id"].as_i64().expect("job id")
-    }
-
-    /// `total` of `GET /jobs`: how many jobs are stored.
-    async fn job_total(&self) -> u64 {
-        self.get_json("/jobs").await["total"]
-            .as_u64()
-            .expect("total")
-    }
-
-    /// Run up to `max_trials` claimable trials to the end with one worker driven by hand.
-    async fn run_trials(&self, max_trials: usize) {
-        let config = WorkerConfig::new(0, Duration::from_secs(30));
-        let owner = config.owner.clone();
-        let lease = config.lease;
-        let mut worker = Worker::new(self.store.clone(), config, Arc::new(WorkerStats::default()));
-        let (_shutdown_tx, shutdown_rx) = tokio::sync::watch::channel(false);
-        for _ in 0..max_trials {
-            let Some(claim) = self.store.claim_trial(&owner, lease).await.expect("claim") else {
-                return;
-            };
-            let end = worker
-                .run_claim(&claim, &shutdown_rx)
-                .await
-                .expect("trial runs");
-            assert_eq!(end, TrialEnd::Completed);
-        }
-    }
-
-    /// Run every claimable trial to the end.
-    async fn run_all(&self) {
-        self.run_trials(usize::MAX).await;
-    }
-}
 
 fn number(value: &Value, what: &str) -> f64 {
     value
@@ -762,7 +621,7 @@ async fn served_openapi_equals_the_checked_in_file_byte_for_byte() {
             .starts_with("application/json")
     );
     let served = reply.text();
-    let checked_in = include_str!("../openapi/openapi.json");
+    let checked_in = include_str!("../../openapi/openapi.json");
     if served != checked_in {
         let first_difference = served
             .lines()
@@ -799,7 +658,7 @@ async fn a_token_less_server_documents_writes_without_auth() {
     let served = Api::new(None).await.get("/openapi.json").await.text();
     let document: Value = serde_json::from_str(&served).expect("OpenAPI is JSON");
     let mut full: Value =
-        serde_json::from_str(include_str!("../openapi/openapi.json")).expect("OpenAPI is JSON");
+        serde_json::from_str(include_str!("../../openapi/openapi.json")).expect("OpenAPI is JSON");
     let mut writes = 0;
     for item in full["paths"].as_object_mut().expect("paths").values_mut() {
         for operation in item.as_object_mut().expect("a path item").values_mut() {
@@ -872,7 +731,7 @@ async fn check(api: &Api, cases: Vec<Rejected<'_>>) {
     for case in cases {
         let what = format!("{} {} {:.120}", case.method, case.uri, case.body);
         let reply = api.send(case.method, case.uri, case.body, None).await;
-        let text = String::from_utf8_lossy(&reply.body).into_owned();
+        let text = String::from_utf8_lossy(&reply.bytes).into_owned();
         if let Err(problem) = rejection_problem(&reply, case.status, case.code, case.field) {
             failures.push(format!(
                 "{what}\n    {problem}\n    got {} {text:.300}",
@@ -901,7 +760,7 @@ fn rejection_problem(
     if reply.status != status {
         return Err(format!("expected status {status}"));
     }
-    let body: Value = serde_json::from_slice(&reply.body).map_err(|e| format!("not JSON: {e}"))?;
+    let body: Value = serde_json::from_slice(&reply.bytes).map_err(|e| format!("not JSON: {e}"))?;
     let error = body["error"].as_object().ok_or("no error object")?;
     if error.get("code") != Some(&json!(code)) {
         return Err(format!("expected code {code}"));
@@ -1482,12 +1341,9 @@ async fn futures_join(api: &Api, uri: &str, count: usize) -> Vec<Value> {
             let uri = uri.to_string();
             tokio::spawn(async move {
                 let request = Request::builder().uri(&uri).body(Body::empty()).unwrap();
-                let response = router.oneshot(request).await.unwrap();
-                assert_eq!(response.status(), StatusCode::OK);
-                let body = axum::body::to_bytes(response.into_body(), usize::MAX)
-                    .await
-                    .unwrap();
-                serde_json::from_slice::<Value>(&body).unwrap()
+                let reply = send_to(&router, request).await;
+                assert_eq!(reply.status, StatusCode::OK);
+                reply.json()
             })
         })
         .collect();

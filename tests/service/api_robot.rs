@@ -2,63 +2,23 @@
 //! it with what differs from the prototype, the stored spec repeats it, and bad robots are
 //! 422s naming the field.
 
-use std::sync::Arc;
+use axum::http::{Method, StatusCode};
+use serde_json::json;
 
-use axum::body::Body;
-use axum::http::{Method, Request, StatusCode, header};
-use serde_json::{Value, json};
-use tower::ServiceExt;
-
-use evojump::api::{AppState, app};
-use evojump::store::Store;
-use evojump::store::sqlite::SqliteStore;
-
-async fn router() -> (axum::Router, tempfile::TempDir) {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let url = format!("sqlite://{}", dir.path().join("db").display());
-    let store: Arc<dyn Store> = Arc::new(SqliteStore::open(&url).await.expect("open store"));
-    (app(AppState::new(store, None)), dir)
-}
-
-async fn send(
-    router: &axum::Router,
-    method: Method,
-    uri: &str,
-    body: Option<Value>,
-) -> (StatusCode, Value) {
-    let mut request = Request::builder().method(method).uri(uri);
-    let body = match body {
-        Some(body) => {
-            request = request.header(header::CONTENT_TYPE, "application/json");
-            Body::from(body.to_string())
-        }
-        None => Body::empty(),
-    };
-    let response = router
-        .clone()
-        .oneshot(request.body(body).expect("request"))
-        .await
-        .expect("infallible");
-    let status = response.status();
-    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
-        .await
-        .expect("body");
-    let value = serde_json::from_slice(&bytes).unwrap_or(Value::Null);
-    (status, value)
-}
+use crate::support::api::Api;
 
 #[tokio::test]
 async fn a_job_with_a_robot_shows_it_and_its_spec_repeats_it() {
-    let (router, _dir) = router().await;
+    let api = Api::new(None).await;
     let request = json!({
         "preset": "crouch", "trials": 2, "seed": 3,
         "ga": {"population": 10, "generations": 3},
         "robot": {"m_b": 6, "l_s": 0.16, "hip_motor": {"eta_b": 0.77}},
     });
-    let (status, job) = send(&router, Method::POST, "/jobs", Some(request)).await;
+    let (status, job) = api.call(Method::POST, "/jobs", Some(request)).await;
     assert_eq!(status, StatusCode::CREATED, "{job}");
     let id = job["id"].as_i64().expect("id");
-    let (status, job) = send(&router, Method::GET, &format!("/jobs/{id}"), None).await;
+    let (status, job) = api.call(Method::GET, &format!("/jobs/{id}"), None).await;
     assert_eq!(status, StatusCode::OK);
     let robot = &job["robot"];
     assert_eq!(robot["name"], "custom");
@@ -77,13 +37,11 @@ async fn a_job_with_a_robot_shows_it_and_its_spec_repeats_it() {
     assert_eq!(spec["robot"]["knee_motor"]["eta_b"], 0.375);
     assert_eq!(spec["robot"]["hip_motor"]["eta_b"], 0.77);
     assert_eq!(spec["robot"]["dt"], 0.0001);
-    let (status, again) = send(&router, Method::POST, "/jobs", Some(spec.clone())).await;
+    let (status, again) = api.call(Method::POST, "/jobs", Some(spec.clone())).await;
     assert_eq!(status, StatusCode::CREATED, "{again}");
     assert_eq!(again["spec"], spec);
     // A prototype job says so.
-    let (_, plain) = send(
-        &router,
-        Method::POST,
+    let (_, plain) = api.call(Method::POST,
         "/jobs",
         Some(json!({"preset": "crouch", "trials": 1, "ga": {"population": 10, "generations": 2}})),
     )
@@ -94,25 +52,21 @@ async fn a_job_with_a_robot_shows_it_and_its_spec_repeats_it() {
 
 #[tokio::test]
 async fn simulate_takes_the_genomes_robot() {
-    let (router, _dir) = router().await;
+    let api = Api::new(None).await;
     let crouch = json!({"y_b0": 0.119, "i_h": [-7.5], "i_k": [12.0]});
-    let (status, base) = send(
-        &router,
-        Method::POST,
-        "/simulate",
-        Some(json!({"genome": crouch})),
-    )
-    .await;
+    let (status, base) = api
+        .call(Method::POST, "/simulate", Some(json!({"genome": crouch})))
+        .await;
     assert_eq!(status, StatusCode::OK, "{base}");
     let mut heavy = crouch.clone();
     heavy["robot"] = json!({"m_b": 6.0, "l_s": 0.16});
-    let (status, reply) = send(
-        &router,
-        Method::POST,
-        "/simulate",
-        Some(json!({"genome": heavy, "trajectory": true, "stride": 50})),
-    )
-    .await;
+    let (status, reply) = api
+        .call(
+            Method::POST,
+            "/simulate",
+            Some(json!({"genome": heavy, "trajectory": true, "stride": 50})),
+        )
+        .await;
     assert_eq!(status, StatusCode::OK, "{reply}");
     let (h0, h1) = (
         base["evaluation"]["height"].as_f64().expect("height"),
@@ -129,7 +83,7 @@ async fn simulate_takes_the_genomes_robot() {
 
 #[tokio::test]
 async fn bad_robots_are_422_naming_the_field() {
-    let (router, _dir) = router().await;
+    let api = Api::new(None).await;
     for (body, field) in [
         (
             json!({"preset": "crouch", "robot": {"m_b": -1}}),
@@ -149,21 +103,21 @@ async fn bad_robots_are_422_naming_the_field() {
             "problem.genes.y_b0",
         ),
     ] {
-        let (status, reply) = send(&router, Method::POST, "/jobs", Some(body.clone())).await;
+        let (status, reply) = api.call(Method::POST, "/jobs", Some(body.clone())).await;
         assert!(status.is_client_error(), "{body}: {status} {reply}");
         assert_eq!(reply["error"]["field"], field, "{body}: {reply}");
     }
-    let (status, reply) = send(
-        &router,
-        Method::POST,
-        "/simulate",
-        Some(json!({"genome": {"y_b0": 0.119, "robot": {"dt": 0.5}}})),
-    )
-    .await;
+    let (status, reply) = api
+        .call(
+            Method::POST,
+            "/simulate",
+            Some(json!({"genome": {"y_b0": 0.119, "robot": {"dt": 0.5}}})),
+        )
+        .await;
     assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{reply}");
     assert_eq!(reply["error"]["field"], "genome.robot.dt", "{reply}");
     // Nothing was stored by the refusals.
-    let (_, list) = send(&router, Method::GET, "/jobs", None).await;
+    let (_, list) = api.call(Method::GET, "/jobs", None).await;
     assert_eq!(list["total"], 0, "{list}");
 }
 
@@ -171,10 +125,10 @@ async fn bad_robots_are_422_naming_the_field() {
 /// ranges) is well-formed: accepted, with a warning on its view that says why all score 0.
 #[tokio::test]
 async fn a_job_no_genome_of_which_can_simulate_is_accepted_with_a_warning() {
-    let (router, _dir) = router().await;
+    let api = Api::new(None).await;
     let body = json!({"preset": "actuator", "trials": 1, "ga": {"generations": 2, "population": 4},
                       "robot": {"knee_motor": {"J": 1e-18}}});
-    let (status, reply) = send(&router, Method::POST, "/jobs", Some(body)).await;
+    let (status, reply) = api.call(Method::POST, "/jobs", Some(body)).await;
     assert_eq!(status, StatusCode::CREATED, "{reply}");
     let warnings = reply["warnings"].as_array().expect("warnings");
     assert_eq!(warnings.len(), 1, "{reply}");
@@ -184,13 +138,13 @@ async fn a_job_no_genome_of_which_can_simulate_is_accepted_with_a_warning() {
             .is_some_and(|w| w.contains("knee SEA is too stiff") && w.contains("scores 0")),
         "{reply}"
     );
-    let (status, sound) = send(
-        &router,
-        Method::POST,
-        "/jobs",
-        Some(json!({"preset": "actuator", "trials": 1})),
-    )
-    .await;
+    let (status, sound) = api
+        .call(
+            Method::POST,
+            "/jobs",
+            Some(json!({"preset": "actuator", "trials": 1})),
+        )
+        .await;
     assert_eq!(status, StatusCode::CREATED, "{sound}");
     assert_eq!(sound["warnings"], json!([]), "{sound}");
 }

@@ -6,8 +6,7 @@
 use std::sync::Arc;
 use std::time::Duration;
 
-#[path = "support/skip.rs"]
-mod skip;
+use crate::support::db::{Database, every_backend};
 
 use evojump::ga::{GenerationRecord, Mode};
 use evojump::store::{
@@ -20,45 +19,20 @@ struct Backend {
     name: &'static str,
     /// The database's URL (for tests that look at it from a connection of their own).
     url: String,
-    _dir: tempfile::TempDir,
+    _database: Database,
 }
 
 async fn backends() -> Vec<Backend> {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let url = format!("sqlite://{}", dir.path().join("store.db").display());
-    let mut backends = vec![Backend {
-        store: evojump::store::open(&url).await.expect("open SQLite"),
-        name: "sqlite",
-        url: url.clone(),
-        _dir: dir,
-    }];
-    match std::env::var("EVOJUMP_TEST_POSTGRES") {
-        Ok(admin) => {
-            use sqlx::Connection;
-            let name = format!(
-                "evojump_store_{}_{}",
-                std::process::id(),
-                rand::random::<u32>()
-            );
-            let mut connection = sqlx::PgConnection::connect(&admin).await.expect("connect");
-            sqlx::query(&format!("CREATE DATABASE {name}"))
-                .execute(&mut connection)
+    let mut backends = Vec::new();
+    for database in every_backend("the PostgreSQL run of this store test").await {
+        backends.push(Backend {
+            store: evojump::store::open(&database.url)
                 .await
-                .expect("create database");
-            let base = admin.rsplit_once('/').map_or(admin.as_str(), |(b, _)| b);
-            let url = format!("{base}/{name}");
-            backends.push(Backend {
-                store: evojump::store::open(&url).await.expect("open PostgreSQL"),
-                name: "postgres",
-                url,
-                _dir: tempfile::tempdir().expect("temp dir"),
-            });
-        }
-        Err(_) => skip::skipped(
-            "postgres",
-            "the PostgreSQL run of this store test",
-            "EVOJUMP_TEST_POSTGRES is not set (scripts/pg-test-server start)",
-        ),
+                .unwrap_or_else(|e| panic!("open {}: {e}", database.name)),
+            name: database.name,
+            url: database.url.clone(),
+            _database: database,
+        });
     }
     backends
 }
@@ -140,22 +114,23 @@ async fn write(store: &Arc<dyn Store>, claim: &Claim, generation: u32) -> WriteO
 
 const LONG: Duration = Duration::from_secs(30);
 
+/// A claim of `owner` with the lease [`LONG`], which must find a trial (`what` names it).
+async fn claim_one(store: &Arc<dyn Store>, owner: &str, what: &str) -> Claim {
+    store
+        .claim_trial(owner, LONG)
+        .await
+        .expect("claim")
+        .expect(what)
+}
+
 #[tokio::test]
 async fn claims_are_exclusive_and_fenced_and_generations_are_written_once_in_order() {
     for backend in backends().await {
         let store = &backend.store;
         let created = store.create_job(&job(2)).await.expect("create");
         assert_eq!(created.status, JobStatus::Queued, "{}", backend.name);
-        let a = store
-            .claim_trial("a", LONG)
-            .await
-            .expect("claim")
-            .expect("a trial");
-        let b = store
-            .claim_trial("b", LONG)
-            .await
-            .expect("claim")
-            .expect("a trial");
+        let a = claim_one(store, "a", "a trial").await;
+        let b = claim_one(store, "b", "a trial").await;
         assert_ne!(
             (a.job_id, a.trial),
             (b.job_id, b.trial),
@@ -302,11 +277,7 @@ async fn an_expired_lease_is_taken_over_and_the_old_owner_is_fenced_out() {
         let created = store.create_job(&job(1)).await.expect("create");
         // Leases long enough to hold however loaded the machine is, and one that has
         // already run out: no test here depends on how fast it runs.
-        let old = store
-            .claim_trial("old", LONG)
-            .await
-            .unwrap()
-            .expect("a trial");
+        let old = claim_one(store, "old", "a trial").await;
         assert_eq!(write(store, &old, 0).await, WriteOutcome::Written);
         assert!(
             store.claim_trial("new", LONG).await.unwrap().is_none(),
@@ -316,11 +287,7 @@ async fn an_expired_lease_is_taken_over_and_the_old_owner_is_fenced_out() {
         // A heartbeat of a zero lease sets the expiry to now; a few ms later it is past.
         assert!(store.heartbeat(&old, Duration::ZERO).await.unwrap());
         tokio::time::sleep(Duration::from_millis(5)).await;
-        let new = store
-            .claim_trial("new", LONG)
-            .await
-            .unwrap()
-            .expect("takeover");
+        let new = claim_one(store, "new", "takeover").await;
         assert_eq!((new.job_id, new.trial), (old.job_id, old.trial));
         assert_eq!(new.attempt, old.attempt + 1, "{}", backend.name);
         assert_eq!(
@@ -350,17 +317,9 @@ async fn cancelling_stops_writes_and_releasing_makes_a_trial_claimable_again() {
     for backend in backends().await {
         let store = &backend.store;
         let first = store.create_job(&job(1)).await.expect("create");
-        let claim = store
-            .claim_trial("w", LONG)
-            .await
-            .unwrap()
-            .expect("a trial");
+        let claim = claim_one(store, "w", "a trial").await;
         store.release_trial(&claim).await.unwrap();
-        let again = store
-            .claim_trial("w2", LONG)
-            .await
-            .unwrap()
-            .expect("released trial");
+        let again = claim_one(store, "w2", "released trial").await;
         assert_eq!(
             (again.trial, again.attempt),
             (claim.trial, claim.attempt + 1)
@@ -419,11 +378,7 @@ async fn failed_trials_are_counted_and_end_their_job_only_when_no_trial_can_succ
     for backend in backends().await {
         let (store, name) = (&backend.store, backend.name);
         let created = store.create_job(&job(2)).await.expect("create");
-        let first = store
-            .claim_trial("w", LONG)
-            .await
-            .unwrap()
-            .expect("trial 0");
+        let first = claim_one(store, "w", "trial 0").await;
         assert_eq!(
             store.fail_trial(&first, "boom", 2).await.unwrap(),
             TrialFailure::Retry(1),
@@ -435,11 +390,7 @@ async fn failed_trials_are_counted_and_end_their_job_only_when_no_trial_can_succ
             TrialFailure::LeaseLost,
             "{name}"
         );
-        let again = store
-            .claim_trial("w", LONG)
-            .await
-            .unwrap()
-            .expect("trial 0 again");
+        let again = claim_one(store, "w", "trial 0 again").await;
         assert_eq!((again.trial, again.attempt), (0, 2), "{name}");
         assert_eq!(
             store.fail_trial(&again, "boom twice", 2).await.unwrap(),
@@ -452,11 +403,7 @@ async fn failed_trials_are_counted_and_end_their_job_only_when_no_trial_can_succ
             JobStatus::Running,
             "{name}: trial 1 can still succeed"
         );
-        let second = store
-            .claim_trial("w", LONG)
-            .await
-            .unwrap()
-            .expect("trial 1");
+        let second = claim_one(store, "w", "trial 1").await;
         assert_eq!(second.trial, 1, "{name}: a failed trial is not claimed");
         for generation in 0..3 {
             assert_eq!(
@@ -500,11 +447,7 @@ async fn failed_trials_are_counted_and_end_their_job_only_when_no_trial_can_succ
 
         // Deferred: handed back, but not claimable until the delay is over.
         let other = store.create_job(&job(1)).await.expect("create");
-        let claim = store
-            .claim_trial("w", LONG)
-            .await
-            .unwrap()
-            .expect("a trial");
+        let claim = claim_one(store, "w", "a trial").await;
         assert_eq!(claim.job_id, other.id);
         store.defer_trial(&claim, LONG).await.unwrap();
         assert!(
@@ -518,11 +461,7 @@ async fn failed_trials_are_counted_and_end_their_job_only_when_no_trial_can_succ
         );
         store.defer_trial(&claim, Duration::ZERO).await.unwrap();
         tokio::time::sleep(Duration::from_millis(5)).await;
-        let again = store
-            .claim_trial("w", LONG)
-            .await
-            .unwrap()
-            .expect("claimable again");
+        let again = claim_one(store, "w", "claimable again").await;
         assert_eq!((again.trial, again.attempt), (0, 2), "{name}");
     }
 }
@@ -539,11 +478,7 @@ async fn cancels_racing_completing_trials_never_deadlock_or_fail() {
             let created = store.create_job(&job(trials)).await.expect("create");
             let mut claims = Vec::new();
             for _ in 0..trials - 1 {
-                let claim = store
-                    .claim_trial("w", LONG)
-                    .await
-                    .unwrap()
-                    .expect("a trial");
+                let claim = claim_one(store, "w", "a trial").await;
                 for generation in 0..3 {
                     write(store, &claim, generation).await;
                 }
@@ -597,11 +532,7 @@ async fn postgres_locks_a_job_row_before_its_trial_rows() {
     let store = &backend.store;
     for failing in [false, true] {
         let created = store.create_job(&job(2)).await.expect("create");
-        let claim = store
-            .claim_trial("w", LONG)
-            .await
-            .unwrap()
-            .expect("a trial");
+        let claim = claim_one(store, "w", "a trial").await;
         for generation in 0..3 {
             write(store, &claim, generation).await;
         }
@@ -661,11 +592,7 @@ async fn recorded_evaluations_are_written_with_their_generation_or_not_at_all() 
         .await
         .expect("open SQLite");
     store.create_job(&job(1)).await.expect("create");
-    let claim = store
-        .claim_trial("a", LONG)
-        .await
-        .unwrap()
-        .expect("a trial");
+    let claim = claim_one(&store, "a", "a trial").await;
     let evaluated: Vec<(Vec<f64>, f64)> = (0..1500)
         .map(|i| (vec![f64::from(i), -0.5], f64::from(i) / 1500.0))
         .collect();
@@ -743,11 +670,7 @@ async fn pareto_fronts_are_written_with_their_generation() {
     for backend in backends().await {
         let store = &backend.store;
         let created = store.create_job(&job(1)).await.expect("create");
-        let claim = store
-            .claim_trial("a", LONG)
-            .await
-            .expect("claim")
-            .expect("a trial");
+        let claim = claim_one(store, "a", "a trial").await;
         let point = |g: f64, generation: u32| FrontPoint {
             genome: vec![g, 1.0 / 3.0],
             fitness: 0.5 + g,
@@ -887,11 +810,7 @@ async fn a_group_of_generations_writes_what_one_by_one_writes_and_a_refused_grou
     for backend in backends().await {
         let (store, name) = (&backend.store, backend.name);
         let single = store.create_job(&job(1)).await.expect("create");
-        let claim = store
-            .claim_trial("one", LONG)
-            .await
-            .expect("claim")
-            .expect("a trial");
+        let claim = claim_one(store, "one", "a trial").await;
         for generation in 0..5 {
             assert_eq!(
                 write(store, &claim, generation).await,
@@ -899,11 +818,7 @@ async fn a_group_of_generations_writes_what_one_by_one_writes_and_a_refused_grou
             );
         }
         let grouped = store.create_job(&job(1)).await.expect("create");
-        let claim = store
-            .claim_trial("group", LONG)
-            .await
-            .expect("claim")
-            .expect("a trial");
+        let claim = claim_one(store, "group", "a trial").await;
         assert_eq!(claim.job_id, grouped.id, "{name}");
         let group = write_group(store, &claim, 0..2, false)
             .await
@@ -943,11 +858,7 @@ async fn a_group_of_generations_writes_what_one_by_one_writes_and_a_refused_grou
         );
         // The lease handed back and taken again: the old claim's group is fenced out whole.
         store.release_trial(&claim).await.expect("release");
-        let taken = store
-            .claim_trial("other", LONG)
-            .await
-            .expect("claim")
-            .expect("a trial");
+        let taken = claim_one(store, "other", "a trial").await;
         assert_eq!(taken.job_id, grouped.id, "{name}");
         let outcome = write_group(store, &claim, 5..8, false)
             .await

@@ -5,23 +5,15 @@
 
 use evojump::model::kinematics::{self, Pose};
 use evojump::model::params::{C_COLLAPSE, C_EXTENDED, DT, G, L, T_MAX};
-use evojump::model::{
-    EndReason, Genome, Jump, Leg, Motor, Robot, Sample, Trajectory, Variant, simulate,
-};
+use evojump::model::{EndReason, Genome, Jump, Leg, Robot, Sample, Trajectory, Variant, simulate};
 use nalgebra::{Matrix2, Vector2};
+
+use crate::support::numeric::{
+    FD_TOLERANCE, assert_close, central_difference, jump_numbers, lossless,
+};
 
 // ---------------------------------------------------------------------------------------------
 // Shared helpers.
-
-/// `|actual − expected| ≤ tolerance·max(|expected|, floor)`, with a message naming `what`.
-fn assert_close(what: &str, actual: f64, expected: f64, tolerance: f64, floor: f64) {
-    let scale = expected.abs().max(floor);
-    assert!(
-        (actual - expected).abs() <= tolerance * scale,
-        "{what}: got {actual:e}, expected {expected:e} (relative error {:e}, tolerance {tolerance:e})",
-        (actual - expected).abs() / scale
-    );
-}
 
 /// The crouch genome of Table III (full current from t = 0) at another initial height.
 fn crouch(y_b0: f64) -> Genome {
@@ -45,36 +37,11 @@ fn catapult() -> Genome {
 
 /// Every floating-point output of a jump, as bits, so that "identical" means identical.
 fn jump_bits(jump: &Jump) -> (EndReason, [u64; 10]) {
-    (
-        jump.end_reason,
-        [
-            jump.height_m,
-            jump.end_time_s,
-            jump.end_height_m,
-            jump.end_velocity_mps,
-            jump.y_min_m,
-            jump.slip_time_s,
-            jump.knee_stop_time_s,
-            jump.thigh_max_time_s,
-            jump.shank_min_time_s,
-            jump.energy_j,
-        ]
-        .map(f64::to_bits),
-    )
+    (jump.end_reason, jump_numbers(jump).map(f64::to_bits))
 }
 
 // ---------------------------------------------------------------------------------------------
 // Kinematics: α, β, α' against central finite differences of θ_t(y), θ_s(y), α(y).
-
-/// Central-difference step, m. The truncation error h²·f'''/6 and the rounding error ε·|f|/h
-/// are both about 1e-10 relative at h = 1e-6 away from the singular ends of the range, so a
-/// relative tolerance of 1e-6 cannot be met by a formula that is wrong.
-const FD_STEP: f64 = 1.0e-6;
-const FD_TOLERANCE: f64 = 1.0e-6;
-
-fn central_difference(f: impl Fn(f64) -> f64, y: f64) -> f64 {
-    (f(y + FD_STEP) - f(y - FD_STEP)) / (2.0 * FD_STEP)
-}
 
 /// Checks one pose function (`pose(x_f, ·)` or `pose_centred`) at height `y`: the angles close
 /// the kinematic chain on (−x_f, y) with the knee bent forwards (θ_t > θ_s), and α, β, α' are
@@ -326,16 +293,6 @@ fn centred_and_general_poses_agree_on_which_states_are_invalid() {
 // of the bound bite: the first-order term catches any non-conservative error in the dynamics
 // (flipping the sign of the small Coriolis term C of Eq. 10 turns +2.4 mJ into −1.6 mJ in the
 // first case), and a scheme better than explicit Euler would come out far below 0.99·D₂.
-
-/// A lossless gearbox without viscous damping.
-fn lossless(motor: Motor) -> Motor {
-    Motor {
-        eta_forward: 1.0,
-        eta_backdrive: 1.0,
-        damping: 0.0,
-        ..motor
-    }
-}
 
 /// Geometry of the centred leg at height y: (α, β, α', β', α'').
 fn centred_derivatives(y: f64) -> (f64, f64, f64, f64, f64) {

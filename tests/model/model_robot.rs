@@ -11,6 +11,8 @@ use evojump::model::{
 use evojump::problem::Evaluation;
 use nalgebra::{Matrix2, Vector2};
 
+use crate::support::numeric::{FD_TOLERANCE, assert_close, central_difference, lossless};
+
 const G: f64 = 9.81;
 
 /// A thigh longer than the shank, the other way round, nearly equal, and the prototype's
@@ -27,22 +29,6 @@ fn robot(l_t: f64, l_s: f64) -> Robot {
 
 // ---------------------------------------------------------------------------------------------
 // Kinematics of unequal links.
-
-const FD_STEP: f64 = 1.0e-6;
-const FD_TOLERANCE: f64 = 1.0e-6;
-
-fn central_difference(f: impl Fn(f64) -> f64, y: f64) -> f64 {
-    (f(y + FD_STEP) - f(y - FD_STEP)) / (2.0 * FD_STEP)
-}
-
-fn assert_close(what: &str, actual: f64, expected: f64, tolerance: f64, floor: f64) {
-    let scale = expected.abs().max(floor);
-    assert!(
-        (actual - expected).abs() <= tolerance * scale,
-        "{what}: got {actual:e}, expected {expected:e} (relative error {:e})",
-        (actual - expected).abs() / scale
-    );
-}
 
 /// Heights at which a leg with these links and foot offset is comfortably valid.
 fn heights(l_t: f64, l_s: f64, x_f: f64) -> Vec<f64> {
@@ -207,15 +193,6 @@ fn nearly_equal_links_jump_like_equal_links() {
 // order, so the imbalance over a fixed time halves with Δt; a non-conservative error in the
 // dynamics (a wrong α' in the rigid hip's Coriolis term, a wrong β) does not shrink with Δt.
 
-fn lossless(motor: Motor) -> Motor {
-    Motor {
-        eta_forward: 1.0,
-        eta_backdrive: 1.0,
-        damping: 0.0,
-        ..motor
-    }
-}
-
 /// (E(t) − E(0) − W(t), E(0), the stance's end) at `t_end` for `genome` on `robot` with step
 /// `dt`; W is the motors' work, summed as Euler applies it (left rectangles).
 fn energy_imbalance(genome: &Genome, base: &Robot, dt: f64, t_end: f64) -> (f64, f64, f64) {
@@ -334,7 +311,7 @@ fn a_lossless_unequal_leg_balances_motor_work_and_energy_to_first_order_in_dt() 
 /// totals (energy, slip) within 1e-4.
 #[test]
 fn the_prototype_gives_the_bits_recorded_before_robots() {
-    let text = include_str!("data/prototype-bits.jsonl");
+    let text = include_str!("../data/prototype-bits.jsonl");
     let mut checked = 0;
     for (n, line) in text.lines().enumerate() {
         let record: serde_json::Value = serde_json::from_str(line).unwrap();

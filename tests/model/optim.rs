@@ -6,11 +6,13 @@
 //! behaviour comes from [`Described`]: the other optimisers ignore it.
 
 use evojump::ga::{
-    CmaesSettings, DeSettings, DeStrategy, Fitness, GaSettings, GeneBounds, GenerationRecord,
-    MapElitesSettings, Mode, Optimiser, OptimiserSettings, Restarts, Score, StepOutput, TrialState,
+    CmaesSettings, DeSettings, DeStrategy, Fitness, GaSettings, GeneBounds, MapElitesSettings,
+    Mode, Optimiser, OptimiserSettings, Restarts, Score, StepOutput, TrialState,
 };
 use evojump::problem::{JobRequest, OptimiserKind, OptimiserRequest};
 use serde_json::json;
+
+use crate::support::numeric::{exact, exact_in_pool, rastrigin, records, trial_outputs};
 
 fn de(population: u32, generations: u32, strategy: DeStrategy) -> OptimiserSettings {
     OptimiserSettings::De(DeSettings {
@@ -71,20 +73,7 @@ where
     F: Fn(&[f64]) -> f64 + Sync,
 {
     let fitness = &Described(fitness);
-    let mut outputs = Vec::new();
-    let state = optimiser.run_trial(seed, trial, fitness, |output, _| {
-        outputs.push(output.clone())
-    });
-    (outputs, state)
-}
-
-/// Exact text: equal strings mean equal bits (serde_json round-trips every finite f64).
-fn exact<T: serde::Serialize>(value: &T) -> String {
-    serde_json::to_string(value).expect("records and states serialise")
-}
-
-fn records(outputs: &[StepOutput]) -> Vec<GenerationRecord> {
-    outputs.iter().map(|output| output.record.clone()).collect()
+    trial_outputs(|observe| optimiser.run_trial(seed, trial, fitness, observe))
 }
 
 fn sphere(x: &[f64]) -> f64 {
@@ -97,14 +86,6 @@ fn rosenbrock(x: &[f64]) -> f64 {
     -x.windows(2)
         .map(|w| 100.0 * (w[1] - w[0] * w[0]).powi(2) + (1.0 - w[0]).powi(2))
         .sum::<f64>()
-}
-
-/// Rastrigin, negated: global maximum 0 at the origin among local maxima at the integers.
-fn rastrigin(x: &[f64]) -> f64 {
-    -(10.0 * x.len() as f64
-        + x.iter()
-            .map(|v| v * v - 10.0 * (2.0 * std::f64::consts::PI * v).cos())
-            .sum::<f64>())
 }
 
 /// Every optimiser configuration these tests run.
@@ -300,15 +281,7 @@ fn run_in_pool(
     seed: u64,
     trial: u32,
 ) -> (String, String, String) {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .expect("thread pool");
-    pool.install(|| {
-        let (outputs, state) = run(optimiser, seed, trial, &rastrigin);
-        let evaluated: Vec<_> = outputs.iter().map(|o| o.evaluated.clone()).collect();
-        (exact(&records(&outputs)), exact(&evaluated), exact(&state))
-    })
+    exact_in_pool(threads, || run(optimiser, seed, trial, &rastrigin))
 }
 
 #[test]
