@@ -1,5 +1,5 @@
 //! Differential evolution and CMA-ES behind the optimiser interface, tested as the GA is
-//! (`tests/ga.rs`): known optima, bit identity with 1, 2 and 4 threads, resume from a
+//! (`tests/model/ga.rs`): known optima, bit identity with 1, 2 and 4 threads, resume from a
 //! serialised state at any generation (also in the middle of an IPOP iteration that spans
 //! several generations), bounds and integer genes, settings validation — and the job spec's
 //! `optimiser` field. No leg model here except where a spec needs a preset. MAP-Elites's
