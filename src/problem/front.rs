@@ -2,7 +2,7 @@
 //! fronts merged into one non-dominated set (cost ascending), each point decoded and
 //! simulated.
 
-use super::space::{Evaluation, GeneValue, Problem};
+use super::{Evaluation, GeneValue, Problem};
 use crate::ga::{FrontPoint, hypervolume, merge_fronts};
 use crate::model::GenomeError;
 
