@@ -280,13 +280,13 @@ mod tests {
             };
             let mut parts = Vec::new();
             for (i, field) in fields.iter().enumerate() {
-                if i > 0 && next() % 3 == 0 {
+                if i > 0 && next().is_multiple_of(3) {
                     continue;
                 }
                 let value = if field.starts_with("i_") || field.starts_with("t_") {
                     let n = next() % 4;
                     let items: Vec<String> = (0..n).map(|_| number(&mut next)).collect();
-                    format!("[{}]", items.join(if next() % 2 == 0 { ", " } else { "," }))
+                    format!("[{}]", items.join(if next().is_multiple_of(2) { ", " } else { "," }))
                 } else if *field == "rho" {
                     ["0", "1", "1.0", "-0", "2", "300"][next() as usize % 6].to_owned()
                 } else {
@@ -294,16 +294,16 @@ mod tests {
                 };
                 parts.push(format!("\"{field}\": {value}"));
             }
-            if next() % 8 == 0 {
+            if next().is_multiple_of(8) {
                 parts.push(format!("\"{}\": 1", fields[next() as usize % fields.len()]));
             }
-            if next() % 16 == 0 {
+            if next().is_multiple_of(16) {
                 parts.push(
                     ["\"robot\": {}", "\"x\": 1", "\"y_b0\": null"][next() as usize % 3].into(),
                 );
             }
             let mut line = format!("{{{}}}", parts.join(", "));
-            if next() % 4 == 0 {
+            if next().is_multiple_of(4) {
                 // Damage: drop, double or change one byte.
                 let mut bytes = line.into_bytes();
                 let at = next() as usize % bytes.len();
@@ -319,7 +319,7 @@ mod tests {
                 }
                 line = String::from_utf8_lossy(&bytes).into_owned();
             }
-            if next() % 8 == 0 {
+            if next().is_multiple_of(8) {
                 line = format!(" \t{line}\r\n ");
             }
             let general = general(&line);
