@@ -20,53 +20,17 @@ use evojump::model::{
     Genome, Lanes, Leg, Variant, simulate, simulate_batch, simulate_batch_mechanical_with,
     simulate_batch_with,
 };
+use evojump::problem::published;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 /// The four published genomes (`docs/model.md`, "How faithful").
 fn presets() -> [(&'static str, Genome); 4] {
-    [
-        (
-            "crouch",
-            Genome {
-                i_h: Some(vec![-7.5]),
-                i_k: Some(vec![12.0]),
-                ..Genome::prototype(0.119)
-            },
-        ),
-        (
-            "cmj",
-            Genome {
-                i_h: Some(vec![-0.06, -7.5]),
-                t_h: vec![0.165],
-                i_k: Some(vec![-0.04, 12.0]),
-                t_k: vec![0.175],
-                ..Genome::prototype(0.267)
-            },
-        ),
-        (
-            "catapult",
-            Genome {
-                i_h: Some(vec![1.47, -7.5]),
-                t_h: vec![0.099],
-                i_k: Some(vec![9.77, 12.0]),
-                t_k: vec![0.103],
-                ..Genome::prototype(0.127)
-            },
-        ),
-        (
-            "sea",
-            Genome {
-                rho: 1,
-                n_h: 77.62,
-                n_k: 77.51,
-                k_t: 54.54,
-                k_s: 54.74,
-                ..Genome::prototype(0.120)
-            },
-        ),
-    ]
+    published::NAMES.map(|name| {
+        let genome = published::genome(name).expect("every published name has a genome");
+        (name, genome)
+    })
 }
 
 /// Number of Euler steps a jump visits: k = 0 … t_end/Δt.

@@ -286,7 +286,10 @@ mod tests {
                 let value = if field.starts_with("i_") || field.starts_with("t_") {
                     let n = next() % 4;
                     let items: Vec<String> = (0..n).map(|_| number(&mut next)).collect();
-                    format!("[{}]", items.join(if next().is_multiple_of(2) { ", " } else { "," }))
+                    format!(
+                        "[{}]",
+                        items.join(if next().is_multiple_of(2) { ", " } else { "," })
+                    )
                 } else if *field == "rho" {
                     ["0", "1", "1.0", "-0", "2", "300"][next() as usize % 6].to_owned()
                 } else {

@@ -8,7 +8,7 @@
 //! row first; one that locks a trial row (a claim, a generation's write, a heartbeat, a
 //! release) locks no job row after it — a claim that starts a queued job marks it running
 //! in a statement of its own, after its transaction. So a cancel that meets a finishing
-//! trial waits for it instead of deadlocking (`tests/store.rs` races them).
+//! trial waits for it instead of deadlocking (`tests/service/store.rs` races them).
 //!
 //! The reads and the statements whose text both engines share are in `store::sql`; this
 //! file holds what PostgreSQL does its own way: the row locks, `SKIP LOCKED` claims, the

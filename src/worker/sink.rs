@@ -365,26 +365,11 @@ async fn write_queue(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ga::{GenerationRecord, Mode};
 
     fn pending(generation: u32, computing_ms: u64) -> Pending {
         Pending {
             write: GenerationWrite {
-                record: GenerationRecord {
-                    generation,
-                    best_fitness: 1.0,
-                    mean_fitness: 0.5,
-                    worst_fitness: 0.0,
-                    diversity: 0.1,
-                    mode: Mode::Explore,
-                    p_c: 0.8,
-                    p_m: 0.5,
-                    sigma: 0.1,
-                    best_genome: vec![1.0],
-                    evaluations: u64::from(generation + 1),
-                    front_size: None,
-                    hypervolume: None,
-                },
+                record: crate::store::rows::sample_record(generation, u64::from(generation + 1)),
                 checkpoint_json: "{}".into(),
                 checkpoint_format: 1,
                 best: None,

@@ -7,7 +7,7 @@
 //! until the batch runs dry. Branches become per-lane masks and selects; the rare events (a
 //! current step, the end of a jump) leave the vector path for a scalar one. Every lane
 //! computes exactly the operations the scalar loop computes, so a jump gives the same bits in
-//! any lane width (tests/model_reference.rs checks it).
+//! any lane width (tests/model/model_reference.rs checks it).
 //!
 //! By concern, each file importing only those above it:
 //! - `layout`: a struct of lanes and its columns in memory ([`lane_struct!`]);
