@@ -298,3 +298,70 @@ fn a_closed_pipe_ends_evojump_quietly() {
         assert_eq!(output.status.signal(), Some(libc::SIGPIPE), "{args:?}");
     }
 }
+
+/// Run `evojump` with `args`, no input.
+fn evojump(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_evojump"))
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .expect("the evojump binary runs")
+}
+
+#[test]
+fn argument_errors_exit_2_with_one_line_naming_the_flag_and_its_range() {
+    let check = |args: &[&str], needle: &str| {
+        let output = evojump(args);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
+        assert_eq!(
+            stderr.trim_end().lines().count(),
+            1,
+            "{args:?}: one line, got {stderr}"
+        );
+        assert!(
+            stderr.contains(needle),
+            "{args:?}: {stderr:?} lacks {needle:?}"
+        );
+        assert!(output.stdout.is_empty(), "{args:?} printed to stdout");
+    };
+    check(
+        &["run", "--preset", "crouch", "--population", "-5"],
+        "--population",
+    );
+    check(
+        &["run", "--preset", "crouch", "--population", "-5"],
+        "from 2 to 10000, got -5",
+    );
+    check(
+        &["run", "--preset", "crouch", "--population=-5"],
+        "from 2 to 10000, got -5",
+    );
+    check(
+        &["run", "--preset", "crouch", "--trials", "0"],
+        "'--trials <TRIALS>'",
+    );
+    check(
+        &["run", "--preset", "crouch", "--trials", "0"],
+        "from 1 to 1000, got 0",
+    );
+    check(
+        &["run", "--preset", "crouch", "--generations", "10001"],
+        "from 1 to 10000",
+    );
+    check(
+        &["run", "--preset", "crouch", "--seed", "9007199254740992"],
+        "from 0 to 9007199254740991",
+    );
+}
+
+#[test]
+fn run_help_names_all_four_optimisers() {
+    let output = evojump(&["run", "--help"]);
+    assert_eq!(output.status.code(), Some(0));
+    let help = String::from_utf8_lossy(&output.stdout);
+    for name in ["GA", "DE", "CMA-ES", "MAP-Elites"] {
+        assert!(help.contains(name), "run --help lacks {name}: {help}");
+    }
+    assert!(!help.contains("Run a GA search"), "{help}");
+}
