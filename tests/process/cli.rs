@@ -310,49 +310,28 @@ fn evojump(args: &[&str]) -> Output {
 
 #[test]
 fn argument_errors_exit_2_with_one_line_naming_the_flag_and_its_range() {
-    let check = |args: &[&str], needle: &str| {
-        let output = evojump(args);
-        let stderr = String::from_utf8_lossy(&output.stderr);
-        assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
-        assert_eq!(
-            stderr.trim_end().lines().count(),
-            1,
-            "{args:?}: one line, got {stderr}"
-        );
-        assert!(
-            stderr.contains(needle),
-            "{args:?}: {stderr:?} lacks {needle:?}"
-        );
-        assert!(output.stdout.is_empty(), "{args:?} printed to stdout");
-    };
-    check(
-        &["run", "--preset", "crouch", "--population", "-5"],
-        "--population",
-    );
-    check(
-        &["run", "--preset", "crouch", "--population", "-5"],
-        "from 2 to 10000, got -5",
-    );
-    check(
-        &["run", "--preset", "crouch", "--population=-5"],
-        "from 2 to 10000, got -5",
-    );
-    check(
-        &["run", "--preset", "crouch", "--trials", "0"],
-        "'--trials <TRIALS>'",
-    );
-    check(
-        &["run", "--preset", "crouch", "--trials", "0"],
-        "from 1 to 1000, got 0",
-    );
-    check(
-        &["run", "--preset", "crouch", "--generations", "10001"],
-        "from 1 to 10000",
-    );
-    check(
-        &["run", "--preset", "crouch", "--seed", "9007199254740992"],
-        "from 0 to 9007199254740991",
-    );
+    let cases: [(&[&str], &[&str]); 5] = [
+        (
+            &["--population", "-5"],
+            &["--population", "from 2 to 10000, got -5"],
+        ),
+        (&["--population=-5"], &["from 2 to 10000, got -5"]),
+        (
+            &["--trials", "0"],
+            &["'--trials <TRIALS>'", "from 1 to 1000, got 0"],
+        ),
+        (&["--generations", "10001"], &["from 1 to 10000"]),
+        (
+            &["--seed", "9007199254740992"],
+            &["from 0 to 9007199254740991"],
+        ),
+    ];
+    for (flag, needles) in cases {
+        let output = evojump(&[&["run", "--preset", "crouch"], flag].concat());
+        for needle in needles {
+            rejected(&output, needle);
+        }
+    }
 }
 
 #[test]
